@@ -1,0 +1,59 @@
+# Helpers that give every formation target the same language level, warnings and floating-point
+# contract. The floating-point flags are PRIVATE on purpose: a consumer of the installed library
+# keeps its own flags (rl-tools' INTERFACE -ffast-math is what not to do).
+
+set(FORMATION_FP_FLAGS -ffp-contract=off -fno-fast-math)
+set(FORMATION_ARCH_FLAGS -march=${FORMATION_ISA})
+set(FORMATION_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
+    -Woverloaded-virtual -Wnull-dereference -Wdouble-promotion -Wimplicit-fallthrough)
+if(FORMATION_WARNINGS_AS_ERRORS)
+  list(APPEND FORMATION_WARNING_FLAGS -Werror)
+endif()
+
+# formation_defaults(<target> [CXX17]): C++20 by default; CXX17 for translation units that include
+# Debian's ROS message headers (they do not compile as C++20).
+function(formation_defaults target)
+  cmake_parse_arguments(ARG "CXX17" "" "" ${ARGN})
+  if(ARG_CXX17)
+    set_target_properties(${target} PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON
+                                               CXX_EXTENSIONS OFF)
+  else()
+    target_compile_features(${target} PUBLIC cxx_std_20)
+    set_target_properties(${target} PROPERTIES CXX_EXTENSIONS OFF)
+  endif()
+  target_compile_options(${target} PRIVATE ${FORMATION_WARNING_FLAGS} ${FORMATION_FP_FLAGS}
+                                           ${FORMATION_ARCH_FLAGS})
+  # Eigen's own threading changes bits with the thread count: parallelism is ours, over blocks.
+  get_target_property(kind ${target} TYPE)
+  if(kind STREQUAL "INTERFACE_LIBRARY")
+    target_compile_definitions(${target} INTERFACE EIGEN_DONT_PARALLELIZE)
+  else()
+    target_compile_definitions(${target} PUBLIC EIGEN_DONT_PARALLELIZE)
+  endif()
+  if(FORMATION_DEBUG_NAN_FILL)
+    target_compile_definitions(${target} PRIVATE FORMATION_DEBUG_NAN_FILL=1)
+  endif()
+endfunction()
+
+# formation_test(<name> SOURCES ... LIBS ... [LABELS ...] [TIMEOUT s]): one GoogleTest binary.
+function(formation_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  formation_defaults(${name})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
+  endif()
+  add_test(NAME ${name} COMMAND ${name} --gtest_color=no)
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}")
+endfunction()
+
+# formation_bench(<name> SOURCES ... LIBS ...): a Google Benchmark program; built always, run by hand.
+function(formation_bench name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  formation_defaults(${name})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} benchmark::benchmark)
+endfunction()
+
+string(REPLACE ";" " " FORMATION_FP_FLAGS_STR "${FORMATION_FP_FLAGS}")

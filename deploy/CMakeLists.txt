@@ -1,0 +1,1 @@
+# deploy: see the issue that builds it.

@@ -1,0 +1,1 @@
+# envs: see the issue that builds it.

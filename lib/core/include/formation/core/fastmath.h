@@ -1,0 +1,93 @@
+// The project's own float sin/cos/log: plain branch-free C++ that GCC vectorizes inside the
+// environment's structure-of-arrays loops (libm calls are what keeps such loops scalar), and
+// that gives the same bits on every machine of a build (glibc picks libm kernels by CPU at run
+// time). Cephes-style range reduction and minimax polynomials; max error about 2 ulp on
+// |x| <= 8192 for sincos, 1 ulp on log for normal positive inputs.
+#pragma once
+
+#include <bit>
+#include <cmath>
+#include <cstdint>
+
+namespace formation::fastmath {
+
+struct SinCos {
+  float sin;
+  float cos;
+};
+
+inline float sqrt(float x) { return std::sqrt(x); }  // IEEE correctly rounded: the same everywhere
+
+// sin and cos of x (radians). Exact at 0; intended for |x| <= 8192.
+inline SinCos sincos(float x) {
+  constexpr float four_over_pi = 1.27323954473516F;
+  // pi/4 split in three parts so that j * part is exact (Cody-Waite).
+  constexpr float dp1 = 0.78515625F;
+  constexpr float dp2 = 2.4187564849853515625e-4F;
+  constexpr float dp3 = 3.77489497744594108e-8F;
+  const float ax = std::fabs(x);
+  // octant, rounded up to even so that the reduced argument lies in [-pi/4, pi/4]
+  std::int32_t j = static_cast<std::int32_t>(ax * four_over_pi);
+  j = (j + 1) & ~1;
+  const float y = static_cast<float>(j);
+  const float r = ((ax - y * dp1) - y * dp2) - y * dp3;
+  const float z = r * r;
+  const float sin_poly = ((-1.9515295891e-4F * z + 8.3321608736e-3F) * z - 1.6666654611e-1F) * z * r + r;
+  const float cos_poly =
+      ((2.443315711809948e-5F * z - 1.388731625493765e-3F) * z + 4.166664568298827e-2F) * z * z -
+      0.5F * z + 1.0F;
+  // quadrant q in 0..3 after the even rounding: j/2 mod 4
+  const std::int32_t q = (j >> 1) & 3;
+  const bool swap = (q & 1) != 0;
+  float s = swap ? cos_poly : sin_poly;
+  float c = swap ? sin_poly : cos_poly;
+  const bool sin_negative = (q >= 2) != (x < 0.0F);
+  const bool cos_negative = (q == 1) || (q == 2);
+  s = sin_negative ? -s : s;
+  c = cos_negative ? -c : c;
+  return {s, c};
+}
+
+// Natural log for finite x > 0 (no special cases: callers pass values in (0, inf)).
+inline float log(float x) {
+  std::uint32_t bits = std::bit_cast<std::uint32_t>(x);
+  std::int32_t e = static_cast<std::int32_t>((bits >> 23U) & 0xFFU) - 126;
+  bits = (bits & 0x807FFFFFU) | 0x3F000000U;  // mantissa in [0.5, 1)
+  float m = std::bit_cast<float>(bits);
+  constexpr float sqrt_half = 0.707106781186547524F;
+  if (m < sqrt_half) {
+    e -= 1;
+    m = m + m - 1.0F;
+  } else {
+    m = m - 1.0F;
+  }
+  const float z = m * m;
+  float p = 7.0376836292e-2F;
+  p = p * m - 1.1514610310e-1F;
+  p = p * m + 1.1676998740e-1F;
+  p = p * m - 1.2420140846e-1F;
+  p = p * m + 1.4249322787e-1F;
+  p = p * m - 1.6668057665e-1F;
+  p = p * m + 2.0000714765e-1F;
+  p = p * m - 2.4999993993e-1F;
+  p = p * m + 3.3333331174e-1F;
+  float y = p * m * z;
+  const float fe = static_cast<float>(e);
+  y += -2.12194440e-4F * fe;
+  y += -0.5F * z;
+  return (m + y) + 0.693359375F * fe;
+}
+
+// Wrap an angle to (-pi, pi]. Valid for |a| < 4 pi (one step of bounded turning from a wrapped
+// angle, or a difference of two wrapped angles), branch-free so that loops vectorize.
+inline float wrap_angle(float a) {
+  constexpr float pi = 3.14159265358979323846F;
+  constexpr float two_pi = 6.28318530717958647692F;
+  a = a > pi ? a - two_pi : a;
+  a = a > pi ? a - two_pi : a;
+  a = a <= -pi ? a + two_pi : a;
+  a = a <= -pi ? a + two_pi : a;
+  return a;
+}
+
+}  // namespace formation::fastmath

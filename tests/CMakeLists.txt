@@ -1,0 +1,6 @@
+# One folder of tests per part; each has its own CMakeLists.txt.
+foreach(part lib envs trainer deploy install)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
+    add_subdirectory(${part})
+  endif()
+endforeach()

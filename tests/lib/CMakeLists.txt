@@ -1,0 +1,5 @@
+file(GLOB FORMATION_LIB_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(src ${FORMATION_LIB_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  formation_test(lib_${name} SOURCES ${src} LIBS formation::lib LABELS lib)
+endforeach()

@@ -1,0 +1,56 @@
+#include "formation/core/fastmath.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace formation::fastmath {
+namespace {
+
+TEST(FastMath, SinCosMatchesLibmOverWideRange) {
+  double worst = 0.0;
+  for (int i = -2000000; i <= 2000000; ++i) {
+    const float x = static_cast<float>(i) * 1e-5F;  // [-20, 20]
+    const SinCos sc = sincos(x);
+    worst = std::max(worst, std::fabs(static_cast<double>(sc.sin) - std::sin(static_cast<double>(x))));
+    worst = std::max(worst, std::fabs(static_cast<double>(sc.cos) - std::cos(static_cast<double>(x))));
+  }
+  EXPECT_LT(worst, 3e-7);
+}
+
+TEST(FastMath, SinCosExactPoints) {
+  EXPECT_EQ(sincos(0.0F).sin, 0.0F);
+  EXPECT_EQ(sincos(0.0F).cos, 1.0F);
+  EXPECT_NEAR(sincos(3.14159265F).cos, -1.0F, 1e-7F);
+  EXPECT_NEAR(sincos(-1.5707963F).sin, -1.0F, 1e-7F);
+}
+
+TEST(FastMath, LogMatchesLibm) {
+  double worst_rel = 0.0;
+  for (int i = 1; i <= 1000000; ++i) {
+    const float x = static_cast<float>(i) * 1e-6F;
+    const double want = std::log(static_cast<double>(x));
+    const double got = log(x);
+    const double err = std::fabs(got - want) / std::max(1.0, std::fabs(want));
+    worst_rel = std::max(worst_rel, err);
+  }
+  EXPECT_LT(worst_rel, 2e-7);
+  EXPECT_NEAR(log(1e30F), std::log(1e30), 1e-5);
+  EXPECT_EQ(log(1.0F), 0.0F);
+}
+
+TEST(FastMath, WrapAngle) {
+  constexpr float pi = 3.14159265358979323846F;
+  EXPECT_EQ(wrap_angle(pi), pi);
+  EXPECT_EQ(wrap_angle(-pi), pi);
+  EXPECT_NEAR(wrap_angle(3.0F * pi / 2.0F), -pi / 2.0F, 1e-6F);
+  EXPECT_NEAR(wrap_angle(-3.5F * pi), pi / 2.0F, 1e-6F);
+  for (int i = -1000; i <= 1000; ++i) {
+    const float a = wrap_angle(static_cast<float>(i) * 0.0125F);
+    EXPECT_GT(a, -pi);
+    EXPECT_LE(a, pi);
+  }
+}
+
+}  // namespace
+}  // namespace formation::fastmath

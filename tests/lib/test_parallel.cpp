@@ -1,0 +1,123 @@
+#include "formation/lib/parallel.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstring>
+#include <vector>
+
+#include "formation/core/rng.h"
+
+namespace formation::par {
+namespace {
+
+// Values whose float sum depends on the order of additions.
+std::vector<float> awkward_values(std::int64_t n) {
+  rng::Lane lane(7, rng::Stream::test, 0);
+  std::vector<float> v(static_cast<std::size_t>(n));
+  for (auto& x : v) x = lane.next_normal() * std::pow(10.0F, lane.next_uniform(-6.0F, 6.0F));
+  return v;
+}
+
+std::uint32_t bits(float x) {
+  std::uint32_t b;
+  std::memcpy(&b, &x, sizeof b);
+  return b;
+}
+
+TEST(Executor, RejectsBadThreadCounts) {
+  EXPECT_THROW(Executor({0, Backend::openmp}), std::invalid_argument);
+  EXPECT_THROW(Executor({257, Backend::tbb}), std::invalid_argument);
+  try {
+    Executor e({-1, Backend::tbb});
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "threads: -1 is outside the valid range 1..256");
+  }
+}
+
+TEST(Executor, BackendNames) {
+  EXPECT_EQ(backend_from_string("omp"), Backend::openmp);
+  EXPECT_EQ(backend_from_string("tbb"), Backend::tbb);
+  EXPECT_THROW(backend_from_string("cuda"), std::invalid_argument);
+}
+
+TEST(Executor, ForEachBlockVisitsEveryBlockOnce) {
+  for (Backend backend : {Backend::openmp, Backend::tbb}) {
+    for (int threads : {1, 2, 3, 8}) {
+      Executor ex({threads, backend});
+      std::vector<std::atomic<int>> hits(1000);
+      ex.for_each_block(1000, [&](std::int64_t b) { hits[static_cast<std::size_t>(b)]++; });
+      for (auto& h : hits) ASSERT_EQ(h.load(), 1);
+    }
+  }
+}
+
+TEST(Executor, ReduceBlocksHasTheSameBitsForEveryThreadCountAndBackend) {
+  for (std::int64_t n : {1, 2, 3, 7, 60, 1000, 1023}) {
+    const std::vector<float> v = awkward_values(n);
+    const auto leaf = [&](std::int64_t b) { return v[static_cast<std::size_t>(b)]; };
+    const float want = Executor({1, Backend::openmp}).reduce_blocks<float>(n, leaf);
+    for (Backend backend : {Backend::openmp, Backend::tbb}) {
+      for (int threads : {1, 2, 3, 8}) {
+        Executor ex({threads, backend});
+        for (int repeat = 0; repeat < 5; ++repeat) {
+          ASSERT_EQ(bits(ex.reduce_blocks<float>(n, leaf)), bits(want))
+              << "n=" << n << " threads=" << threads << " backend=" << to_string(backend);
+        }
+      }
+    }
+  }
+}
+
+TEST(Executor, ReduceBlocksIsTheBisectionTree) {
+  // For 3 leaves the tree is a + (b + c): different from the serial (a + b) + c here.
+  const std::vector<float> v = {1.0F, 1e8F, -1e8F};
+  const float got = Executor({2, Backend::tbb}).reduce_blocks<float>(
+      3, [&](std::int64_t b) { return v[static_cast<std::size_t>(b)]; });
+  EXPECT_EQ(got, 1.0F + (1e8F + -1e8F));
+  EXPECT_NE(got, (1.0F + 1e8F) + -1e8F);
+}
+
+TEST(TreeReduce, RowsMatchScalarTreeForEveryThreadCount) {
+  const std::int64_t blocks = 13;
+  const std::int64_t len = 2500;
+  const std::vector<float> base = awkward_values(blocks * len);
+  std::vector<float> want(static_cast<std::size_t>(len));
+  for (std::int64_t i = 0; i < len; ++i) {
+    want[static_cast<std::size_t>(i)] = Executor({1, Backend::openmp}).reduce_blocks<float>(
+        blocks, [&](std::int64_t b) { return base[static_cast<std::size_t>(b * len + i)]; });
+  }
+  for (Backend backend : {Backend::openmp, Backend::tbb}) {
+    for (int threads : {1, 2, 3, 8}) {
+      std::vector<float> work = base;
+      tree_reduce_rows(Executor({threads, backend}), work.data(), blocks, len, len);
+      for (std::int64_t i = 0; i < len; ++i) {
+        ASSERT_EQ(bits(work[static_cast<std::size_t>(i)]), bits(want[static_cast<std::size_t>(i)]));
+      }
+    }
+  }
+}
+
+TEST(TreeReduce, RankCoversFinishToTheSameBitsAsOneProcess) {
+  const std::int64_t blocks = 60;
+  const std::vector<float> v = awkward_values(blocks);
+  const auto leaf = [&](std::int64_t b) { return v[static_cast<std::size_t>(b)]; };
+  const float want = Executor().reduce_blocks<float>(blocks, leaf);
+  for (int ranks : {1, 2, 3, 4, 5, 8}) {
+    std::vector<TreeNode> nodes;
+    std::vector<float> values;
+    for (int r = 0; r < ranks; ++r) {
+      const std::int64_t lo = blocks * r / ranks;
+      const std::int64_t hi = blocks * (r + 1) / ranks;
+      for (const TreeNode& node : tree_nodes_of_range(blocks, lo, hi)) {
+        nodes.push_back(node);
+        values.push_back(detail::bisection_sum<float>(node.begin, node.end, leaf));
+      }
+    }
+    const float got = tree_finish<float>(blocks, nodes, [&](std::size_t i) { return values[i]; });
+    EXPECT_EQ(bits(got), bits(want)) << "ranks=" << ranks;
+  }
+}
+
+}  // namespace
+}  // namespace formation::par

@@ -1,0 +1,1 @@
+# trainer: see the issue that builds it.

@@ -1,0 +1,131 @@
+// Replay buffer of joint transitions (o_1..N, a_1..N, r_1..N, o'_1..N, terminal).
+//
+// Structure of arrays, [feature][slot]: every field column is contiguous over the slots, e.g.
+// observation feature f of agent i of slot s is obs[(i*obs_dim + f)*capacity + s]. The capacity
+// is fixed at construction and every array allocated once; add_batch, sample_indices and gather
+// do no heap allocation.
+//
+// Writes go to the ring position `cursor()`, which wraps around; size() grows to capacity and
+// stays there. Minibatch indices come from the counter-based stream rng::Stream::minibatch and
+// are a pure function of (seed, update counter, sample index, size()), so a run resumed from a
+// checkpoint (contents, size and cursor restored) samples the same indices.
+//
+// Gathered minibatches are batch x features, column-major, samples as rows: agent i's
+// observations are columns [i*obs_dim, (i+1)*obs_dim) of `obs`, directly usable as the X of its
+// actor (mlp_layer.h). Gathering is parallel over fixed blocks of gather_block_size samples.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include "formation/lib/parallel.h"
+
+namespace formation {
+class CheckpointWriter;
+class CheckpointReader;
+}  // namespace formation
+
+namespace formation::replay {
+
+struct ReplayLayout {
+  int num_agents = 0;         // 1..1024
+  int obs_dim = 0;            // per agent, 1..65536
+  int act_dim = 2;            // per agent, 1..65536
+  std::int64_t capacity = 0;  // transitions, 1..10^8
+};
+
+// Floats (plus the terminal byte) stored per transition.
+std::int64_t floats_per_transition(const ReplayLayout& layout);
+// Throws std::invalid_argument naming the bad field and its valid range, including when the
+// buffer's bytes would exceed max_replay_bytes.
+void validate(const ReplayLayout& layout);
+inline constexpr std::int64_t max_replay_capacity = 100'000'000;
+inline constexpr std::int64_t max_replay_bytes = std::int64_t{64} << 30;  // 64 GiB
+inline constexpr std::int64_t gather_block_size = 128;
+
+// The env's SoA layout for a batch of B transitions:
+//   obs[(agent*obs_dim + f)*B + k], act[(agent*act_dim + c)*B + k], rew[agent*B + k],
+//   next_obs like obs, terminal[k] in {0, 1}.
+struct TransitionBatch {
+  std::span<const float> obs;
+  std::span<const float> act;
+  std::span<const float> rew;
+  std::span<const float> next_obs;
+  std::span<const std::uint8_t> terminal;
+  std::int64_t size = 0;  // B
+};
+
+// Where gather() writes: batch x features, column-major (samples as rows). Bind column blocks
+// of larger matrices to gather straight into a critic's input.
+struct MinibatchView {
+  Eigen::Ref<Eigen::MatrixXf> obs;       // batch x num_agents*obs_dim
+  Eigen::Ref<Eigen::MatrixXf> act;       // batch x num_agents*act_dim
+  Eigen::Ref<Eigen::MatrixXf> rew;       // batch x num_agents
+  Eigen::Ref<Eigen::MatrixXf> next_obs;  // batch x num_agents*obs_dim
+  Eigen::Ref<Eigen::MatrixXf> terminal;  // batch x 1, 0.0f or 1.0f
+};
+
+// Owning minibatch storage, allocated once.
+struct Minibatch {
+  Eigen::MatrixXf obs, act, rew, next_obs, terminal;
+  Minibatch() = default;
+  Minibatch(const ReplayLayout& layout, std::int64_t batch);
+  MinibatchView view() { return {obs, act, rew, next_obs, terminal}; }
+};
+
+class ReplayBuffer {
+ public:
+  explicit ReplayBuffer(const ReplayLayout& layout);  // validate(layout), allocates everything
+
+  const ReplayLayout& layout() const { return layout_; }
+  std::int64_t capacity() const { return layout_.capacity; }
+  std::int64_t size() const { return size_; }
+  std::int64_t cursor() const { return cursor_; }  // slot the next transition goes to
+  std::uint64_t total_added() const { return total_added_; }
+
+  // Appends batch.size transitions (1..capacity) at the cursor, wrapping around. Throws
+  // std::invalid_argument when a span's size does not match the layout and batch.size.
+  void add_batch(const TransitionBatch& batch);
+
+  // out.size() indices uniform in [0, size()) for update `update_counter`. Sample k uses
+  // philox_words(seed, Stream::minibatch, k / 4, update_counter)[k % 4]. Throws
+  // std::logic_error when the buffer is empty.
+  void sample_indices(std::uint64_t seed, std::uint64_t update_counter,
+                      std::span<std::int64_t> out) const;
+
+  // Copies the transitions at `indices` (each in [0, size())) into `out`, whose row count must
+  // be indices.size() and column counts the layout's. Parallel over fixed blocks.
+  void gather(std::span<const std::int64_t> indices, const par::Executor& executor,
+              const MinibatchView& out) const;
+
+  // Raw field columns (capacity floats each), for tests and inspection.
+  const float* obs_column(int agent, int feature) const;
+  const float* act_column(int agent, int component) const;
+  const float* rew_column(int agent) const;
+  const float* next_obs_column(int agent, int feature) const;
+  const std::uint8_t* terminal_column() const { return terminal_.data(); }
+
+  // Saves size, cursor, counters and the first size() slots as sections "<prefix>.meta" and
+  // "<prefix>.<chunk>" (chunks of about 8 MiB). prefix: 1..20 characters.
+  void save(CheckpointWriter& writer, std::string_view prefix = "replay") const;
+  // Restores from those sections. The stored layout must equal this buffer's; every size and
+  // chunk range is checked before data is read. Throws CheckpointError naming the file.
+  void load(const CheckpointReader& reader, std::string_view prefix = "replay");
+
+ private:
+  ReplayLayout layout_;
+  std::int64_t size_ = 0;
+  std::int64_t cursor_ = 0;
+  std::uint64_t total_added_ = 0;
+  std::vector<float> obs_;       // (num_agents*obs_dim) x capacity
+  std::vector<float> act_;       // (num_agents*act_dim) x capacity
+  std::vector<float> rew_;       // num_agents x capacity
+  std::vector<float> next_obs_;  // like obs_
+  std::vector<std::uint8_t> terminal_;
+};
+
+}  // namespace formation::replay

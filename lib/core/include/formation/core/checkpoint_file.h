@@ -39,6 +39,7 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <set>
 #include <span>
 #include <stdexcept>
 #include <string>
@@ -133,6 +134,7 @@ class CheckpointWriter {
   };
   CheckpointKind kind_;
   std::vector<Section> sections_;
+  std::set<std::string, std::less<>> names_;
 };
 
 // Writes `bytes` to `path` atomically (temporary file, fsync, rename, fsync of the directory).

@@ -1,0 +1,232 @@
+#include "formation/core/actor_export.h"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "formation/core/checkpoint_file.h"
+
+namespace formation {
+namespace {
+
+std::string robot_text(std::size_t i) { return "actor export: robot " + std::to_string(i) + ": "; }
+
+void write_shape(SectionWriter& w, const MlpShape& shape) {
+  w.values<int>(shape.sizes);
+  w.value(static_cast<std::uint64_t>(shape.activations.size()));
+  for (Activation a : shape.activations) w.value(a);
+}
+
+MlpShape read_shape(SectionReader& r) {
+  MlpShape shape;
+  r.values<int>(shape.sizes, 64, "layer sizes");
+  const std::uint64_t n = r.length(1, 64, "activations");
+  shape.activations.resize(static_cast<std::size_t>(n));
+  for (Activation& a : shape.activations) {
+    const auto code = r.value<std::uint8_t>();
+    if (code > 2) r.fail("activation code " + std::to_string(code), "0 linear, 1 relu, 2 tanh");
+    a = static_cast<Activation>(code);
+  }
+  return shape;
+}
+
+}  // namespace
+
+void validate(const ActorExport& actors) {
+  if (actors.num_robots < 1 || actors.num_robots > actor_export_max_robots) {
+    throw std::invalid_argument("actor export: num_robots " + std::to_string(actors.num_robots) +
+                                " is outside the valid range 1.." +
+                                std::to_string(actor_export_max_robots));
+  }
+  if (actors.observation_dim < 1 || actors.observation_dim > actor_export_max_observation_dim) {
+    throw std::invalid_argument(
+        "actor export: observation_dim " + std::to_string(actors.observation_dim) +
+        " is outside the valid range 1.." + std::to_string(actor_export_max_observation_dim));
+  }
+  const auto n = static_cast<std::size_t>(actors.num_robots);
+  if (actors.shapes.size() != n || actors.params.size() != n || actors.action_scale.size() != n) {
+    throw std::invalid_argument("actor export: " + std::to_string(actors.shapes.size()) +
+                                " shapes, " + std::to_string(actors.params.size()) +
+                                " parameter vectors and " +
+                                std::to_string(actors.action_scale.size()) + " action scales for " +
+                                std::to_string(n) + " robots (expected one of each per robot)");
+  }
+  if (actors.observation_layout.size() > actor_export_max_string ||
+      actors.build_fingerprint.size() > actor_export_max_string) {
+    throw std::invalid_argument(
+        "actor export: observation_layout or build_fingerprint longer than " +
+        std::to_string(actor_export_max_string) + " bytes");
+  }
+  if (actors.env_params.size() > actor_export_max_env_params) {
+    throw std::invalid_argument("actor export: " + std::to_string(actors.env_params.size()) +
+                                " env parameters (at most " +
+                                std::to_string(actor_export_max_env_params) + ")");
+  }
+  for (const auto& [key, value] : actors.env_params) {
+    if (key.empty() || key.size() > actor_export_max_string ||
+        value.size() > actor_export_max_string) {
+      throw std::invalid_argument("actor export: env parameter '" + key.substr(0, 64) +
+                                  "' has an empty or too long key or value (1.." +
+                                  std::to_string(actor_export_max_string) + " bytes)");
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const MlpShape& shape = actors.shapes[i];
+    try {
+      validate(shape);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(robot_text(i) + e.what());
+    }
+    if (shape.input_size() != actors.observation_dim) {
+      throw std::invalid_argument(
+          robot_text(i) + "actor input size " + std::to_string(shape.input_size()) +
+          " differs from observation_dim " + std::to_string(actors.observation_dim));
+    }
+    if (shape.output_size() != actor_action_dim) {
+      throw std::invalid_argument(robot_text(i) + "actor output size " +
+                                  std::to_string(shape.output_size()) + " (expected " +
+                                  std::to_string(actor_action_dim) + ")");
+    }
+    if (shape.activations.back() != Activation::tanh) {
+      throw std::invalid_argument(robot_text(i) +
+                                  "the last activation is not tanh (expected a tanh head)");
+    }
+    const std::vector<float>& p = actors.params[i];
+    if (static_cast<std::int64_t>(p.size()) != param_count(shape)) {
+      throw std::invalid_argument(
+          robot_text(i) + std::to_string(p.size()) +
+          " parameters (expected param_count(shape) = " + std::to_string(param_count(shape)) + ")");
+    }
+    for (std::size_t k = 0; k < p.size(); ++k) {
+      if (!std::isfinite(p[k])) {
+        throw std::invalid_argument(robot_text(i) + "parameter " + std::to_string(k) + " is " +
+                                    std::to_string(p[k]) + " (expected a finite value)");
+      }
+    }
+    const float scale = actors.action_scale[i];
+    if (!std::isfinite(scale) || !(scale > 0.0F)) {
+      throw std::invalid_argument(robot_text(i) + "action_scale " + std::to_string(scale) +
+                                  " (expected finite and > 0)");
+    }
+  }
+}
+
+std::vector<std::byte> actor_export_bytes(const ActorExport& actors) {
+  validate(actors);
+  CheckpointWriter writer(CheckpointKind::actor_export);
+  writer.add_section("meta", [&](SectionWriter& w) {
+    w.value(static_cast<std::int32_t>(actors.num_robots));
+    w.value(static_cast<std::int32_t>(actors.observation_dim));
+    w.string(actors.observation_layout);
+    w.string(actors.build_fingerprint);
+    w.value(actors.seed);
+    w.value(actors.iteration);
+  });
+  writer.add_section("env", [&](SectionWriter& w) {
+    w.value(static_cast<std::uint64_t>(actors.env_params.size()));
+    for (const auto& [key, value] : actors.env_params) {
+      w.string(key);
+      w.string(value);
+    }
+  });
+  for (std::size_t i = 0; i < actors.shapes.size(); ++i) {
+    writer.add_section("actor." + std::to_string(i), [&](SectionWriter& w) {
+      write_shape(w, actors.shapes[i]);
+      w.value(actors.action_scale[i]);
+      w.floats(actors.params[i]);
+    });
+  }
+  return writer.bytes();
+}
+
+void save_actor_export(const std::filesystem::path& path, const ActorExport& actors) {
+  write_file_atomically(path, actor_export_bytes(actors));
+}
+
+ActorExport load_actor_export(const std::filesystem::path& path) {
+  const CheckpointReader reader(path, CheckpointKind::actor_export);
+  ActorExport a;
+  reader.read_section("meta", [&](SectionReader& r) {
+    a.num_robots = r.value<std::int32_t>();
+    a.observation_dim = r.value<std::int32_t>();
+    if (a.num_robots < 1 || a.num_robots > actor_export_max_robots) {
+      r.fail("num_robots is " + std::to_string(a.num_robots),
+             "1.." + std::to_string(actor_export_max_robots));
+    }
+    if (a.observation_dim < 1 || a.observation_dim > actor_export_max_observation_dim) {
+      r.fail("observation_dim is " + std::to_string(a.observation_dim),
+             "1.." + std::to_string(actor_export_max_observation_dim));
+    }
+    a.observation_layout = r.string(actor_export_max_string, "observation_layout");
+    a.build_fingerprint = r.string(actor_export_max_string, "build_fingerprint");
+    a.seed = r.value<std::uint64_t>();
+    a.iteration = r.value<std::uint64_t>();
+  });
+  reader.read_section("env", [&](SectionReader& r) {
+    // Each entry takes at least two 8-byte length prefixes.
+    const std::uint64_t n = r.length(16, actor_export_max_env_params, "env parameter count");
+    for (std::uint64_t k = 0; k < n; ++k) {
+      std::string key = r.string(actor_export_max_string, "env parameter key");
+      std::string value = r.string(actor_export_max_string, "env parameter value");
+      if (!a.env_params.empty() && !(a.env_params.rbegin()->first < key)) {
+        r.fail("env parameter '" + key.substr(0, 64) + "' is out of order or repeated",
+               "keys unique and sorted");
+      }
+      a.env_params.emplace_hint(a.env_params.end(), std::move(key), std::move(value));
+    }
+  });
+  const auto n = static_cast<std::size_t>(a.num_robots);
+  if (reader.section_names().size() != 2 + n) {
+    reader.fail(std::to_string(reader.section_names().size()) + " sections for " +
+                    std::to_string(n) + " robots",
+                "expected meta, env and one actor.<i> per robot: " + std::to_string(2 + n));
+  }
+  a.shapes.resize(n);
+  a.params.resize(n);
+  a.action_scale.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    reader.read_section("actor." + std::to_string(i), [&](SectionReader& r) {
+      a.shapes[i] = read_shape(r);
+      try {
+        validate(a.shapes[i]);
+      } catch (const std::invalid_argument& e) {
+        r.fail(e.what(), "a valid MLP shape");
+      }
+      a.action_scale[i] = r.value<float>();
+      const auto expected = static_cast<std::size_t>(param_count(a.shapes[i]));
+      a.params[i].resize(0);
+      r.floats(a.params[i], expected, "parameters");
+      if (a.params[i].size() != expected) {
+        r.fail(std::to_string(a.params[i].size()) + " parameters",
+               "param_count(shape) = " + std::to_string(expected));
+      }
+    });
+  }
+  try {
+    validate(a);
+  } catch (const std::invalid_argument& e) {
+    reader.fail(e.what(), "a valid actor export");
+  }
+  return a;
+}
+
+const std::string& env_param(const ActorExport& actors, std::string_view key) {
+  const auto it = actors.env_params.find(std::string(key));
+  if (it == actors.env_params.end()) {
+    throw std::invalid_argument("actor export: env parameter '" + std::string(key) +
+                                "' is missing (written by the trainer from the env config)");
+  }
+  return it->second;
+}
+
+ActorPolicy::ActorPolicy(const ActorExport& actors, int robot)
+    : net_(actors.shapes.at(static_cast<std::size_t>(robot)),
+           actors.params.at(static_cast<std::size_t>(robot)), 1),
+      scale_(actors.action_scale.at(static_cast<std::size_t>(robot))) {}
+
+void ActorPolicy::act(std::span<const float> observation, std::span<float> action) {
+  net_.forward_one(observation, action);
+  for (float& a : action) a *= scale_;
+}
+
+}  // namespace formation

@@ -1,0 +1,627 @@
+#include "formation/core/checkpoint_file.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <xxhash.h>
+#include <cereal/archives/portable_binary.hpp>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <istream>
+#include <new>
+#include <ostream>
+#include <streambuf>
+#include <system_error>
+
+namespace formation {
+namespace {
+
+// ---- in-memory streams for cereal --------------------------------------------------------------
+
+// Appends everything written to a byte vector.
+class AppendBuf : public std::streambuf {
+ public:
+  explicit AppendBuf(std::vector<char>& out) : out_(out) {}
+
+ protected:
+  std::streamsize xsputn(const char* s, std::streamsize n) override {
+    out_.insert(out_.end(), s, s + n);
+    return n;
+  }
+  int_type overflow(int_type ch) override {
+    if (!traits_type::eq_int_type(ch, traits_type::eof()))
+      out_.push_back(traits_type::to_char_type(ch));
+    return traits_type::not_eof(ch);
+  }
+
+ private:
+  std::vector<char>& out_;
+};
+
+// Reads from a fixed byte range; the bytes left are egptr() - gptr().
+class SpanBuf : public std::streambuf {
+ public:
+  explicit SpanBuf(std::span<const char> bytes) {
+    char* begin = const_cast<char*>(bytes.data());  // the get area is never written
+    setg(begin, begin, begin + bytes.size());
+  }
+  std::uint64_t remaining() const { return static_cast<std::uint64_t>(egptr() - gptr()); }
+};
+
+// ---- little-endian fields of the header --------------------------------------------------------
+
+void put_u32(std::vector<std::byte>& out, std::uint32_t x) {
+  for (int i = 0; i < 4; ++i) out.push_back(static_cast<std::byte>((x >> (8 * i)) & 0xFFU));
+}
+void put_u64(std::vector<std::byte>& out, std::uint64_t x) {
+  for (int i = 0; i < 8; ++i) out.push_back(static_cast<std::byte>((x >> (8 * i)) & 0xFFU));
+}
+std::uint32_t get_u32(const std::byte* p) {
+  std::uint32_t x = 0;
+  for (int i = 0; i < 4; ++i) x |= static_cast<std::uint32_t>(p[i]) << (8 * i);
+  return x;
+}
+std::uint64_t get_u64(const std::byte* p) {
+  std::uint64_t x = 0;
+  for (int i = 0; i < 8; ++i) x |= static_cast<std::uint64_t>(p[i]) << (8 * i);
+  return x;
+}
+
+std::string hex64(std::uint64_t x) {
+  char buf[19];
+  std::snprintf(buf, sizeof buf, "0x%016llx", static_cast<unsigned long long>(x));
+  return buf;
+}
+
+bool valid_name_char(char c) {
+  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
+         c == '.' || c == '-';
+}
+
+// Printable form of untrusted bytes for messages.
+std::string escaped(const std::byte* p, std::size_t n) {
+  std::string s;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto c = static_cast<unsigned char>(p[i]);
+    if (c >= 0x20 && c < 0x7F && c != '\\') {
+      s.push_back(static_cast<char>(c));
+    } else {
+      char buf[5];
+      std::snprintf(buf, sizeof buf, "\\x%02x", c);
+      s += buf;
+    }
+  }
+  return s;
+}
+
+std::string kind_text(std::uint32_t kind) {
+  switch (kind) {
+    case static_cast<std::uint32_t>(CheckpointKind::actor_export):
+    case static_cast<std::uint32_t>(CheckpointKind::learner_state):
+      return std::string(to_string(static_cast<CheckpointKind>(kind))) + " (" +
+             std::to_string(kind) + ")";
+    default:
+      return "unknown kind " + std::to_string(kind);
+  }
+}
+
+std::string system_reason(int err) { return std::generic_category().message(err); }
+
+}  // namespace
+
+std::string_view to_string(CheckpointKind kind) {
+  switch (kind) {
+    case CheckpointKind::actor_export:
+      return "actor_export";
+    case CheckpointKind::learner_state:
+      return "learner_state";
+  }
+  return "unknown";
+}
+
+// ---- SectionWriter -----------------------------------------------------------------------------
+
+SectionWriter::SectionWriter(std::vector<char>& out)
+    : out_(out),
+      buf_(std::make_unique<AppendBuf>(out)),
+      stream_(std::make_unique<std::ostream>(buf_.get())),
+      archive_(std::make_unique<cereal::PortableBinaryOutputArchive>(
+          *stream_, cereal::PortableBinaryOutputArchive::Options::LittleEndian())) {}
+
+SectionWriter::~SectionWriter() = default;
+
+void SectionWriter::write_bytes_(const void* data, std::size_t bytes, std::size_t element_size) {
+  if (bytes == 0) return;
+  const auto n = static_cast<std::streamsize>(bytes);
+  switch (element_size) {
+    case 1:
+      archive_->saveBinary<1>(data, n);
+      break;
+    case 2:
+      archive_->saveBinary<2>(data, n);
+      break;
+    case 4:
+      archive_->saveBinary<4>(data, n);
+      break;
+    case 8:
+      archive_->saveBinary<8>(data, n);
+      break;
+    default:
+      throw std::logic_error("SectionWriter: unsupported element size");
+  }
+}
+
+void SectionWriter::write_u64_(std::uint64_t x) { write_bytes_(&x, sizeof x, sizeof x); }
+
+void SectionWriter::string(std::string_view s) {
+  write_u64_(s.size());
+  write_bytes_(s.data(), s.size(), 1);
+}
+
+void SectionWriter::matrix(const Eigen::Ref<const Eigen::MatrixXf>& m) {
+  write_u64_(static_cast<std::uint64_t>(m.rows()));
+  write_u64_(static_cast<std::uint64_t>(m.cols()));
+  for (Eigen::Index c = 0; c < m.cols(); ++c) {
+    write_bytes_(m.col(c).data(), static_cast<std::size_t>(m.rows()) * sizeof(float),
+                 sizeof(float));
+  }
+}
+
+void SectionWriter::vector(const Eigen::Ref<const Eigen::VectorXf>& v) {
+  values<float>(std::span<const float>(v.data(), static_cast<std::size_t>(v.size())));
+}
+
+// ---- CheckpointWriter --------------------------------------------------------------------------
+
+CheckpointWriter::CheckpointWriter(CheckpointKind kind) : kind_(kind) {}
+
+void CheckpointWriter::add_section(std::string_view name,
+                                   const std::function<void(SectionWriter&)>& fill) {
+  if (name.empty() || name.size() > checkpoint_section_name_max ||
+      !std::all_of(name.begin(), name.end(), valid_name_char)) {
+    throw std::invalid_argument("checkpoint: section name '" + std::string(name) +
+                                "' is invalid (1..31 characters of A-Z a-z 0-9 _ . -)");
+  }
+  if (!names_.insert(std::string(name)).second) {
+    throw std::invalid_argument("checkpoint: section name '" + std::string(name) +
+                                "' is used twice (section names are unique)");
+  }
+  if (sections_.size() >= max_checkpoint_sections) {
+    throw std::invalid_argument("checkpoint: more than " + std::to_string(max_checkpoint_sections) +
+                                " sections");
+  }
+  Section section{std::string(name), {}};
+  {
+    SectionWriter writer(section.bytes);
+    fill(writer);
+  }
+  sections_.push_back(std::move(section));
+}
+
+std::vector<std::byte> CheckpointWriter::bytes() const {
+  const std::size_t n = sections_.size();
+  const std::size_t head = checkpoint_header_bytes + n * checkpoint_table_entry_bytes;
+  std::size_t total = head + 8;
+  for (const Section& s : sections_) total += s.bytes.size();
+
+  std::vector<std::byte> out;
+  out.reserve(total);
+  for (char c : checkpoint_magic) out.push_back(static_cast<std::byte>(c));
+  put_u32(out, checkpoint_format_version);
+  put_u32(out, static_cast<std::uint32_t>(kind_));
+  put_u32(out, static_cast<std::uint32_t>(n));
+  put_u32(out, 0);
+  std::uint64_t offset = head + 8;
+  for (const Section& s : sections_) {
+    char name[32] = {};
+    std::memcpy(name, s.name.data(), s.name.size());
+    for (char c : name) out.push_back(static_cast<std::byte>(c));
+    put_u64(out, offset);
+    put_u64(out, s.bytes.size());
+    put_u64(out, XXH64(s.bytes.data(), s.bytes.size(), 0));
+    offset += s.bytes.size();
+  }
+  put_u64(out, XXH64(out.data(), out.size(), 0));
+  for (const Section& s : sections_) {
+    const auto* p = reinterpret_cast<const std::byte*>(s.bytes.data());
+    out.insert(out.end(), p, p + s.bytes.size());
+  }
+  return out;
+}
+
+void CheckpointWriter::write(const std::filesystem::path& path) const {
+  write_file_atomically(path, bytes());
+}
+
+void write_file_atomically(const std::filesystem::path& path, std::span<const std::byte> bytes) {
+  const std::filesystem::path tmp =
+      path.string() + ".tmp." + std::to_string(static_cast<long long>(::getpid()));
+  auto fail = [&](const std::string& step, int err) {
+    ::unlink(tmp.c_str());
+    throw CheckpointError(path.string() + ": cannot write checkpoint: " + step + " failed: " +
+                          system_reason(err) + " (temporary file " + tmp.string() + ")");
+  };
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    const int err = errno;
+    throw CheckpointError(path.string() +
+                          ": cannot write checkpoint: creating the temporary file "
+                          "failed: " +
+                          system_reason(err) + " (temporary file " + tmp.string() + ")");
+  }
+  const std::byte* p = bytes.data();
+  std::size_t left = bytes.size();
+  while (left > 0) {
+    const ssize_t w = ::write(fd, p, std::min<std::size_t>(left, std::size_t{1} << 30));
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      const int err = errno;
+      ::close(fd);
+      fail("write", err);
+    }
+    p += w;
+    left -= static_cast<std::size_t>(w);
+  }
+  if (::fsync(fd) != 0) {
+    const int err = errno;
+    ::close(fd);
+    fail("fsync", err);
+  }
+  if (::close(fd) != 0) fail("close", errno);
+  if (::rename(tmp.c_str(), path.c_str()) != 0) fail("rename", errno);
+  std::filesystem::path dir = path.parent_path();
+  if (dir.empty()) dir = ".";
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    // The file is already in place; a failing directory fsync only weakens durability.
+    ::fsync(dfd);
+    ::close(dfd);
+  }
+}
+
+// ---- SectionReader -----------------------------------------------------------------------------
+
+SectionReader::SectionReader(std::span<const char> bytes, std::string context)
+    : context_(std::move(context)),
+      buf_(std::make_unique<SpanBuf>(bytes)),
+      stream_(std::make_unique<std::istream>(buf_.get())) {
+  if (bytes.empty()) fail("section is empty", "at least cereal's 1-byte endianness flag");
+  const auto flag = static_cast<unsigned char>(bytes[0]);
+  if (flag > 1) fail("endianness flag is " + std::to_string(flag), "0 or 1");
+  archive_ = std::make_unique<cereal::PortableBinaryInputArchive>(*stream_);
+}
+
+SectionReader::~SectionReader() = default;
+
+std::uint64_t SectionReader::remaining() const {
+  return static_cast<const SpanBuf*>(buf_.get())->remaining();
+}
+
+void SectionReader::fail(std::string_view what, std::string_view expected) const {
+  throw CheckpointError(context_ + ": " + std::string(what) + " (" + std::string(expected) + ")");
+}
+
+void SectionReader::read_bytes_(void* data, std::size_t bytes, std::size_t element_size) {
+  if (bytes > remaining()) {
+    fail("truncated: " + std::to_string(bytes) + " bytes needed",
+         std::to_string(remaining()) + " bytes left in the section");
+  }
+  if (bytes == 0) return;
+  const auto n = static_cast<std::streamsize>(bytes);
+  switch (element_size) {
+    case 1:
+      archive_->loadBinary<1>(data, n);
+      break;
+    case 2:
+      archive_->loadBinary<2>(data, n);
+      break;
+    case 4:
+      archive_->loadBinary<4>(data, n);
+      break;
+    case 8:
+      archive_->loadBinary<8>(data, n);
+      break;
+    default:
+      throw std::logic_error("SectionReader: unsupported element size");
+  }
+}
+
+std::uint64_t SectionReader::read_u64_() {
+  std::uint64_t x = 0;
+  read_bytes_(&x, sizeof x, sizeof x);
+  return x;
+}
+
+std::uint64_t SectionReader::length(std::size_t element_size, std::uint64_t max_count,
+                                    std::string_view what) {
+  const std::uint64_t n = read_u64_();
+  if (n > max_count) {
+    fail(std::string(what) + " has length " + std::to_string(n),
+         "at most " + std::to_string(max_count));
+  }
+  if (element_size > 0 && n > remaining() / element_size) {
+    fail(std::string(what) + " has length " + std::to_string(n) + " of " +
+             std::to_string(element_size) + "-byte elements",
+         "at most " + std::to_string(remaining() / element_size) + " fit in the " +
+             std::to_string(remaining()) + " bytes left");
+  }
+  return n;
+}
+
+std::string SectionReader::string(std::size_t max_size, std::string_view what) {
+  const std::uint64_t n = length(1, max_size, what);
+  std::string s(static_cast<std::size_t>(n), '\0');
+  read_bytes_(s.data(), s.size(), 1);
+  return s;
+}
+
+void SectionReader::matrix(Eigen::MatrixXf& m, std::int64_t max_rows, std::int64_t max_cols,
+                           std::string_view what) {
+  const std::uint64_t rows = read_u64_();
+  const std::uint64_t cols = read_u64_();
+  if (rows > static_cast<std::uint64_t>(max_rows) || cols > static_cast<std::uint64_t>(max_cols)) {
+    fail(std::string(what) + " is " + std::to_string(rows) + "x" + std::to_string(cols),
+         "at most " + std::to_string(max_rows) + "x" + std::to_string(max_cols));
+  }
+  // rows, cols <= max (int64), so rows*cols cannot overflow for the bounds callers pass (< 2^31).
+  const std::uint64_t count = rows * cols;
+  if (rows != 0 && count / rows != cols) fail(std::string(what) + " size overflows", "sane shape");
+  if (count > remaining() / sizeof(float)) {
+    fail(std::string(what) + " is " + std::to_string(rows) + "x" + std::to_string(cols),
+         "at most " + std::to_string(remaining() / sizeof(float)) + " floats left in the section");
+  }
+  m.resize(static_cast<Eigen::Index>(rows), static_cast<Eigen::Index>(cols));
+  read_bytes_(m.data(), static_cast<std::size_t>(count) * sizeof(float), sizeof(float));
+}
+
+void SectionReader::matrix_exact(Eigen::Ref<Eigen::MatrixXf> m, std::string_view what) {
+  const std::uint64_t rows = read_u64_();
+  const std::uint64_t cols = read_u64_();
+  if (rows != static_cast<std::uint64_t>(m.rows()) ||
+      cols != static_cast<std::uint64_t>(m.cols())) {
+    fail(std::string(what) + " is " + std::to_string(rows) + "x" + std::to_string(cols),
+         "expected " + std::to_string(m.rows()) + "x" + std::to_string(m.cols()));
+  }
+  for (Eigen::Index c = 0; c < m.cols(); ++c) {
+    read_bytes_(m.col(c).data(), static_cast<std::size_t>(m.rows()) * sizeof(float), sizeof(float));
+  }
+}
+
+void SectionReader::vector(Eigen::VectorXf& v, std::int64_t max_size, std::string_view what) {
+  const std::uint64_t n = length(sizeof(float), static_cast<std::uint64_t>(max_size), what);
+  v.resize(static_cast<Eigen::Index>(n));
+  read_bytes_(v.data(), static_cast<std::size_t>(n) * sizeof(float), sizeof(float));
+}
+
+void SectionReader::vector_exact(Eigen::Ref<Eigen::VectorXf> v, std::string_view what) {
+  values_exact<float>(std::span<float>(v.data(), static_cast<std::size_t>(v.size())), what);
+}
+
+// ---- CheckpointReader --------------------------------------------------------------------------
+
+namespace {
+std::vector<std::byte> read_whole_file(const std::filesystem::path& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    const int err = errno;
+    throw CheckpointError(path.string() + ": cannot open checkpoint: " + system_reason(err) +
+                          " (a readable checkpoint file)");
+  }
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    throw CheckpointError(path.string() + ": not a regular file (a checkpoint file)");
+  }
+  // The real size of the file on disk, not a number read from it.
+  std::vector<std::byte> bytes(static_cast<std::size_t>(st.st_size));
+  std::size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t r = ::read(fd, bytes.data() + done, bytes.size() - done);
+    if (r < 0 && errno == EINTR) continue;
+    if (r <= 0) {
+      const int err = r < 0 ? errno : 0;
+      ::close(fd);
+      throw CheckpointError(path.string() + ": read failed after " + std::to_string(done) +
+                            " bytes: " + (r < 0 ? system_reason(err) : "file shrank") + " (" +
+                            std::to_string(bytes.size()) + " bytes)");
+    }
+    done += static_cast<std::size_t>(r);
+  }
+  ::close(fd);
+  return bytes;
+}
+}  // namespace
+
+CheckpointReader::CheckpointReader(const std::filesystem::path& path, CheckpointKind expected_kind)
+    : name_(path.string()), bytes_(read_whole_file(path)) {
+  parse_(expected_kind);
+}
+
+CheckpointReader::CheckpointReader(std::vector<std::byte> bytes, std::string name,
+                                   CheckpointKind expected_kind)
+    : name_(std::move(name)), bytes_(std::move(bytes)) {
+  parse_(expected_kind);
+}
+
+void CheckpointReader::fail(std::string_view what, std::string_view expected) const {
+  throw CheckpointError(name_ + ": " + std::string(what) + " (" + std::string(expected) + ")");
+}
+
+void CheckpointReader::parse_(CheckpointKind expected_kind) {
+  const std::uint64_t file_size = bytes_.size();
+  const std::byte* p = bytes_.data();
+  constexpr std::uint64_t min_size = checkpoint_header_bytes + 8;
+  if (file_size < min_size) {
+    fail("file is " + std::to_string(file_size) + " bytes, too small for a checkpoint header",
+         "at least " + std::to_string(min_size) + " bytes");
+  }
+  if (std::memcmp(p, checkpoint_magic, sizeof checkpoint_magic) != 0) {
+    fail("not a formation checkpoint: magic is \"" + escaped(p, 8) + "\"", "expected \"FORMCKPT\"");
+  }
+  version_ = get_u32(p + 8);
+  if (version_ < checkpoint_min_format_version || version_ > checkpoint_max_format_version) {
+    fail("format version " + std::to_string(version_) + " is not supported",
+         "this build reads versions " + std::to_string(checkpoint_min_format_version) + ".." +
+             std::to_string(checkpoint_max_format_version));
+  }
+  const std::uint32_t kind = get_u32(p + 12);
+  if (kind != static_cast<std::uint32_t>(expected_kind)) {
+    fail("checkpoint kind is " + kind_text(kind),
+         "expected " + kind_text(static_cast<std::uint32_t>(expected_kind)));
+  }
+  const std::uint32_t count = get_u32(p + 16);
+  if (count > max_checkpoint_sections) {
+    fail("section count " + std::to_string(count) + " is too large",
+         "at most " + std::to_string(max_checkpoint_sections));
+  }
+  const std::uint64_t head =
+      checkpoint_header_bytes + std::uint64_t{count} * checkpoint_table_entry_bytes;
+  if (head + 8 > file_size) {
+    fail("section table of " + std::to_string(count) + " entries needs " +
+             std::to_string(head + 8) + " bytes but the file has " + std::to_string(file_size),
+         "truncated or corrupted file");
+  }
+  const std::uint32_t reserved = get_u32(p + 20);
+  if (reserved != 0) fail("reserved header field is " + std::to_string(reserved), "expected 0");
+  const std::uint64_t stored_head_hash = get_u64(p + head);
+  const std::uint64_t head_hash = XXH64(p, head, 0);
+  if (head_hash != stored_head_hash) {
+    fail("header checksum mismatch: computed " + hex64(head_hash) + ", stored " +
+             hex64(stored_head_hash),
+         "header and section table unmodified");
+  }
+  std::uint64_t expected_offset = head + 8;
+  sections_.reserve(count);
+  for (std::uint32_t i = 0; i < count; ++i) {
+    const std::byte* e =
+        p + checkpoint_header_bytes + std::uint64_t{i} * checkpoint_table_entry_bytes;
+    std::size_t len = 0;
+    while (len < 32 && e[len] != std::byte{0}) ++len;
+    const std::string entry = "section table entry " + std::to_string(i);
+    if (len == 0 || len > checkpoint_section_name_max) {
+      fail(entry + " has a name of " + std::to_string(len) + " characters", "1..31 characters");
+    }
+    for (std::size_t k = len; k < 32; ++k) {
+      if (e[k] != std::byte{0}) fail(entry + " has garbage after its name", "zero padding");
+    }
+    std::string name(reinterpret_cast<const char*>(e), len);
+    if (!std::all_of(name.begin(), name.end(), valid_name_char)) {
+      fail(entry + " has the name \"" + escaped(e, len) + "\"", "characters A-Z a-z 0-9 _ . -");
+    }
+    const std::uint64_t offset = get_u64(e + 32);
+    const std::uint64_t size = get_u64(e + 40);
+    const std::uint64_t hash = get_u64(e + 48);
+    if (offset != expected_offset) {
+      fail("section '" + name + "' starts at byte " + std::to_string(offset),
+           "expected " + std::to_string(expected_offset) + ": sections are contiguous");
+    }
+    if (size > file_size - offset) {
+      fail("section '" + name + "' of " + std::to_string(size) + " bytes at offset " +
+               std::to_string(offset) + " extends beyond the end of the " +
+               std::to_string(file_size) + "-byte file",
+           "at most " + std::to_string(file_size - offset) + " bytes");
+    }
+    for (const Section& s : sections_) {
+      if (s.name == name) fail("section '" + name + "' appears twice", "unique section names");
+    }
+    const std::uint64_t actual = XXH64(p + offset, size, 0);
+    if (actual != hash) {
+      fail("section '" + name + "' checksum mismatch: computed " + hex64(actual) + ", stored " +
+               hex64(hash),
+           "section content unmodified");
+    }
+    sections_.push_back({std::move(name), offset, size});
+    expected_offset = offset + size;
+  }
+  if (expected_offset != file_size) {
+    fail(std::to_string(file_size - expected_offset) + " trailing bytes after the last section",
+         "file ends at byte " + std::to_string(expected_offset));
+  }
+}
+
+bool CheckpointReader::has_section(std::string_view section) const {
+  return std::any_of(sections_.begin(), sections_.end(),
+                     [&](const Section& s) { return s.name == section; });
+}
+
+std::vector<std::string> CheckpointReader::section_names() const {
+  std::vector<std::string> names;
+  names.reserve(sections_.size());
+  for (const Section& s : sections_) names.push_back(s.name);
+  return names;
+}
+
+const CheckpointReader::Section& CheckpointReader::find_(std::string_view section) const {
+  for (const Section& s : sections_) {
+    if (s.name == section) return s;
+  }
+  std::string present;
+  for (const Section& s : sections_) {
+    if (present.size() > 200) {
+      present += ", ...";
+      break;
+    }
+    present += (present.empty() ? "" : ", ") + s.name;
+  }
+  fail("section '" + std::string(section) + "' is missing",
+       present.empty() ? std::string("the file has no sections") : "sections present: " + present);
+}
+
+std::uint64_t CheckpointReader::section_size(std::string_view section) const {
+  return find_(section).size;
+}
+
+void CheckpointReader::read_section(std::string_view section,
+                                    const std::function<void(SectionReader&)>& parse) const {
+  const Section& s = find_(section);
+  const std::string context = name_ + ": section '" + s.name + "'";
+  const std::span<const char> bytes(reinterpret_cast<const char*>(bytes_.data() + s.offset),
+                                    static_cast<std::size_t>(s.size));
+  try {
+    SectionReader reader(bytes, context);
+    parse(reader);
+    if (reader.remaining() != 0) {
+      reader.fail(std::to_string(reader.remaining()) + " unread bytes at the end",
+                  "the section is consumed exactly");
+    }
+  } catch (const CheckpointError&) {
+    throw;
+  } catch (const cereal::Exception& e) {
+    throw CheckpointError(context + ": " + e.what() + " (a well-formed section)");
+  } catch (const std::bad_alloc&) {
+    throw CheckpointError(context + ": out of memory while parsing (sizes within the file)");
+  } catch (const std::length_error& e) {
+    throw CheckpointError(context + ": " + e.what() + " (sizes within the file)");
+  } catch (const std::invalid_argument& e) {
+    throw CheckpointError(context + ": " + e.what() + " (valid content)");
+  }
+}
+
+CheckpointKind peek_checkpoint_kind(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw CheckpointError(path.string() + ": cannot open checkpoint (a readable file)");
+  char head[16] = {};
+  in.read(head, sizeof head);
+  if (in.gcount() != sizeof head) {
+    throw CheckpointError(path.string() + ": file is too small for a checkpoint header (at least " +
+                          std::to_string(checkpoint_header_bytes + 8) + " bytes)");
+  }
+  if (std::memcmp(head, checkpoint_magic, sizeof checkpoint_magic) != 0) {
+    throw CheckpointError(path.string() +
+                          ": not a formation checkpoint: bad magic (expected \"FORMCKPT\")");
+  }
+  std::uint32_t kind = 0;
+  for (int i = 0; i < 4; ++i) {
+    kind |= static_cast<std::uint32_t>(static_cast<unsigned char>(head[12 + i])) << (8 * i);
+  }
+  if (kind != 1 && kind != 2) {
+    throw CheckpointError(path.string() + ": " + kind_text(kind) +
+                          " (actor_export (1) or learner_state (2))");
+  }
+  return static_cast<CheckpointKind>(kind);
+}
+
+}  // namespace formation

@@ -1,0 +1,71 @@
+<!-- Four deploy nodes for four real Pioneer 3DX robots, one per robot namespace robot1..robot4.
+     Run RosAria on each robot in its namespace (e.g. on robot K:
+       ROS_NAMESPACE=robotK rosrun rosaria RosAria _port:=/dev/ttyUSB0 _odom_frame:=robotK/odom
+                                                   _base_link_frame:=robotK/base_link)
+     and give each robot's odom_origin: where its odometry frame lies in the shared world frame
+     (its start pose). Usually each node runs on its robot's own computer: start this file with
+     only that robot's group (robot:=K), or all four from one machine for a lab test. -->
+<launch>
+  <arg name="checkpoint"/>
+  <arg name="rate" default="10"/>
+  <arg name="v_max" default="0.7"/>
+  <arg name="omega_max" default="1.0"/>
+  <arg name="accel_max" default="1.0"/>
+  <arg name="alpha_max" default="2.0"/>
+  <arg name="pose_timeout" default="0.5"/>
+  <arg name="peer_timeout" default="0.5"/>
+  <arg name="origin1" default="[0.0, 0.0, 0.0]"/>
+  <arg name="origin2" default="[0.0, 0.0, 0.0]"/>
+  <arg name="origin3" default="[0.0, 0.0, 0.0]"/>
+  <arg name="origin4" default="[0.0, 0.0, 0.0]"/>
+  <arg name="output" default="log"/>
+
+  <group ns="robot1">
+    <node pkg="formation_deploy" type="deploy_node" name="deploy" output="$(arg output)" required="true">
+      <param name="checkpoint" value="$(arg checkpoint)"/>
+      <param name="robot" value="1"/> <param name="robots" value="4"/>
+      <param name="rate" value="$(arg rate)"/>
+      <param name="v_max" value="$(arg v_max)"/> <param name="omega_max" value="$(arg omega_max)"/>
+      <param name="accel_max" value="$(arg accel_max)"/> <param name="alpha_max" value="$(arg alpha_max)"/>
+      <param name="pose_timeout" value="$(arg pose_timeout)"/> <param name="peer_timeout" value="$(arg peer_timeout)"/>
+      <param name="odom_frame" value="robot1/odom"/>
+      <rosparam param="odom_origin" subst_value="true">$(arg origin1)</rosparam>
+    </node>
+  </group>
+  <group ns="robot2">
+    <node pkg="formation_deploy" type="deploy_node" name="deploy" output="$(arg output)" required="true">
+      <param name="checkpoint" value="$(arg checkpoint)"/>
+      <param name="robot" value="2"/> <param name="robots" value="4"/>
+      <param name="rate" value="$(arg rate)"/>
+      <param name="v_max" value="$(arg v_max)"/> <param name="omega_max" value="$(arg omega_max)"/>
+      <param name="accel_max" value="$(arg accel_max)"/> <param name="alpha_max" value="$(arg alpha_max)"/>
+      <param name="pose_timeout" value="$(arg pose_timeout)"/> <param name="peer_timeout" value="$(arg peer_timeout)"/>
+      <param name="odom_frame" value="robot2/odom"/>
+      <rosparam param="odom_origin" subst_value="true">$(arg origin2)</rosparam>
+    </node>
+  </group>
+  <group ns="robot3">
+    <node pkg="formation_deploy" type="deploy_node" name="deploy" output="$(arg output)" required="true">
+      <param name="checkpoint" value="$(arg checkpoint)"/>
+      <param name="robot" value="3"/> <param name="robots" value="4"/>
+      <param name="rate" value="$(arg rate)"/>
+      <param name="v_max" value="$(arg v_max)"/> <param name="omega_max" value="$(arg omega_max)"/>
+      <param name="accel_max" value="$(arg accel_max)"/> <param name="alpha_max" value="$(arg alpha_max)"/>
+      <param name="pose_timeout" value="$(arg pose_timeout)"/> <param name="peer_timeout" value="$(arg peer_timeout)"/>
+      <param name="odom_frame" value="robot3/odom"/>
+      <rosparam param="odom_origin" subst_value="true">$(arg origin3)</rosparam>
+    </node>
+  </group>
+  <group ns="robot4">
+    <node pkg="formation_deploy" type="deploy_node" name="deploy" output="$(arg output)" required="true">
+      <param name="checkpoint" value="$(arg checkpoint)"/>
+      <param name="robot" value="4"/> <param name="robots" value="4"/>
+      <param name="rate" value="$(arg rate)"/>
+      <param name="v_max" value="$(arg v_max)"/> <param name="omega_max" value="$(arg omega_max)"/>
+      <param name="accel_max" value="$(arg accel_max)"/> <param name="alpha_max" value="$(arg alpha_max)"/>
+      <param name="pose_timeout" value="$(arg pose_timeout)"/> <param name="peer_timeout" value="$(arg peer_timeout)"/>
+      <param name="odom_frame" value="robot4/odom"/>
+      <rosparam param="odom_origin" subst_value="true">$(arg origin4)</rosparam>
+    </node>
+  </group>
+</launch>

@@ -1,0 +1,29 @@
+<!-- Four deploy nodes driving the simulated P3DX fleet (p3dx_fleet stands in for four RosAria
+     drivers; its odometry frames coincide with the world frame, so every odom_origin is zero).
+       roslaunch deploy_sim.launch checkpoint:=/path/actor.bin
+     Needs ROS_PACKAGE_PATH to include the build's ros_package directory (see docs/deploy.md). -->
+<launch>
+  <arg name="checkpoint"/>
+  <arg name="initial_poses" default="[-2.5, 2.0, 0.3,  2.2, 2.6, -2.0,  -1.8, -2.4, 1.2,  2.7, -1.9, 2.8]"/>
+  <arg name="rate" default="10"/>
+  <arg name="noise_xy" default="0.0"/>
+  <arg name="noise_theta" default="0.0"/>
+  <arg name="latency" default="0.0"/>
+  <arg name="drop_robot" default="0"/>
+  <arg name="drop_after" default="1000000"/>
+  <arg name="output" default="log"/>
+
+  <node pkg="formation_deploy" type="p3dx_fleet_node" name="p3dx_fleet" output="$(arg output)" required="true">
+    <rosparam param="initial_poses" subst_value="true">$(arg initial_poses)</rosparam>
+    <param name="noise_xy" value="$(arg noise_xy)"/>
+    <param name="noise_theta" value="$(arg noise_theta)"/>
+    <param name="latency" value="$(arg latency)"/>
+    <param name="drop_robot" value="$(arg drop_robot)"/>
+    <param name="drop_after" value="$(arg drop_after)"/>
+  </node>
+  <include file="$(dirname)/deploy_robots.launch">
+    <arg name="checkpoint" value="$(arg checkpoint)"/>
+    <arg name="rate" value="$(arg rate)"/>
+    <arg name="output" value="$(arg output)"/>
+  </include>
+</launch>

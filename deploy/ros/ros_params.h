@@ -1,0 +1,130 @@
+// Reading private ROS parameters with a type and range check: a bad value stops the node with
+// one line naming the parameter, the value and the valid range. C++17 (ROS translation units).
+#pragma once
+
+#include <ros/ros.h>
+
+#include <cmath>
+#include <csignal>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace formation::deploy::ros_params {
+
+inline std::string describe(XmlRpc::XmlRpcValue& v) {
+  std::ostringstream s;
+  v.write(s);
+  return s.str();
+}
+
+inline double to_double(XmlRpc::XmlRpcValue& v, const std::string& key) {
+  if (v.getType() == XmlRpc::XmlRpcValue::TypeDouble) return static_cast<double>(v);
+  if (v.getType() == XmlRpc::XmlRpcValue::TypeInt) return static_cast<int>(v);
+  throw std::invalid_argument("parameter ~" + key + " = " + describe(v) + " is not a number");
+}
+
+// Number in [lo, hi]; `default_value` when the parameter is absent.
+inline double get_double(const ros::NodeHandle& nh, const std::string& key, double default_value,
+                         double lo, double hi) {
+  XmlRpc::XmlRpcValue v;
+  if (!nh.getParam(key, v)) return default_value;
+  const double x = to_double(v, key);
+  if (!std::isfinite(x) || x < lo || x > hi) {
+    std::ostringstream s;
+    s << "parameter ~" << key << " = " << x << " is outside the valid range [" << lo << ", " << hi
+      << "]";
+    throw std::invalid_argument(s.str());
+  }
+  return x;
+}
+
+inline int get_int(const ros::NodeHandle& nh, const std::string& key, int default_value, int lo,
+                   int hi, bool required = false) {
+  XmlRpc::XmlRpcValue v;
+  if (!nh.getParam(key, v)) {
+    if (required) throw std::invalid_argument("parameter ~" + key + " is required (an integer in [" +
+                                              std::to_string(lo) + ", " + std::to_string(hi) + "])");
+    return default_value;
+  }
+  if (v.getType() != XmlRpc::XmlRpcValue::TypeInt) {
+    throw std::invalid_argument("parameter ~" + key + " = " + describe(v) + " is not an integer");
+  }
+  const int x = static_cast<int>(v);
+  if (x < lo || x > hi) {
+    throw std::invalid_argument("parameter ~" + key + " = " + std::to_string(x) +
+                                " is outside the valid range [" + std::to_string(lo) + ", " +
+                                std::to_string(hi) + "]");
+  }
+  return x;
+}
+
+inline std::string get_string(const ros::NodeHandle& nh, const std::string& key,
+                              const std::string& default_value, bool required = false) {
+  XmlRpc::XmlRpcValue v;
+  if (!nh.getParam(key, v)) {
+    if (required) throw std::invalid_argument("parameter ~" + key + " is required (a string)");
+    return default_value;
+  }
+  if (v.getType() != XmlRpc::XmlRpcValue::TypeString) {
+    throw std::invalid_argument("parameter ~" + key + " = " + describe(v) + " is not a string");
+  }
+  return static_cast<std::string>(v);
+}
+
+// A list of numbers; `present` tells whether the parameter was set.
+inline std::vector<double> get_double_list(const ros::NodeHandle& nh, const std::string& key,
+                                           bool& present) {
+  XmlRpc::XmlRpcValue v;
+  present = nh.getParam(key, v);
+  std::vector<double> out;
+  if (!present) return out;
+  if (v.getType() != XmlRpc::XmlRpcValue::TypeArray) {
+    throw std::invalid_argument("parameter ~" + key + " = " + describe(v) +
+                                " is not a list of numbers");
+  }
+  for (int k = 0; k < v.size(); ++k) {
+    const double x = to_double(v[k], key + "[" + std::to_string(k) + "]");
+    if (!std::isfinite(x)) {
+      throw std::invalid_argument("parameter ~" + key + "[" + std::to_string(k) +
+                                  "] is not finite");
+    }
+    out.push_back(x);
+  }
+  return out;
+}
+
+inline std::vector<int> get_int_list(const ros::NodeHandle& nh, const std::string& key,
+                                     bool& present) {
+  XmlRpc::XmlRpcValue v;
+  present = nh.getParam(key, v);
+  std::vector<int> out;
+  if (!present) return out;
+  if (v.getType() != XmlRpc::XmlRpcValue::TypeArray) {
+    throw std::invalid_argument("parameter ~" + key + " = " + describe(v) +
+                                " is not a list of integers");
+  }
+  for (int k = 0; k < v.size(); ++k) {
+    if (v[k].getType() != XmlRpc::XmlRpcValue::TypeInt) {
+      throw std::invalid_argument("parameter ~" + key + "[" + std::to_string(k) + "] = " +
+                                  describe(v[k]) + " is not an integer");
+    }
+    out.push_back(static_cast<int>(v[k]));
+  }
+  return out;
+}
+
+// Waits for the master without creating a NodeHandle (which would block forever).
+inline bool wait_for_master(double timeout_s, const volatile std::sig_atomic_t* stop_flag = nullptr) {
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(timeout_s);
+  while (!ros::master::check()) {
+    if (ros::WallTime::now() > deadline) return false;
+    if (stop_flag != nullptr && *stop_flag) return false;
+    ros::WallDuration(0.1).sleep();
+  }
+  return true;
+}
+
+}  // namespace formation::deploy::ros_params

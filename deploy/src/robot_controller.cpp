@@ -1,0 +1,190 @@
+#include "formation/deploy/robot_controller.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "formation/core/actor_export.h"
+#include "formation/deploy/agent_model.h"
+
+namespace formation::deploy {
+namespace {
+
+bool finite(const Pose2D& p) {
+  return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.theta);
+}
+bool finite(const ReferenceEstimate& e) {
+  return std::isfinite(e.x) && std::isfinite(e.y) && std::isfinite(e.theta);
+}
+// Poses enter the float model here; a double beyond float range becomes inf, caught as
+// non-finite by the caller's check on the float value.
+envs::Pose to_model(const Pose2D& p) {
+  return {static_cast<float>(p.x), static_cast<float>(p.y),
+          fastmath::wrap_angle(static_cast<float>(p.theta))};
+}
+bool finite(const envs::Pose& p) {
+  return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.theta);
+}
+
+std::vector<int> graph_neighbours(const envs::FormationModel& model, int robot) {
+  const auto begin = static_cast<std::size_t>(model.neighbour_begin[static_cast<std::size_t>(robot)]);
+  const auto end = static_cast<std::size_t>(model.neighbour_begin[static_cast<std::size_t>(robot) + 1]);
+  return {model.neighbours.begin() + static_cast<std::ptrdiff_t>(begin),
+          model.neighbours.begin() + static_cast<std::ptrdiff_t>(end)};
+}
+
+ActorExport load_checked(const ControllerOptions& o) {
+  if (o.checkpoint.empty()) throw std::invalid_argument("checkpoint: no file given");
+  return load_actor_export(o.checkpoint);  // CheckpointError names the file
+}
+
+}  // namespace
+
+struct RobotController::Impl {
+  ControllerOptions options;
+  ActorExport actors;
+  envs::FormationModel model;
+  AgentModel agent;
+  SafetyGate gate;
+  ControllerInfo info;
+  int self = 0;
+  bool have_own = false;
+  bool estimate_ready = false;
+  Pose2D own;
+  std::vector<double> peer_time;
+  std::vector<unsigned char> peer_seen, peer_bad;
+
+  static envs::FormationModel model_of(const ActorExport& a, const ControllerOptions& o) {
+    envs::FormationModel m = envs::make_model(formation_params_from_export(a));
+    check_export_for_robot(a, m, o.robot, o.expected_robots, o.checkpoint);
+    return m;
+  }
+  static std::vector<int> neighbours_of(const envs::FormationModel& m, const ControllerOptions& o) {
+    if (o.neighbours_from_checkpoint) return graph_neighbours(m, o.robot);
+    if (o.neighbours.empty()) {
+      throw std::invalid_argument("neighbours: empty list (robot " + std::to_string(o.robot + 1) +
+                                  " needs at least one neighbour to reach consensus)");
+    }
+    return o.neighbours;
+  }
+
+  Impl(const ControllerOptions& o, ActorExport a)
+      : options(o),
+        actors(std::move(a)),
+        model(model_of(actors, o)),
+        agent(actors, model, o.robot, neighbours_of(model, o)),
+        gate(o.limits),
+        self(o.robot) {
+    if (!std::isfinite(o.peer_timeout_s) || o.peer_timeout_s <= 0.0 || o.peer_timeout_s > 10.0) {
+      throw std::invalid_argument("peer_timeout: " + std::to_string(o.peer_timeout_s) +
+                                  " s is outside the valid range (0, 10]");
+    }
+    const auto n = static_cast<std::size_t>(model.num_robots);
+    peer_time.assign(n, 0.0);
+    peer_seen.assign(n, 0);
+    peer_bad.assign(n, 0);
+    info.robots = model.num_robots;
+    info.observation_dim = actors.observation_dim;
+    info.model_dt = static_cast<double>(model.params.dt);
+    info.hand_offset = static_cast<double>(model.params.hand_offset);
+    info.model_v_max = static_cast<double>(model.params.v_max);
+    info.model_omega_max = static_cast<double>(model.params.omega_max);
+    info.neighbours = agent.neighbours();
+    info.default_neighbours = graph_neighbours(model, self);
+    info.build_fingerprint = actors.build_fingerprint;
+  }
+
+  bool peers_ok(double now) const {
+    for (std::size_t j = 0; j < peer_time.size(); ++j) {
+      if (static_cast<int>(j) == self) continue;
+      if (!peer_seen[j] || peer_bad[j] || now - peer_time[j] > options.peer_timeout_s) return false;
+    }
+    return true;
+  }
+};
+
+RobotController::RobotController(const ControllerOptions& options)
+    : impl_(std::make_unique<Impl>(options, load_checked(options))) {}
+RobotController::~RobotController() = default;
+RobotController::RobotController(RobotController&&) noexcept = default;
+RobotController& RobotController::operator=(RobotController&&) noexcept = default;
+
+const ControllerInfo& RobotController::info() const { return impl_->info; }
+
+void RobotController::on_own_pose(double now_s, const Pose2D& pose) {
+  Impl& m = *impl_;
+  const envs::Pose p = to_model(pose);
+  const bool ok = finite(pose) && finite(p);
+  m.gate.note_pose(now_s, ok);
+  if (!ok) return;
+  m.own = pose;
+  m.have_own = true;
+  m.agent.set_pose(m.self, p);
+  if (!m.estimate_ready) {
+    m.agent.initialize_estimate();
+    m.estimate_ready = true;
+  }
+}
+
+bool RobotController::on_peer(double now_s, int peer, const Pose2D& pose,
+                              const ReferenceEstimate& estimate) {
+  Impl& m = *impl_;
+  if (peer < 0 || peer >= m.model.num_robots || peer == m.self) return false;
+  const auto j = static_cast<std::size_t>(peer);
+  const envs::Pose p = to_model(pose);
+  const envs::Estimate e{static_cast<float>(estimate.x), static_cast<float>(estimate.y),
+                         fastmath::wrap_angle(static_cast<float>(estimate.theta))};
+  const bool ok = finite(pose) && finite(estimate) && finite(p) && std::isfinite(e.x) &&
+                  std::isfinite(e.y) && std::isfinite(e.theta);
+  m.peer_seen[j] = 1;
+  m.peer_time[j] = now_s;
+  m.peer_bad[j] = ok ? 0 : 1;
+  if (!ok) {
+    m.gate.note_non_finite_input();
+    return true;
+  }
+  m.agent.set_pose(peer, p);
+  m.agent.set_estimate(peer, e);
+  return true;
+}
+
+TickResult RobotController::tick(double now_s) {
+  Impl& m = *impl_;
+  TickResult r;
+  const bool peers = m.peers_ok(now_s);
+  if (m.estimate_ready && peers && m.gate.pose_fresh(now_s)) {
+    const AgentStep step = m.agent.act();
+    r.action_x = step.applied.x;
+    r.action_y = step.applied.y;
+    r.v_model = step.twist.v;
+    r.omega_model = step.twist.omega;
+    r.formation_error = step.error;
+  }
+  const GateOutput out = m.gate.filter(now_s, r.v_model, r.omega_model, peers);
+  r.v = out.v;
+  r.omega = out.omega;
+  r.state = out.state;
+  r.limited = out.limited;
+  // What the robot did is what the next observation reports: zero when the gate stopped it.
+  if (out.state != GateState::running) m.agent.set_last_action({});
+  // The estimate moves on whenever the neighbours' estimates are fresh, moving or not.
+  if (m.estimate_ready && peers) m.agent.update_estimate();
+  return r;
+}
+
+TickResult RobotController::stop() {
+  Impl& m = *impl_;
+  const GateOutput out = m.gate.stop();
+  m.agent.set_last_action({});
+  TickResult r;
+  r.state = out.state;
+  return r;
+}
+
+Pose2D RobotController::own_pose() const { return impl_->own; }
+ReferenceEstimate RobotController::estimate() const {
+  const envs::Estimate& e = impl_->agent.estimate();
+  return {e.x, e.y, e.theta};
+}
+bool RobotController::has_own_pose() const { return impl_->estimate_ready; }
+
+}  // namespace formation::deploy

@@ -1,1 +1,30 @@
-# envs: see the issue that builds it.
+# formation::envs_model: the robot-side model (parameters, validation, kinematics, consensus,
+# observation). Links only formation::core: the deploy module on the robots links it.
+add_library(formation_envs_model STATIC src/formation_params.cpp)
+add_library(formation::envs_model ALIAS formation_envs_model)
+set_target_properties(formation_envs_model PROPERTIES EXPORT_NAME envs_model
+                                                      POSITION_INDEPENDENT_CODE ON)
+formation_defaults(formation_envs_model)
+target_include_directories(formation_envs_model PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(formation_envs_model PUBLIC formation::core)
+
+# formation::envs: the batched environment, the scalar reference step and the analytic
+# controller, parallel over fixed blocks of formations (formation::lib's Executor).
+add_library(formation_envs STATIC src/formation_batch.cpp src/reference_step.cpp
+                                  src/analytic_controller.cpp)
+add_library(formation::envs ALIAS formation_envs)
+set_target_properties(formation_envs PROPERTIES EXPORT_NAME envs POSITION_INDEPENDENT_CODE ON)
+formation_defaults(formation_envs)
+target_link_libraries(formation_envs PUBLIC formation::envs_model formation::lib)
+# Set FORMATION_ENVS_VEC_REPORT=ON to print GCC's vectorization report for the step.
+option(FORMATION_ENVS_VEC_REPORT "Print -fopt-info-vec for the environment step" OFF)
+if(FORMATION_ENVS_VEC_REPORT)
+  set_source_files_properties(src/formation_batch.cpp src/analytic_controller.cpp PROPERTIES
+                              COMPILE_OPTIONS "-fopt-info-vec-optimized;-fopt-info-vec-missed")
+endif()
+
+install(TARGETS formation_envs_model formation_envs EXPORT formationTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.h")

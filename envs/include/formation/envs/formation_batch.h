@@ -1,0 +1,158 @@
+// B formations stepped together: structure-of-arrays state, parallel over fixed blocks of
+// formations, auto-reset per formation, zero heap allocations per step.
+//
+// Layouts (B = num_formations, N = num_robots, O = observation_dim(N) = 2N + 4):
+//   per-robot state        field[i * B + k]             (robot i of formation k)
+//   actions (input)        act[(i * 2 + c) * B + k]     c = 0: a_x, c = 1: a_y
+//   observations           obs[(i * O + f) * B + k]     agent i's block is a column-major B x O
+//                                                       matrix, samples as rows (mlp_shape.h)
+//   rewards                rew[i * B + k]
+//   per-formation outputs  out[k]
+//
+// Randomness: formation k's e-th episode starts from the lane (seed, stream, index = k,
+// counter = e << 20), rejection rounds included, so formation k follows the same trajectory
+// whatever B, the block size or the thread count.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "formation/core/rng.h"
+#include "formation/envs/formation_params.h"
+#include "formation/lib/parallel.h"
+
+namespace formation::envs {
+
+// Philox blocks reserved per episode of one formation: e << 20 leaves 2^20 blocks (4 M words)
+// for one start's rejection rounds, far more than max_initial_attempts can use.
+inline constexpr int kEpisodeCounterShift = 20;
+
+// Everything that evolves: the whole state a checkpoint must hold to continue bit for bit.
+// Plain data; every per-robot field is an N x B array, every per-formation field has B entries.
+struct FormationState {
+  int num_robots = 0;
+  int num_formations = 0;
+  std::vector<float> robot_x, robot_y, robot_theta;           // axle pose
+  std::vector<float> estimate_x, estimate_y, estimate_theta;  // s_i^r
+  std::vector<float> last_action_x, last_action_y;            // applied a_i of the last step
+  std::vector<float> last_v, last_omega;                      // applied (v, omega) of the last step
+  std::vector<std::int32_t> episode_step;    // steps taken in the current episode (0..T-1)
+  std::vector<std::uint64_t> episode_index;  // number of the current episode (the rng counter)
+  // Accumulators of the current episode.
+  std::vector<float> episode_return;        // N x B, undiscounted sum of r_i
+  std::vector<float> episode_min_distance;  // min axle distance over pairs and steps (incl. start)
+  std::vector<std::uint8_t> episode_collided;
+  std::vector<float> episode_time_to_formation;  // s, -1 until the mean error first < threshold
+  // Counters since construction.
+  std::uint64_t nonfinite_actions = 0;        // agent-actions applied as zero
+  std::uint64_t initial_state_fallbacks = 0;  // starts that exhausted max_initial_attempts
+};
+
+// Summary of one finished episode of one formation.
+struct EpisodeSummary {
+  std::uint64_t episode = 0;        // the formation's episode number (0-based)
+  float mean_return = 0.0F;         // mean over agents of the undiscounted return
+  float final_error = 0.0F;         // mean_i ||h_i - p_i^d|| after the last step
+  float final_axle_error = 0.0F;    // mean_i ||p_i - p_i^d|| after the last step
+  bool collided = false;            // some pair of axle centres closer than r_col at some step
+  float min_distance = 0.0F;        // m, minimum axle distance over the episode (start included)
+  float time_to_formation = -1.0F;  // s, first time the mean error < formation_threshold; -1: never
+};
+
+class FormationBatch {
+ public:
+  // Validates params (std::invalid_argument), allocates everything, and starts episode 0 of
+  // every formation. block_size: formations per parallel block (1..65536), never thread-dependent.
+  FormationBatch(const FormationParams& params, int num_formations, std::uint64_t seed,
+                 rng::Stream stream = rng::Stream::initial_state, int block_size = 256);
+
+  // One step of every formation. `actions` holds num_robots * 2 * B floats (layout above).
+  // Writes every output buffer below, then resets each formation whose episode ended.
+  // Non-finite actions are applied as zero and counted. No heap allocation.
+  void step(const par::Executor& executor, std::span<const float> actions);
+
+  // Every formation starts its next episode now (episode counter + 1); outputs are cleared.
+  void reset_all();
+
+  // ---- sizes and model --------------------------------------------------------------------
+  const FormationModel& model() const { return model_; }
+  const FormationParams& params() const { return model_.params; }
+  int num_formations() const { return num_formations_; }
+  int num_robots() const { return model_.num_robots; }
+  int observation_dim() const { return model_.observation_dim; }
+  int block_size() const { return block_size_; }
+  std::int64_t action_size() const;       // N * 2 * B
+  std::int64_t observation_size() const;  // N * O * B
+
+  // ---- outputs of the last step (owned by the batch) --------------------------------------
+  // Observations live in three rotating buffers: a step never writes the buffer that
+  // observations() returned before it, so a trainer may read s (the old observations()), a,
+  // r and s' (next_observations()) after the step without copying s first. A span from
+  // observations() stays valid through one step; the others until the next step.
+  //
+  // What the policy acts on next: after any reset (the initial observations after
+  // construction and reset_all()). When no formation was reset in the last step this is the
+  // same memory as next_observations().
+  std::span<const float> observations() const;
+  // After the step, before any reset: the s' of the replay buffer. Equals observations()
+  // except for formations whose episode ended. All zero before the first step.
+  std::span<const float> next_observations() const;
+  std::span<const float> rewards() const { return rewards_; }
+  std::span<const std::uint8_t> terminal() const {
+    return terminal_;
+  }  // always 0 (no terminal state)
+  std::span<const std::uint8_t> episode_end() const {
+    return episode_end_;
+  }  // time limit: bootstrap
+  std::span<const float> formation_error() const {
+    return formation_error_;
+  }  // mean_i e_i, pre-reset
+  std::span<const std::int32_t> collision_pairs() const {
+    return collision_pairs_;
+  }  // pairs < r_col
+  // Summary of formation k's episode that ended in the last step (valid where episode_end[k]).
+  EpisodeSummary completed_episode(int k) const;
+  std::span<const float> completed_return() const { return completed_return_; }  // N x B
+
+  // ---- state --------------------------------------------------------------------------------
+  const FormationState& state() const { return state_; }
+  // Continue from a saved state (same params and B); throws std::invalid_argument otherwise.
+  void restore(const FormationState& state);
+  std::uint64_t nonfinite_actions() const { return state_.nonfinite_actions; }
+
+ private:
+  // Draws formation k's initial state for its episode state_.episode_index[k]; returns false
+  // when the rejection rounds ran out (the last draw is kept).
+  bool start_episode(int k);
+  void write_observations_of(int k, float* obs) const;
+  void step_block(std::int64_t block, const float* actions, float* next_obs);
+  void finish_block(std::int64_t block, const float* next_obs, float* obs);
+
+  FormationModel model_;
+  int num_formations_ = 0;
+  int block_size_ = 0;
+  std::uint64_t seed_ = 0;
+  rng::Stream stream_ = rng::Stream::initial_state;
+  FormationState state_;
+  // Estimates of the step in progress (the consensus update reads every robot's old estimate).
+  std::vector<float> next_estimate_x_, next_estimate_y_, next_estimate_theta_;
+  std::vector<float> observation_buffers_[3];
+  int current_obs_ = 0;  // index of the buffer observations() returns
+  int next_obs_ = 1;     // index of the buffer next_observations() returns
+  std::vector<float> rewards_;
+  std::vector<std::uint8_t> terminal_, episode_end_;
+  std::vector<float> formation_error_;
+  std::vector<std::int32_t> collision_pairs_;
+  std::vector<float> completed_return_, completed_final_error_, completed_final_axle_error_,
+      completed_min_distance_, completed_time_to_formation_;
+  std::vector<std::uint8_t> completed_collided_;
+  std::vector<std::uint64_t> completed_episode_index_;
+  std::vector<std::uint64_t> block_nonfinite_;  // per block, summed in block order after a step
+  std::vector<std::uint64_t> block_fallbacks_;
+  std::vector<std::uint8_t> block_any_end_;
+  std::vector<float> block_scratch_;        // per block workspace, floats
+  std::vector<std::int32_t> block_counts_;  // per block workspace, counts
+};
+
+}  // namespace formation::envs

@@ -1,0 +1,133 @@
+// Every parameter of one formation (design.md §1) and the immutable model derived from it.
+//
+// FormationParams is plain data with the defaults of design.md; every [assumed] choice of the
+// design card is one of its fields. validate() checks it and throws std::invalid_argument with a
+// one-line message naming the key, the bad value and the valid range. make_model() validates and
+// derives what the step needs (adjacency lists, degrees, informed gains, the reference table).
+//
+// Robots are numbered from 0 everywhere (edges, informed robots, messages).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace formation::envs {
+
+struct Vec2 {
+  float x = 0.0F;
+  float y = 0.0F;
+};
+
+// Undirected communication graph G = (N, E).
+enum class GraphKind : std::uint8_t {
+  ring,      // 0-1-2-...-(N-1)-0 (the default; for N = 2 the single edge 0-1)
+  complete,  // every pair
+  line,      // 0-1-2-...-(N-1)
+  star,      // robot 0 is the hub
+  custom,    // FormationParams::edges
+};
+
+struct Edge {
+  int a = 0;
+  int b = 0;
+};
+
+// The formation reference s^r(t) = (x_c, y_c, theta_c) [assumed: static by default].
+enum class ReferenceKind : std::uint8_t {
+  static_point,  // (x0, y0, theta0) forever
+  line,          // centre (x0 + vx t, y0 + vy t), heading theta0
+  circle,        // centre (x0 + R cos(phase + w t), y0 + R sin(phase + w t)), heading theta0 + w t
+};
+
+struct ReferenceParams {
+  ReferenceKind kind = ReferenceKind::static_point;
+  float x0 = 0.0F;             // m: the point (static, line) or the circle's centre (circle)
+  float y0 = 0.0F;             // m
+  float theta0 = 0.0F;         // rad: formation heading at t = 0
+  float vx = 0.0F;             // m/s, line only
+  float vy = 0.0F;             // m/s, line only
+  float radius = 2.0F;         // m, circle only
+  float angular_speed = 0.1F;  // rad/s, circle only (w)
+  float phase = 0.0F;          // rad, circle only: polar angle of the centre at t = 0
+};
+
+// The reference and its time derivative at one instant.
+struct ReferencePoint {
+  float x = 0.0F;
+  float y = 0.0F;
+  float theta = 0.0F;
+  float vx = 0.0F;
+  float vy = 0.0F;
+  float omega = 0.0F;
+};
+
+// s^r(t) and its derivative, evaluated in double and rounded to float (off the hot path: the
+// batch tabulates it once per episode step; the deploy node calls it with its clock).
+ReferencePoint reference_at(const ReferenceParams& reference, double t);
+
+// Table II of the paper: the four slots around the formation centre.
+std::vector<Vec2> table2_offsets();
+// N slots evenly on a circle of `radius` (slot 0 on the +x axis): a default for N != 4.
+std::vector<Vec2> circle_offsets(int num_robots, float radius);
+
+struct FormationParams {
+  int num_robots = 4;        // N, 2..64
+  float dt = 0.1F;           // s, step length [assumed]
+  float hand_offset = 0.6F;  // m, d: the hand point lies d ahead of the axle centre
+  float v_max = 1.0F;        // m/s, bound on ||a_i|| (eq. 17)
+  float omega_max = 1.0F;    // rad/s, |theta_{t+1} - theta_t| <= dt * omega_max (eq. 18) [assumed]
+
+  GraphKind graph = GraphKind::ring;
+  std::vector<Edge> edges;  // GraphKind::custom only
+
+  std::vector<Vec2> offsets = table2_offsets();  // f_i, one per robot (Table II)
+
+  float consensus_gain = 2.0F;      // kappa
+  float reference_gain = 2.0F;      // kappa0
+  std::vector<int> informed = {0};  // robots with b_i = 1: they observe s^r directly
+
+  ReferenceParams reference;
+
+  // Reward r_i = -error_weight e_i - collision_weight #{j : ||p_j - p_i|| < r_safe}
+  //              - control_weight ||a_i||^2 [assumed form]
+  float error_weight = 1.0F;
+  float collision_weight = 1.0F;  // c_col
+  float control_weight = 0.01F;   // c_u
+  float r_safe = 0.6F;            // m, reward's safety zone (axle centres)
+  float r_col = 0.4F;             // m, a collision (axle centres); r_col <= r_safe
+
+  int horizon = 100;                 // T, steps per episode [assumed]
+  float initial_half_width = 3.0F;   // m: initial axle positions uniform in a square of side 2*this
+  int max_initial_attempts = 1000;   // rejection rounds for a start with all pairs >= r_safe
+  float sensing_radius = 0.0F;       // m: 0 = unlimited; robots farther away read as (0, 0)
+  float formation_threshold = 0.1F;  // m: "in formation" when the mean error drops below this
+};
+
+// Throws std::invalid_argument("<key>: <value> ... <valid range>") on the first bad field.
+void validate(const FormationParams& params);
+
+// The edge list the graph kind denotes (custom: params.edges as given).
+std::vector<Edge> graph_edges(const FormationParams& params);
+
+// Derived, read-only model. Build it with make_model(); never modify it afterwards.
+struct FormationModel {
+  FormationParams params;
+  int num_robots = 0;
+  int observation_dim = 0;
+  std::vector<Edge> edges;
+  // Adjacency in CSR form: robot i's neighbours are
+  // neighbours[neighbour_begin[i] .. neighbour_begin[i + 1]), in increasing index order.
+  std::vector<int> neighbour_begin;
+  std::vector<int> neighbours;
+  std::vector<int> degree;
+  std::vector<std::uint8_t> informed;  // b_i
+  std::vector<float> informed_gain;    // kappa0 * b_i
+  // reference_table[t] = reference_at(params.reference, t * dt) for t = 0..horizon.
+  std::vector<ReferencePoint> reference_table;
+};
+
+// validate(params), then derive.
+FormationModel make_model(const FormationParams& params);
+
+}  // namespace formation::envs

@@ -1,0 +1,203 @@
+// The robot-side model of design.md §1 as small inline functions over scalars.
+//
+// These functions are THE implementation: the batched step (FormationBatch), the scalar
+// reference step and the deploy node on the robots all call them, so the three compute the same
+// bits for the same inputs (one build, -ffp-contract=off, no -ffast-math). They are branch-free
+// (selects, no early returns) and call no libm function except sqrt, so GCC vectorizes the
+// batch's loops over formations that inline them. Angles in radians, lengths in metres.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+
+#include "formation/core/fastmath.h"
+#include "formation/envs/formation_params.h"
+
+namespace formation::envs {
+
+struct Pose {
+  float x = 0.0F;  // axle centre
+  float y = 0.0F;
+  float theta = 0.0F;  // heading, wrapped to (-pi, pi]
+};
+
+struct Twist {
+  float v = 0.0F;      // m/s along the heading
+  float omega = 0.0F;  // rad/s
+};
+
+// A robot's estimate s_i^r = (x_c, y_c, theta_c) of the formation reference.
+struct Estimate {
+  float x = 0.0F;
+  float y = 0.0F;
+  float theta = 0.0F;
+};
+
+// h = p + d (cos theta, sin theta).
+inline Vec2 hand_point(float x, float y, float cos_theta, float sin_theta, float hand_offset) {
+  return {x + hand_offset * cos_theta, y + hand_offset * sin_theta};
+}
+
+// True when both components are finite. A non-finite action is applied as zero (and counted).
+inline bool action_is_finite(float ax, float ay) { return std::isfinite(ax) && std::isfinite(ay); }
+
+// Scale a down to norm v_max when it is longer, keeping its direction (eq. 17). Exact for
+// ||a|| <= v_max; otherwise ||result|| = v_max to within 2 ulp. Robust to huge finite components:
+// the direction is normalised by max(|ax|, |ay|) first so that nothing overflows.
+inline Vec2 clip_action_norm(float ax, float ay, float v_max) {
+  const float norm2 = ax * ax + ay * ay;  // may be +inf for huge components: still "too long"
+  const bool too_long = norm2 > v_max * v_max;
+  const float largest = std::fmax(std::fabs(ax), std::fabs(ay));
+  const float scale_by = too_long ? largest : 1.0F;  // > 0 whenever too_long
+  const float ux = ax / scale_by;
+  const float uy = ay / scale_by;
+  const float shrink = v_max / std::sqrt(ux * ux + uy * uy);
+  return {too_long ? ux * shrink : ax, too_long ? uy * shrink : ay};
+}
+
+// The applied action: non-finite -> (0, 0), then the norm clip.
+inline Vec2 applied_action(float ax, float ay, float v_max) {
+  const bool finite = action_is_finite(ax, ay);
+  return clip_action_norm(finite ? ax : 0.0F, finite ? ay : 0.0F, v_max);
+}
+
+// The inverse of the offset-point transform: the (v, omega) whose hand point moves with
+// velocity a at this instant. v = c a_x + s a_y, omega = (-s a_x + c a_y) / d.
+inline Twist hand_point_to_twist(Vec2 a, float cos_theta, float sin_theta, float hand_offset) {
+  return {cos_theta * a.x + sin_theta * a.y, (cos_theta * a.y - sin_theta * a.x) / hand_offset};
+}
+
+// |omega| <= omega_max, i.e. |theta_{t+1} - theta_t| <= dt * omega_max (eq. 18).
+inline float clamp_omega(float omega, float omega_max) {
+  return std::fmin(std::fmax(omega, -omega_max), omega_max);
+}
+
+// The twist sent to the wheels for hand-point command a (already applied_action()).
+inline Twist limited_twist(Vec2 a, float cos_theta, float sin_theta, float hand_offset,
+                           float omega_max) {
+  const Twist t = hand_point_to_twist(a, cos_theta, sin_theta, hand_offset);
+  return {t.v, clamp_omega(t.omega, omega_max)};
+}
+
+// sin(u) / u, with the Taylor series near 0 (selected, not branched, so that it vectorizes).
+inline float sinc(float u, float sin_u) {
+  const bool tiny = std::fabs(u) < 1e-4F;
+  const float safe_u = tiny ? 1.0F : u;
+  return tiny ? 1.0F - u * u * (1.0F / 6.0F) : sin_u / safe_u;
+}
+
+// Exact unicycle integration over dt with constant (v, omega). The robot moves along an arc
+// whose chord has length v dt sinc(omega dt / 2) and direction theta + omega dt / 2; this one
+// formula covers the straight line (omega = 0, sinc = 1) without a branch.
+inline Pose integrate_unicycle(Pose p, Twist u, float dt) {
+  const float half_turn = 0.5F * u.omega * dt;
+  const float chord = u.v * dt * sinc(half_turn, fastmath::sincos(half_turn).sin);
+  const fastmath::SinCos mid = fastmath::sincos(p.theta + half_turn);
+  return {p.x + chord * mid.cos, p.y + chord * mid.sin,
+          fastmath::wrap_angle(p.theta + u.omega * dt)};
+}
+
+// ---- consensus on the formation reference ---------------------------------------------------
+
+// to ⊖ from: the component-wise difference with the heading wrapped to (-pi, pi].
+inline Estimate estimate_difference(Estimate to, Estimate from) {
+  return {to.x - from.x, to.y - from.y, fastmath::wrap_angle(to.theta - from.theta)};
+}
+
+// s_i <- s_i + dt (ds^r/dt + kappa sum_j (s_j ⊖ s_i) + kappa0 b_i (s^r ⊖ s_i)), heading wrapped.
+// `neighbour_sum` is the sum of estimate_difference(s_j, s_i) over the neighbours in increasing
+// index order starting from (0, 0, 0) (the order fixes the bits); informed_gain = kappa0 b_i.
+inline Estimate consensus_finish(Estimate self, Estimate neighbour_sum, float informed_gain,
+                                 const ReferencePoint& ref, float consensus_gain, float dt) {
+  const Estimate to_ref = estimate_difference({ref.x, ref.y, ref.theta}, self);
+  const float rate_x = ref.vx + consensus_gain * neighbour_sum.x + informed_gain * to_ref.x;
+  const float rate_y = ref.vy + consensus_gain * neighbour_sum.y + informed_gain * to_ref.y;
+  const float rate_t =
+      ref.omega + consensus_gain * neighbour_sum.theta + informed_gain * to_ref.theta;
+  return {self.x + dt * rate_x, self.y + dt * rate_y,
+          fastmath::wrap_angle(self.theta + dt * rate_t)};
+}
+
+// One robot's consensus update from its neighbours' estimates (given in increasing index order).
+inline Estimate consensus_update(Estimate self, const Estimate* neighbour_estimates,
+                                 int num_neighbours, float informed_gain, const ReferencePoint& ref,
+                                 float consensus_gain, float dt) {
+  Estimate sum{0.0F, 0.0F, 0.0F};
+  for (int n = 0; n < num_neighbours; ++n) {
+    const Estimate d = estimate_difference(neighbour_estimates[n], self);
+    sum.x += d.x;
+    sum.y += d.y;
+    sum.theta += d.theta;
+  }
+  return consensus_finish(self, sum, informed_gain, ref, consensus_gain, dt);
+}
+
+// A robot's own belief before any exchange: it already stands in its slot, heading 0
+// (s_i^r(0) = (p_i - f_i, 0), p_i the axle centre) [assumed].
+inline Estimate initial_estimate(float x, float y, Vec2 offset) {
+  return {x - offset.x, y - offset.y, 0.0F};
+}
+
+// p_i^d = (x_ci, y_ci) + R(theta_ci) f_i (eq. 15), from robot i's own estimate.
+inline Vec2 desired_position(Estimate e, Vec2 offset) {
+  const fastmath::SinCos r = fastmath::sincos(e.theta);
+  return {e.x + (r.cos * offset.x - r.sin * offset.y), e.y + (r.sin * offset.x + r.cos * offset.y)};
+}
+
+// ---- observation and reward -------------------------------------------------------------------
+
+// Observation of agent i, unscaled (metres, unit vectors, m/s), world frame:
+//   [0, 1]   p_i^d - h_i                       (desired point minus own hand point)
+//   [2, 3]   cos theta_i, sin theta_i
+//   [4, 5]   last applied action a_i (after the non-finite and norm limits; (0, 0) at reset)
+//   [6 + 2m, 7 + 2m]  p_j - p_i for the m-th other robot j in increasing index order (j != i),
+//                     axle centres; (0, 0) when sensing_radius > 0 and ||p_j - p_i|| > it.
+// 2 N + 4 floats: 12 for N = 4.
+inline int observation_dim(int num_robots) { return 2 * num_robots + 4; }
+inline int observation_dim(const FormationParams& params) {
+  return observation_dim(params.num_robots);
+}
+
+// p_j - p_i, or (0, 0) when sensing_radius > 0 and robot j is farther than it.
+inline Vec2 sensed_offset(float own_x, float own_y, float other_x, float other_y,
+                          float sensing_radius) {
+  const float rx = other_x - own_x;
+  const float ry = other_y - own_y;
+  const bool seen =
+      !(sensing_radius > 0.0F) || rx * rx + ry * ry <= sensing_radius * sensing_radius;
+  return {seen ? rx : 0.0F, seen ? ry : 0.0F};
+}
+
+// Writes agent `agent`'s observation: feature f goes to out[f * out_stride]. Robot j's axle
+// centre is (positions_x[j * positions_stride], positions_y[j * positions_stride]).
+inline void write_observation(int agent, int num_robots, Vec2 desired, Vec2 hand, float cos_theta,
+                              float sin_theta, Vec2 last_action, const float* positions_x,
+                              const float* positions_y, std::ptrdiff_t positions_stride,
+                              float sensing_radius, float* out, std::ptrdiff_t out_stride) {
+  out[0 * out_stride] = desired.x - hand.x;
+  out[1 * out_stride] = desired.y - hand.y;
+  out[2 * out_stride] = cos_theta;
+  out[3 * out_stride] = sin_theta;
+  out[4 * out_stride] = last_action.x;
+  out[5 * out_stride] = last_action.y;
+  const float own_x = positions_x[agent * positions_stride];
+  const float own_y = positions_y[agent * positions_stride];
+  std::ptrdiff_t f = 6;
+  for (int j = 0; j < num_robots; ++j) {
+    if (j == agent) continue;
+    const Vec2 r = sensed_offset(own_x, own_y, positions_x[j * positions_stride],
+                                 positions_y[j * positions_stride], sensing_radius);
+    out[f * out_stride] = r.x;
+    out[(f + 1) * out_stride] = r.y;
+    f += 2;
+  }
+}
+
+// r_i = -w_e e_i - c_col #{j : ||p_j - p_i|| < r_safe} - c_u ||a_i||^2, a_i the applied action.
+inline float agent_reward(float error, int robots_too_close, Vec2 applied, float error_weight,
+                          float collision_weight, float control_weight) {
+  return -error_weight * error - collision_weight * static_cast<float>(robots_too_close) -
+         control_weight * (applied.x * applied.x + applied.y * applied.y);
+}
+
+}  // namespace formation::envs

@@ -1,0 +1,347 @@
+#include "formation/envs/formation_params.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+#include <string>
+
+namespace formation::envs {
+
+namespace {
+
+constexpr int kMaxRobots = 64;
+constexpr int kMaxHorizon = 1000000;
+
+// Shortest text that reads back as the same float ("0.1", "-3", "inf", "nan").
+std::string num(double value) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.9g", value);
+  // Prefer the short form when it round-trips in float (what the user typed, mostly).
+  char short_buf[64];
+  std::snprintf(short_buf, sizeof short_buf, "%g", value);
+  if (static_cast<float>(std::strtod(short_buf, nullptr)) == static_cast<float>(value)) {
+    return short_buf;
+  }
+  return buf;
+}
+
+[[noreturn]] void fail(const std::string& message) { throw std::invalid_argument(message); }
+
+void require_positive(const char* key, float value) {
+  if (!(value > 0.0F) || !std::isfinite(value)) {
+    fail(std::string(key) + ": " + num(value) + " is outside the valid range (0, inf)");
+  }
+}
+
+void require_non_negative(const char* key, float value) {
+  if (!(value >= 0.0F) || !std::isfinite(value)) {
+    fail(std::string(key) + ": " + num(value) + " is outside the valid range [0, inf)");
+  }
+}
+
+void require_finite(const char* key, float value) {
+  if (!std::isfinite(value)) fail(std::string(key) + ": " + num(value) + " is not finite");
+}
+
+std::string edge_text(const Edge& e) {
+  std::string text = "(";  // built up piecewise: GCC 12 warns falsely on "(" + std::string
+  text += std::to_string(e.a);
+  text += ", ";
+  text += std::to_string(e.b);
+  text += ")";
+  return text;
+}
+
+// Edges of a built-in kind; custom edges are returned as given (validated separately).
+std::vector<Edge> built_in_edges(GraphKind kind, int n) {
+  std::vector<Edge> edges;
+  switch (kind) {
+    case GraphKind::ring:
+      for (int i = 0; i + 1 < n; ++i) edges.push_back({i, i + 1});
+      if (n > 2) edges.push_back({n - 1, 0});
+      break;
+    case GraphKind::complete:
+      for (int i = 0; i < n; ++i) {
+        for (int j = i + 1; j < n; ++j) edges.push_back({i, j});
+      }
+      break;
+    case GraphKind::line:
+      for (int i = 0; i + 1 < n; ++i) edges.push_back({i, i + 1});
+      break;
+    case GraphKind::star:
+      for (int i = 1; i < n; ++i) edges.push_back({0, i});
+      break;
+    case GraphKind::custom:
+      break;
+  }
+  return edges;
+}
+
+void validate_edges(const std::vector<Edge>& edges, int n) {
+  if (edges.empty()) fail("edges: empty (a custom graph needs at least one edge)");
+  for (std::size_t e = 0; e < edges.size(); ++e) {
+    const Edge& edge = edges[e];
+    for (int end : {edge.a, edge.b}) {
+      if (end < 0 || end >= n) {
+        fail("edges: edge " + edge_text(edge) + " names robot " + std::to_string(end) +
+             ", outside the valid range 0.." + std::to_string(n - 1));
+      }
+    }
+    if (edge.a == edge.b) fail("edges: edge " + edge_text(edge) + " is a self loop");
+    for (std::size_t f = 0; f < e; ++f) {
+      const Edge& other = edges[f];
+      if ((other.a == edge.a && other.b == edge.b) || (other.a == edge.b && other.b == edge.a)) {
+        fail("edges: edge " + edge_text(edge) + " appears twice");
+      }
+    }
+  }
+}
+
+// The first robot not reachable from robot 0, or -1 when the graph is connected.
+int first_unreachable(const std::vector<Edge>& edges, int n) {
+  std::vector<std::uint8_t> reached(static_cast<std::size_t>(n), 0);
+  reached[0] = 1;
+  for (bool grew = true; grew;) {
+    grew = false;
+    for (const Edge& e : edges) {
+      const auto a = static_cast<std::size_t>(e.a);
+      const auto b = static_cast<std::size_t>(e.b);
+      if (reached[a] != reached[b]) {
+        reached[a] = reached[b] = 1;
+        grew = true;
+      }
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    if (reached[static_cast<std::size_t>(i)] == 0) return i;
+  }
+  return -1;
+}
+
+}  // namespace
+
+ReferencePoint reference_at(const ReferenceParams& r, double t) {
+  ReferencePoint p;
+  switch (r.kind) {
+    case ReferenceKind::static_point:
+      p = {r.x0, r.y0, r.theta0, 0.0F, 0.0F, 0.0F};
+      break;
+    case ReferenceKind::line:
+      p = {static_cast<float>(static_cast<double>(r.x0) + static_cast<double>(r.vx) * t),
+           static_cast<float>(static_cast<double>(r.y0) + static_cast<double>(r.vy) * t),
+           r.theta0,
+           r.vx,
+           r.vy,
+           0.0F};
+      break;
+    case ReferenceKind::circle: {
+      const double w = static_cast<double>(r.angular_speed);
+      const double angle = static_cast<double>(r.phase) + w * t;
+      const double rad = static_cast<double>(r.radius);
+      const double heading = std::remainder(static_cast<double>(r.theta0) + w * t, 2.0 * M_PI);
+      p = {static_cast<float>(static_cast<double>(r.x0) + rad * std::cos(angle)),
+           static_cast<float>(static_cast<double>(r.y0) + rad * std::sin(angle)),
+           static_cast<float>(heading),
+           static_cast<float>(-rad * w * std::sin(angle)),
+           static_cast<float>(rad * w * std::cos(angle)),
+           r.angular_speed};
+      break;
+    }
+  }
+  // remainder() may return exactly -pi; the model's angles live in (-pi, pi].
+  if (p.theta <= -3.14159265358979323846F) p.theta += 6.28318530717958647692F;
+  return p;
+}
+
+std::vector<Vec2> table2_offsets() {
+  return {{1.5F, 1.5F}, {-1.5F, 1.5F}, {1.5F, -1.5F}, {-1.5F, -1.5F}};
+}
+
+std::vector<Vec2> circle_offsets(int num_robots, float radius) {
+  std::vector<Vec2> offsets;
+  for (int i = 0; i < num_robots; ++i) {
+    const double a = 2.0 * M_PI * i / num_robots;
+    offsets.push_back({static_cast<float>(static_cast<double>(radius) * std::cos(a)),
+                       static_cast<float>(static_cast<double>(radius) * std::sin(a))});
+  }
+  return offsets;
+}
+
+std::vector<Edge> graph_edges(const FormationParams& params) {
+  if (params.graph == GraphKind::custom) return params.edges;
+  return built_in_edges(params.graph, params.num_robots);
+}
+
+void validate(const FormationParams& p) {
+  if (p.num_robots < 2 || p.num_robots > kMaxRobots) {
+    fail("num_robots: " + std::to_string(p.num_robots) + " is outside the valid range 2.." +
+         std::to_string(kMaxRobots));
+  }
+  const int n = p.num_robots;
+  require_positive("dt", p.dt);
+  require_positive("hand_offset", p.hand_offset);
+  require_positive("v_max", p.v_max);
+  require_positive("omega_max", p.omega_max);
+
+  if (static_cast<int>(p.offsets.size()) != n) {
+    fail("offsets: " + std::to_string(p.offsets.size()) +
+         " entries for num_robots = " + std::to_string(n) + " (need exactly one per robot)");
+  }
+  for (int i = 0; i < n; ++i) {
+    const Vec2& fi = p.offsets[static_cast<std::size_t>(i)];
+    require_finite("offsets", fi.x);
+    require_finite("offsets", fi.y);
+    for (int j = 0; j < i; ++j) {
+      const Vec2& fj = p.offsets[static_cast<std::size_t>(j)];
+      if (fi.x == fj.x && fi.y == fj.y) {
+        fail("offsets: robots " + std::to_string(j) + " and " + std::to_string(i) +
+             " share the offset (" + num(fi.x) + ", " + num(fi.y) + ") (offsets must be distinct)");
+      }
+    }
+  }
+
+  if (p.graph != GraphKind::ring && p.graph != GraphKind::complete && p.graph != GraphKind::line &&
+      p.graph != GraphKind::star && p.graph != GraphKind::custom) {
+    fail("graph: " + std::to_string(static_cast<int>(p.graph)) +
+         " is not one of ring, complete, line, star, custom");
+  }
+  if (p.graph == GraphKind::custom) {
+    validate_edges(p.edges, n);
+  } else if (!p.edges.empty()) {
+    fail("edges: " + std::to_string(p.edges.size()) +
+         " entries given but graph is not custom (edges are read only for graph = custom)");
+  }
+  const std::vector<Edge> edges = graph_edges(p);
+  const int lost = first_unreachable(edges, n);
+  if (lost >= 0) {
+    fail("graph: disconnected (robot " + std::to_string(lost) +
+         " cannot reach robot 0); the communication graph must be connected");
+  }
+
+  if (p.informed.empty()) fail("informed: empty (at least one robot must observe the reference)");
+  for (std::size_t a = 0; a < p.informed.size(); ++a) {
+    const int i = p.informed[a];
+    if (i < 0 || i >= n) {
+      fail("informed: robot " + std::to_string(i) + " is outside the valid range 0.." +
+           std::to_string(n - 1));
+    }
+    for (std::size_t b = 0; b < a; ++b) {
+      if (p.informed[b] == i) fail("informed: robot " + std::to_string(i) + " is listed twice");
+    }
+  }
+  require_positive("consensus_gain", p.consensus_gain);
+  require_positive("reference_gain", p.reference_gain);
+  // Stability: the update s <- (I - dt (kappa L + kappa0 B)) s + ... has a nonnegative iteration
+  // matrix with rows summing to at most 1 when dt (kappa deg_i + kappa0 b_i) < 1 for every robot:
+  // each new estimate is then a convex combination of its own, its neighbours' and the
+  // reference, so the estimates converge without overshoot (and the wrapped heading differences
+  // stay meaningful). It implies the weaker spectral bound dt lambda_max(kappa L + kappa0 B) < 2.
+  std::vector<int> degree(static_cast<std::size_t>(n), 0);
+  for (const Edge& e : edges) {
+    ++degree[static_cast<std::size_t>(e.a)];
+    ++degree[static_cast<std::size_t>(e.b)];
+  }
+  for (int i = 0; i < n; ++i) {
+    const bool informed = std::find(p.informed.begin(), p.informed.end(), i) != p.informed.end();
+    const double rate =
+        static_cast<double>(p.dt) *
+        (static_cast<double>(p.consensus_gain) * degree[static_cast<std::size_t>(i)] +
+         (informed ? static_cast<double>(p.reference_gain) : 0.0));
+    if (!(rate < 1.0)) {
+      fail("consensus_gain: dt*(consensus_gain*degree + reference_gain*informed) = " + num(rate) +
+           " for robot " + std::to_string(i) + " (degree " +
+           std::to_string(degree[static_cast<std::size_t>(i)]) +
+           ") is outside the stable range [0, 1)");
+    }
+  }
+
+  const ReferenceParams& r = p.reference;
+  if (r.kind != ReferenceKind::static_point && r.kind != ReferenceKind::line &&
+      r.kind != ReferenceKind::circle) {
+    fail("reference.kind: " + std::to_string(static_cast<int>(r.kind)) +
+         " is not one of static, line, circle");
+  }
+  for (auto [key, value] :
+       {std::pair{"reference.x0", r.x0}, std::pair{"reference.y0", r.y0},
+        std::pair{"reference.theta0", r.theta0}, std::pair{"reference.vx", r.vx},
+        std::pair{"reference.vy", r.vy}, std::pair{"reference.phase", r.phase}}) {
+    require_finite(key, value);
+  }
+  if (!(std::fabs(r.theta0) <= 3.14159265358979323846F)) {
+    fail("reference.theta0: " + num(r.theta0) + " is outside the valid range [-pi, pi]");
+  }
+  if (r.kind == ReferenceKind::circle) {
+    require_positive("reference.radius", r.radius);
+    require_finite("reference.angular_speed", r.angular_speed);
+    if (!(std::fabs(r.angular_speed) * p.dt < 1.0F)) {
+      fail("reference.angular_speed: " + num(r.angular_speed) +
+           " is outside the valid range |w| * dt < 1");
+    }
+  }
+
+  require_non_negative("error_weight", p.error_weight);
+  require_non_negative("collision_weight", p.collision_weight);
+  require_non_negative("control_weight", p.control_weight);
+  require_positive("r_safe", p.r_safe);
+  require_positive("r_col", p.r_col);
+  if (p.r_col > p.r_safe) {
+    fail("r_col: " + num(p.r_col) + " is outside the valid range (0, r_safe = " + num(p.r_safe) +
+         "]");
+  }
+  if (p.horizon < 1 || p.horizon > kMaxHorizon) {
+    fail("horizon: " + std::to_string(p.horizon) + " is outside the valid range 1.." +
+         std::to_string(kMaxHorizon));
+  }
+  require_positive("initial_half_width", p.initial_half_width);
+  // A start with every pair >= r_safe must exist: a square grid of ceil(sqrt(N))^2 points with
+  // spacing r_safe fits in the box.
+  const int per_side = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(n))));
+  const double needed = 0.5 * static_cast<double>(p.r_safe) * (per_side - 1);
+  if (static_cast<double>(p.initial_half_width) < needed) {
+    fail("initial_half_width: " + num(p.initial_half_width) + " is outside the valid range [" +
+         num(needed) + ", inf) for num_robots = " + std::to_string(n) +
+         " and r_safe = " + num(p.r_safe));
+  }
+  if (p.max_initial_attempts < 1 || p.max_initial_attempts > 100000) {
+    fail("max_initial_attempts: " + std::to_string(p.max_initial_attempts) +
+         " is outside the valid range 1..100000");
+  }
+  require_non_negative("sensing_radius", p.sensing_radius);
+  require_positive("formation_threshold", p.formation_threshold);
+}
+
+FormationModel make_model(const FormationParams& params) {
+  validate(params);
+  FormationModel m;
+  m.params = params;
+  m.num_robots = params.num_robots;
+  const int n = params.num_robots;
+  m.observation_dim = 2 * n + 4;
+  m.edges = graph_edges(params);
+  std::vector<std::vector<int>> adjacency(static_cast<std::size_t>(n));
+  for (const Edge& e : m.edges) {
+    adjacency[static_cast<std::size_t>(e.a)].push_back(e.b);
+    adjacency[static_cast<std::size_t>(e.b)].push_back(e.a);
+  }
+  m.neighbour_begin.push_back(0);
+  for (auto& list : adjacency) {
+    std::sort(list.begin(), list.end());
+    m.degree.push_back(static_cast<int>(list.size()));
+    m.neighbours.insert(m.neighbours.end(), list.begin(), list.end());
+    m.neighbour_begin.push_back(static_cast<int>(m.neighbours.size()));
+  }
+  m.informed.assign(static_cast<std::size_t>(n), 0);
+  for (int i : params.informed) m.informed[static_cast<std::size_t>(i)] = 1;
+  for (int i = 0; i < n; ++i) {
+    m.informed_gain.push_back(m.informed[static_cast<std::size_t>(i)] ? params.reference_gain
+                                                                      : 0.0F);
+  }
+  for (int t = 0; t <= params.horizon; ++t) {
+    m.reference_table.push_back(
+        reference_at(params.reference, static_cast<double>(t) * static_cast<double>(params.dt)));
+  }
+  return m;
+}
+
+}  // namespace formation::envs

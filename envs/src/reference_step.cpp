@@ -1,0 +1,154 @@
+#include "formation/envs/reference_step.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "formation/envs/formation_batch.h"
+
+namespace formation::envs {
+
+bool reference_initial_state(const FormationModel& model, std::uint64_t seed, rng::Stream stream,
+                             std::uint32_t index, std::uint64_t episode, ReferenceFormation& out) {
+  const FormationParams& p = model.params;
+  const int n = model.num_robots;
+  out.robots.assign(static_cast<std::size_t>(n), ReferenceRobot{});
+  out.episode_step = 0;
+  rng::Lane lane(seed, stream, index, episode << kEpisodeCounterShift);
+  const ReferencePoint& start = model.reference_table[0];
+  const float w = p.initial_half_width;
+  const float pi = 3.14159265358979323846F;
+  bool accepted = false;
+  for (int attempt = 0; attempt < p.max_initial_attempts && !accepted; ++attempt) {
+    for (ReferenceRobot& r : out.robots) {
+      r.pose.x = start.x + lane.next_uniform(-w, w);
+      r.pose.y = start.y + lane.next_uniform(-w, w);
+      r.pose.theta = fastmath::wrap_angle(lane.next_uniform(-pi, pi));
+    }
+    accepted = true;
+    for (int i = 0; i < n; ++i) {
+      for (int j = i + 1; j < n; ++j) {
+        const float dx = out.robots[static_cast<std::size_t>(j)].pose.x -
+                         out.robots[static_cast<std::size_t>(i)].pose.x;
+        const float dy = out.robots[static_cast<std::size_t>(j)].pose.y -
+                         out.robots[static_cast<std::size_t>(i)].pose.y;
+        if (dx * dx + dy * dy < p.r_safe * p.r_safe) accepted = false;
+      }
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    ReferenceRobot& r = out.robots[static_cast<std::size_t>(i)];
+    r.estimate = initial_estimate(r.pose.x, r.pose.y, p.offsets[static_cast<std::size_t>(i)]);
+  }
+  return accepted;
+}
+
+std::vector<float> reference_observations(const FormationModel& model,
+                                          const ReferenceFormation& formation) {
+  const FormationParams& p = model.params;
+  const int n = model.num_robots;
+  std::vector<float> xs, ys;
+  for (const ReferenceRobot& r : formation.robots) {
+    xs.push_back(r.pose.x);
+    ys.push_back(r.pose.y);
+  }
+  std::vector<float> obs(static_cast<std::size_t>(n * model.observation_dim));
+  for (int i = 0; i < n; ++i) {
+    const ReferenceRobot& r = formation.robots[static_cast<std::size_t>(i)];
+    const fastmath::SinCos sc = fastmath::sincos(r.pose.theta);
+    const Vec2 hand = hand_point(r.pose.x, r.pose.y, sc.cos, sc.sin, p.hand_offset);
+    const Vec2 desired = desired_position(r.estimate, p.offsets[static_cast<std::size_t>(i)]);
+    write_observation(i, n, desired, hand, sc.cos, sc.sin, r.last_action, xs.data(), ys.data(), 1,
+                      p.sensing_radius, obs.data() + i * model.observation_dim, 1);
+  }
+  return obs;
+}
+
+ReferenceStepResult reference_step(const FormationModel& model, ReferenceFormation& formation,
+                                   const float* actions) {
+  const FormationParams& p = model.params;
+  const int n = model.num_robots;
+  ReferenceStepResult result;
+  const ReferencePoint ref =
+      model.reference_table[static_cast<std::size_t>(formation.episode_step)];
+
+  // Move every robot under the limits.
+  for (int i = 0; i < n; ++i) {
+    ReferenceRobot& r = formation.robots[static_cast<std::size_t>(i)];
+    const float ax = actions[i * 2 + 0];
+    const float ay = actions[i * 2 + 1];
+    if (!action_is_finite(ax, ay)) ++result.nonfinite_actions;
+    r.last_action = applied_action(ax, ay, p.v_max);
+    const fastmath::SinCos sc = fastmath::sincos(r.pose.theta);
+    r.last_twist = limited_twist(r.last_action, sc.cos, sc.sin, p.hand_offset, p.omega_max);
+    r.pose = integrate_unicycle(r.pose, r.last_twist, p.dt);
+  }
+
+  // Consensus from the old estimates.
+  std::vector<Estimate> old;
+  for (const ReferenceRobot& r : formation.robots) old.push_back(r.estimate);
+  for (int i = 0; i < n; ++i) {
+    std::vector<Estimate> neighbour_estimates;
+    for (int m = model.neighbour_begin[static_cast<std::size_t>(i)];
+         m < model.neighbour_begin[static_cast<std::size_t>(i) + 1]; ++m) {
+      neighbour_estimates.push_back(
+          old[static_cast<std::size_t>(model.neighbours[static_cast<std::size_t>(m)])]);
+    }
+    formation.robots[static_cast<std::size_t>(i)].estimate = consensus_update(
+        old[static_cast<std::size_t>(i)], neighbour_estimates.data(),
+        static_cast<int>(neighbour_estimates.size()),
+        model.informed_gain[static_cast<std::size_t>(i)], ref, p.consensus_gain, p.dt);
+  }
+  ++formation.episode_step;
+
+  // Errors.
+  std::vector<float> error(static_cast<std::size_t>(n));
+  float sum_error = 0.0F;
+  float sum_axle = 0.0F;
+  for (int i = 0; i < n; ++i) {
+    const ReferenceRobot& r = formation.robots[static_cast<std::size_t>(i)];
+    const fastmath::SinCos sc = fastmath::sincos(r.pose.theta);
+    const Vec2 hand = hand_point(r.pose.x, r.pose.y, sc.cos, sc.sin, p.hand_offset);
+    const Vec2 desired = desired_position(r.estimate, p.offsets[static_cast<std::size_t>(i)]);
+    const float ex = desired.x - hand.x;
+    const float ey = desired.y - hand.y;
+    const float px = desired.x - r.pose.x;
+    const float py = desired.y - r.pose.y;
+    error[static_cast<std::size_t>(i)] = std::sqrt(ex * ex + ey * ey);
+    sum_error += error[static_cast<std::size_t>(i)];
+    sum_axle += std::sqrt(px * px + py * py);
+  }
+  result.formation_error = sum_error * (1.0F / static_cast<float>(n));
+  result.axle_error = sum_axle * (1.0F / static_cast<float>(n));
+
+  // Pairs.
+  std::vector<int> too_close(static_cast<std::size_t>(n), 0);
+  float min_d2 = INFINITY;
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      const Pose& a = formation.robots[static_cast<std::size_t>(i)].pose;
+      const Pose& b = formation.robots[static_cast<std::size_t>(j)].pose;
+      const float dx = b.x - a.x;
+      const float dy = b.y - a.y;
+      const float d2 = dx * dx + dy * dy;
+      if (d2 < p.r_safe * p.r_safe) {
+        ++too_close[static_cast<std::size_t>(i)];
+        ++too_close[static_cast<std::size_t>(j)];
+      }
+      if (d2 < p.r_col * p.r_col) ++result.collision_pairs;
+      min_d2 = std::fmin(min_d2, d2);
+    }
+  }
+  result.min_distance = std::sqrt(min_d2);
+
+  for (int i = 0; i < n; ++i) {
+    result.rewards.push_back(agent_reward(error[static_cast<std::size_t>(i)],
+                                          too_close[static_cast<std::size_t>(i)],
+                                          formation.robots[static_cast<std::size_t>(i)].last_action,
+                                          p.error_weight, p.collision_weight, p.control_weight));
+  }
+  result.observations = reference_observations(model, formation);
+  result.episode_end = formation.episode_step >= p.horizon;
+  return result;
+}
+
+}  // namespace formation::envs

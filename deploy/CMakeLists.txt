@@ -4,12 +4,8 @@
 # Its implementation is C++20, but its public headers (robot_controller.h, safety_gate.h,
 # fleet_sim.h) are C++17-clean and its dependencies are PRIVATE, so the ROS node links it while
 # being compiled as C++17 (Debian's ROS message headers do not compile as C++20).
-set(FORMATION_DEPLOY_SOURCES src/safety_gate.cpp src/fleet_sim.cpp)
-if(TARGET formation::envs_model)  # TEMPORARY until the envs branch lands
-  list(APPEND FORMATION_DEPLOY_SOURCES src/agent_model.cpp src/export_params.cpp
-       src/robot_controller.cpp)
-endif()
-add_library(formation_deploy STATIC ${FORMATION_DEPLOY_SOURCES})
+add_library(formation_deploy STATIC src/safety_gate.cpp src/fleet_sim.cpp src/agent_model.cpp
+                                    src/export_params.cpp src/robot_controller.cpp)
 add_library(formation::deploy ALIAS formation_deploy)
 set_target_properties(formation_deploy PROPERTIES EXPORT_NAME deploy POSITION_INDEPENDENT_CODE ON)
 formation_defaults(formation_deploy)
@@ -19,10 +15,8 @@ set_target_properties(formation_deploy PROPERTIES CXX_STANDARD 20 CXX_STANDARD_R
 target_include_directories(formation_deploy PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(formation_deploy PRIVATE formation::core Eigen3::Eigen)
-if(TARGET formation::envs_model)
-  target_link_libraries(formation_deploy PRIVATE formation::envs_model)
-endif()
+target_link_libraries(formation_deploy PRIVATE formation::core formation::envs_model
+                                               Eigen3::Eigen)
 
 # ---- the ROS 1 nodes (FORMATION_BUILD_ROS_NODE = AUTO | ON | OFF) ------------------------------
 set(FORMATION_DEPLOY_ROS FALSE)
@@ -47,7 +41,7 @@ if(NOT ros_mode STREQUAL "OFF")
 endif()
 set(FORMATION_DEPLOY_ROS ${FORMATION_DEPLOY_ROS} PARENT_SCOPE)
 
-if(FORMATION_DEPLOY_ROS AND TARGET formation::envs_model)
+if(FORMATION_DEPLOY_ROS)
   # roslaunch finds executables by searching the package directory (ROS_PACKAGE_PATH) for them,
   # so the nodes and a package.xml live together in ${FORMATION_ROS_PACKAGE_DIR}.
   set(FORMATION_ROS_PACKAGE_DIR ${CMAKE_CURRENT_BINARY_DIR}/ros_package/formation_deploy)

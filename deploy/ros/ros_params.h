@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <csignal>
+#include <cstdlib>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -74,6 +75,39 @@ inline std::string get_string(const ros::NodeHandle& nh, const std::string& key,
   return static_cast<std::string>(v);
 }
 
+// A string "a, b, c" or "[a, b, c]" as a list of number texts: `_name:=1,2` on a roscpp command
+// line arrives as a string (roscpp parses only int, double and bool there).
+inline XmlRpc::XmlRpcValue list_from_string(const std::string& key, const std::string& text) {
+  XmlRpc::XmlRpcValue out;
+  out.setSize(0);
+  std::string body = text;
+  const auto b = body.find_first_not_of(" \t[");
+  const auto e = body.find_last_not_of(" \t]");
+  body = b == std::string::npos ? std::string() : body.substr(b, e - b + 1);
+  std::size_t start = 0;
+  int index = 0;
+  while (!body.empty() && start <= body.size()) {
+    const std::size_t comma = body.find(',', start);
+    const std::string item = body.substr(start, comma == std::string::npos ? std::string::npos
+                                                                           : comma - start);
+    char* end = nullptr;
+    const double x = std::strtod(item.c_str(), &end);
+    if (end == item.c_str() || std::string(end).find_first_not_of(" \t") != std::string::npos) {
+      throw std::invalid_argument("parameter ~" + key + " = '" + text + "': item '" + item +
+                                  "' is not a number");
+    }
+    const bool integral = item.find_first_of(".eE") == std::string::npos;
+    if (integral) {
+      out[index++] = static_cast<int>(x);
+    } else {
+      out[index++] = x;
+    }
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
 // A list of numbers; `present` tells whether the parameter was set.
 inline std::vector<double> get_double_list(const ros::NodeHandle& nh, const std::string& key,
                                            bool& present) {
@@ -81,6 +115,12 @@ inline std::vector<double> get_double_list(const ros::NodeHandle& nh, const std:
   present = nh.getParam(key, v);
   std::vector<double> out;
   if (!present) return out;
+  if (v.getType() == XmlRpc::XmlRpcValue::TypeString) v = list_from_string(key, v);
+  if (v.getType() == XmlRpc::XmlRpcValue::TypeInt || v.getType() == XmlRpc::XmlRpcValue::TypeDouble) {
+    XmlRpc::XmlRpcValue one;
+    one[0] = v;  // `_name:=2` arrives as a number: a list of one
+    v = one;
+  }
   if (v.getType() != XmlRpc::XmlRpcValue::TypeArray) {
     throw std::invalid_argument("parameter ~" + key + " = " + describe(v) +
                                 " is not a list of numbers");
@@ -102,6 +142,12 @@ inline std::vector<int> get_int_list(const ros::NodeHandle& nh, const std::strin
   present = nh.getParam(key, v);
   std::vector<int> out;
   if (!present) return out;
+  if (v.getType() == XmlRpc::XmlRpcValue::TypeString) v = list_from_string(key, v);
+  if (v.getType() == XmlRpc::XmlRpcValue::TypeInt || v.getType() == XmlRpc::XmlRpcValue::TypeDouble) {
+    XmlRpc::XmlRpcValue one;
+    one[0] = v;  // `_name:=2` arrives as a number: a list of one
+    v = one;
+  }
   if (v.getType() != XmlRpc::XmlRpcValue::TypeArray) {
     throw std::invalid_argument("parameter ~" + key + " = " + describe(v) +
                                 " is not a list of integers");

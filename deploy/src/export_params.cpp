@@ -1,15 +1,14 @@
 // The environment parameters of an actor export (ActorExport::env_params, text key -> value)
-// read back into envs::FormationParams. Keys and value syntax follow the env section of the
-// trainer's parameter table (`formation train --print-config`): numbers, bare or quoted words,
-// flat lists "[a, b, c]". Floats are written with 9 significant digits, which round-trips them.
-#include "formation/deploy/export_params.h"
-
+// read back into envs::FormationParams. Numbers are written with 9 significant digits, which
+// round-trips every float exactly. The trainer writes the same keys (its deploy_env_params
+// mirrors env_params_of); the export may carry more keys (the trainer's own), which are ignored.
 #include <cstdio>
+#include <sstream>
 #include <stdexcept>
 #include <string>
-#include <vector>
 
 #include "formation/deploy/agent_model.h"
+#include "formation/deploy/export_params.h"
 
 namespace formation::deploy {
 namespace {
@@ -20,15 +19,7 @@ std::string num(float v) {
   return buf;
 }
 
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\"'");
-  if (b == std::string::npos) return "";
-  const auto e = s.find_last_not_of(" \t\"'");
-  return s.substr(b, e - b + 1);
-}
-
-float parse_float(const std::string& key, const std::string& raw) {
-  const std::string text = trim(raw);
+float parse_float(const std::string& key, const std::string& text) {
   std::size_t used = 0;
   float v = 0.0F;
   try {
@@ -37,13 +28,12 @@ float parse_float(const std::string& key, const std::string& raw) {
     used = 0;
   }
   if (used == 0 || used != text.size()) {
-    throw std::invalid_argument("env parameter " + key + " = '" + raw + "' is not a number");
+    throw std::invalid_argument("env parameter " + key + " = '" + text + "' is not a number");
   }
   return v;
 }
 
-int parse_int(const std::string& key, const std::string& raw) {
-  const std::string text = trim(raw);
+int parse_int(const std::string& key, const std::string& text) {
   std::size_t used = 0;
   int v = 0;
   try {
@@ -52,36 +42,26 @@ int parse_int(const std::string& key, const std::string& raw) {
     used = 0;
   }
   if (used == 0 || used != text.size()) {
-    throw std::invalid_argument("env parameter " + key + " = '" + raw + "' is not an integer");
+    throw std::invalid_argument("env parameter " + key + " = '" + text + "' is not an integer");
   }
   return v;
 }
 
-// "[a, b, c]" or "a, b, c" -> {"a", "b", "c"}; "[]" or "" -> {}.
-std::vector<std::string> list_items(const std::string& raw) {
-  std::string text = trim(raw);
-  if (!text.empty() && text.front() == '[') text.erase(0, 1);
-  if (!text.empty() && text.back() == ']') text.pop_back();
+std::vector<std::string> split(const std::string& text, char sep) {
   std::vector<std::string> out;
-  std::size_t start = 0;
-  while (start <= text.size()) {
-    const std::size_t comma = text.find(',', start);
-    const std::string item = trim(text.substr(start, comma == std::string::npos ? std::string::npos
-                                                                                : comma - start));
-    if (!item.empty()) out.push_back(item);
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
+  if (text.empty()) return out;
+  std::string item;
+  std::istringstream in(text);
+  while (std::getline(in, item, sep)) out.push_back(item);
   return out;
 }
 
-std::string list_text(const std::vector<std::string>& items) {
-  std::string out = "[";
+std::string join(const std::vector<std::string>& items, char sep) {
+  std::string out;
   for (std::size_t k = 0; k < items.size(); ++k) {
-    if (k > 0) out.append(", ");
+    if (k > 0) out.push_back(sep);
     out.append(items[k]);
   }
-  out.push_back(']');
   return out;
 }
 
@@ -109,39 +89,33 @@ const char* reference_name(envs::ReferenceKind k) {
 
 std::map<std::string, std::string> env_params_of(const envs::FormationParams& p) {
   std::map<std::string, std::string> m;
-  m["robots"] = std::to_string(p.num_robots);
+  m["num_robots"] = std::to_string(p.num_robots);
   m["dt"] = num(p.dt);
-  m["hand-offset"] = num(p.hand_offset);
-  m["v-max"] = num(p.v_max);
-  m["omega-max"] = num(p.omega_max);
+  m["hand_offset"] = num(p.hand_offset);
+  m["v_max"] = num(p.v_max);
+  m["omega_max"] = num(p.omega_max);
   m["graph"] = graph_name(p.graph);
   std::vector<std::string> items;
-  for (const envs::Edge& e : p.edges) {
-    items.push_back(std::to_string(e.a));
-    items.push_back(std::to_string(e.b));
-  }
-  m["edges"] = list_text(items);
+  for (const envs::Edge& e : p.edges) items.push_back(std::to_string(e.a) + "," + std::to_string(e.b));
+  m["edges"] = join(items, ';');
   items.clear();
-  for (const envs::Vec2& f : p.offsets) {
-    items.push_back(num(f.x));
-    items.push_back(num(f.y));
-  }
-  m["offsets"] = list_text(items);
-  m["consensus-gain"] = num(p.consensus_gain);
-  m["reference-gain"] = num(p.reference_gain);
+  for (const envs::Vec2& f : p.offsets) items.push_back(num(f.x) + "," + num(f.y));
+  m["offsets"] = join(items, ';');
+  m["consensus_gain"] = num(p.consensus_gain);
+  m["reference_gain"] = num(p.reference_gain);
   items.clear();
   for (int i : p.informed) items.push_back(std::to_string(i));
-  m["informed"] = list_text(items);
-  m["reference"] = reference_name(p.reference.kind);
-  m["reference-x0"] = num(p.reference.x0);
-  m["reference-y0"] = num(p.reference.y0);
-  m["reference-theta0"] = num(p.reference.theta0);
-  m["reference-vx"] = num(p.reference.vx);
-  m["reference-vy"] = num(p.reference.vy);
-  m["reference-radius"] = num(p.reference.radius);
-  m["reference-angular-speed"] = num(p.reference.angular_speed);
-  m["reference-phase"] = num(p.reference.phase);
-  m["sensing-radius"] = num(p.sensing_radius);
+  m["informed"] = join(items, ',');
+  m["reference.kind"] = reference_name(p.reference.kind);
+  m["reference.x0"] = num(p.reference.x0);
+  m["reference.y0"] = num(p.reference.y0);
+  m["reference.theta0"] = num(p.reference.theta0);
+  m["reference.vx"] = num(p.reference.vx);
+  m["reference.vy"] = num(p.reference.vy);
+  m["reference.radius"] = num(p.reference.radius);
+  m["reference.angular_speed"] = num(p.reference.angular_speed);
+  m["reference.phase"] = num(p.reference.phase);
+  m["sensing_radius"] = num(p.sensing_radius);
   m["horizon"] = std::to_string(p.horizon);
   return m;
 }
@@ -149,13 +123,12 @@ std::map<std::string, std::string> env_params_of(const envs::FormationParams& p)
 envs::FormationParams formation_params_from_export(const ActorExport& a) {
   envs::FormationParams p;
   auto get = [&a](const char* key) -> const std::string& { return env_param(a, key); };
-  auto real = [&](const char* key) { return parse_float(key, get(key)); };
-  p.num_robots = parse_int("robots", get("robots"));
-  p.dt = real("dt");
-  p.hand_offset = real("hand-offset");
-  p.v_max = real("v-max");
-  p.omega_max = real("omega-max");
-  const std::string graph = trim(get("graph"));
+  p.num_robots = parse_int("num_robots", get("num_robots"));
+  p.dt = parse_float("dt", get("dt"));
+  p.hand_offset = parse_float("hand_offset", get("hand_offset"));
+  p.v_max = parse_float("v_max", get("v_max"));
+  p.omega_max = parse_float("omega_max", get("omega_max"));
+  const std::string graph = get("graph");
   if (graph == "ring") p.graph = envs::GraphKind::ring;
   else if (graph == "complete") p.graph = envs::GraphKind::complete;
   else if (graph == "line") p.graph = envs::GraphKind::line;
@@ -163,43 +136,37 @@ envs::FormationParams formation_params_from_export(const ActorExport& a) {
   else if (graph == "custom") p.graph = envs::GraphKind::custom;
   else throw std::invalid_argument("env parameter graph = '" + graph +
                                    "' is not one of ring, complete, line, star, custom");
-  const std::vector<std::string> edges = list_items(get("edges"));
-  if (edges.size() % 2 != 0) {
-    throw std::invalid_argument("env parameter edges = '" + get("edges") +
-                                "' is not a list of index pairs a0, b0, a1, b1, ...");
-  }
   p.edges.clear();
-  for (std::size_t k = 0; k < edges.size(); k += 2) {
-    p.edges.push_back({parse_int("edges", edges[k]), parse_int("edges", edges[k + 1])});
-  }
-  const std::vector<std::string> offsets = list_items(get("offsets"));
-  if (offsets.size() % 2 != 0) {
-    throw std::invalid_argument("env parameter offsets = '" + get("offsets") +
-                                "' is not a list of pairs x0, y0, x1, y1, ...");
+  for (const std::string& e : split(get("edges"), ';')) {
+    const std::vector<std::string> ab = split(e, ',');
+    if (ab.size() != 2) throw std::invalid_argument("env parameter edges: '" + e + "' is not a,b");
+    p.edges.push_back({parse_int("edges", ab[0]), parse_int("edges", ab[1])});
   }
   p.offsets.clear();
-  for (std::size_t k = 0; k < offsets.size(); k += 2) {
-    p.offsets.push_back({parse_float("offsets", offsets[k]), parse_float("offsets", offsets[k + 1])});
+  for (const std::string& f : split(get("offsets"), ';')) {
+    const std::vector<std::string> xy = split(f, ',');
+    if (xy.size() != 2) throw std::invalid_argument("env parameter offsets: '" + f + "' is not x,y");
+    p.offsets.push_back({parse_float("offsets", xy[0]), parse_float("offsets", xy[1])});
   }
-  p.consensus_gain = real("consensus-gain");
-  p.reference_gain = real("reference-gain");
+  p.consensus_gain = parse_float("consensus_gain", get("consensus_gain"));
+  p.reference_gain = parse_float("reference_gain", get("reference_gain"));
   p.informed.clear();
-  for (const std::string& i : list_items(get("informed"))) p.informed.push_back(parse_int("informed", i));
-  const std::string kind = trim(get("reference"));
+  for (const std::string& i : split(get("informed"), ',')) p.informed.push_back(parse_int("informed", i));
+  const std::string kind = get("reference.kind");
   if (kind == "static") p.reference.kind = envs::ReferenceKind::static_point;
   else if (kind == "line") p.reference.kind = envs::ReferenceKind::line;
   else if (kind == "circle") p.reference.kind = envs::ReferenceKind::circle;
-  else throw std::invalid_argument("env parameter reference = '" + kind +
+  else throw std::invalid_argument("env parameter reference.kind = '" + kind +
                                    "' is not one of static, line, circle");
-  p.reference.x0 = real("reference-x0");
-  p.reference.y0 = real("reference-y0");
-  p.reference.theta0 = real("reference-theta0");
-  p.reference.vx = real("reference-vx");
-  p.reference.vy = real("reference-vy");
-  p.reference.radius = real("reference-radius");
-  p.reference.angular_speed = real("reference-angular-speed");
-  p.reference.phase = real("reference-phase");
-  p.sensing_radius = real("sensing-radius");
+  p.reference.x0 = parse_float("reference.x0", get("reference.x0"));
+  p.reference.y0 = parse_float("reference.y0", get("reference.y0"));
+  p.reference.theta0 = parse_float("reference.theta0", get("reference.theta0"));
+  p.reference.vx = parse_float("reference.vx", get("reference.vx"));
+  p.reference.vy = parse_float("reference.vy", get("reference.vy"));
+  p.reference.radius = parse_float("reference.radius", get("reference.radius"));
+  p.reference.angular_speed = parse_float("reference.angular_speed", get("reference.angular_speed"));
+  p.reference.phase = parse_float("reference.phase", get("reference.phase"));
+  p.sensing_radius = parse_float("sensing_radius", get("sensing_radius"));
   p.horizon = parse_int("horizon", get("horizon"));
   envs::validate(p);
   return p;

@@ -8,9 +8,9 @@
 
 namespace formation::deploy {
 
-// Keys (the env section of the trainer's parameter table): robots dt hand-offset v-max omega-max
-// graph edges offsets consensus-gain reference-gain informed reference reference-{x0,y0,theta0,
-// vx,vy,radius,angular-speed,phase} sensing-radius horizon; lists "[a, b, ...]" flat.
+// Keys: num_robots dt hand_offset v_max omega_max graph edges ("a,b;c,d") offsets ("x,y;...")
+// consensus_gain reference_gain informed ("0,2") reference.{kind,x0,y0,theta0,vx,vy,radius,
+// angular_speed,phase} sensing_radius horizon. Floats with 9 significant digits (exact).
 std::map<std::string, std::string> env_params_of(const envs::FormationParams& params);
 
 }  // namespace formation::deploy

@@ -1,0 +1,87 @@
+// The environment parameters an actor export carries survive the round trip exactly, and a bad
+// value is reported with its key.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <string>
+
+#include "formation/deploy/agent_model.h"
+#include "formation/deploy/export_params.h"
+#include "test_actor.h"
+
+namespace fd = formation::deploy;
+namespace fe = formation::envs;
+
+TEST(ExportParams, RoundTripIsExact) {
+  fe::FormationParams p;
+  p.num_robots = 5;
+  p.offsets = fe::circle_offsets(5, 1.7F);
+  p.dt = 0.05F;
+  p.hand_offset = 0.45F;
+  p.v_max = 0.8F;
+  p.omega_max = 1.3F;
+  p.graph = fe::GraphKind::custom;
+  p.edges = {{0, 1}, {1, 2}, {2, 3}, {3, 4}, {4, 0}, {0, 2}};
+  p.consensus_gain = 1.5F;
+  p.reference_gain = 2.5F;
+  p.informed = {0, 3};
+  p.reference.kind = fe::ReferenceKind::circle;
+  p.reference.x0 = 0.1F;
+  p.reference.y0 = -0.3F;
+  p.reference.theta0 = 0.7F;
+  p.reference.radius = 1.9F;
+  p.reference.angular_speed = 0.13F;
+  p.reference.phase = 0.3F;
+  p.sensing_radius = 4.0F;
+  p.horizon = 321;
+  formation::ActorExport a = fd::testing::random_actor_export(p, 3);
+  const fe::FormationParams q = fd::formation_params_from_export(a);
+  EXPECT_EQ(q.num_robots, p.num_robots);
+  EXPECT_EQ(std::memcmp(&q.dt, &p.dt, sizeof(float)), 0);
+  EXPECT_EQ(q.hand_offset, p.hand_offset);
+  EXPECT_EQ(q.v_max, p.v_max);
+  EXPECT_EQ(q.omega_max, p.omega_max);
+  EXPECT_EQ(q.graph, p.graph);
+  ASSERT_EQ(q.edges.size(), p.edges.size());
+  for (std::size_t k = 0; k < p.edges.size(); ++k) {
+    EXPECT_EQ(q.edges[k].a, p.edges[k].a);
+    EXPECT_EQ(q.edges[k].b, p.edges[k].b);
+  }
+  ASSERT_EQ(q.offsets.size(), p.offsets.size());
+  for (std::size_t k = 0; k < p.offsets.size(); ++k) {
+    EXPECT_EQ(q.offsets[k].x, p.offsets[k].x);
+    EXPECT_EQ(q.offsets[k].y, p.offsets[k].y);
+  }
+  EXPECT_EQ(q.consensus_gain, p.consensus_gain);
+  EXPECT_EQ(q.reference_gain, p.reference_gain);
+  EXPECT_EQ(q.informed, p.informed);
+  EXPECT_EQ(q.reference.kind, p.reference.kind);
+  EXPECT_EQ(q.reference.x0, p.reference.x0);
+  EXPECT_EQ(q.reference.y0, p.reference.y0);
+  EXPECT_EQ(q.reference.theta0, p.reference.theta0);
+  EXPECT_EQ(q.reference.radius, p.reference.radius);
+  EXPECT_EQ(q.reference.angular_speed, p.reference.angular_speed);
+  EXPECT_EQ(q.reference.phase, p.reference.phase);
+  EXPECT_EQ(q.sensing_radius, p.sensing_radius);
+  EXPECT_EQ(q.horizon, p.horizon);
+}
+
+TEST(ExportParams, BadValuesNameTheKey) {
+  const auto error = [](const char* key, const char* value) {
+    formation::ActorExport a = fd::testing::random_actor_export(fe::FormationParams{}, 1);
+    a.env_params[key] = value;
+    try {
+      fd::formation_params_from_export(a);
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error("dt", "fast").find("dt"), std::string::npos);
+  EXPECT_NE(error("graph", "tree").find("graph = 'tree'"), std::string::npos);
+  EXPECT_NE(error("offsets", "1,2;3").find("offsets"), std::string::npos);
+  EXPECT_NE(error("reference.kind", "spiral").find("reference.kind"), std::string::npos);
+  EXPECT_NE(error("dt", "-0.1").find("dt"), std::string::npos);  // envs::validate
+  EXPECT_NE(error("num_robots", "4x").find("num_robots"), std::string::npos);
+  EXPECT_TRUE(error("dt", "0.1").empty());
+}

@@ -19,6 +19,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <mutex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -156,12 +157,16 @@ int main(int argc, char** argv) {
   ros::Publisher cmd_pub = nh.advertise<geometry_msgs::Twist>("RosAria/cmd_vel", 1);
   ros::Publisher state_pub = nh.advertise<std_msgs::Float64MultiArray>("formation/state", 1);
 
+  // Callbacks run on their own spinner thread so that a message's arrival time is the time it
+  // arrived (the watchdog measures from it), not the next tick; one mutex guards the controller.
+  std::mutex mutex;
   const fd::Pose2D origin = config.odom_origin;
   const double c0 = std::cos(origin.theta), s0 = std::sin(origin.theta);
   ros::Subscriber pose_sub = nh.subscribe<nav_msgs::Odometry>(
       "RosAria/pose", 1,
       [&](const nav_msgs::Odometry::ConstPtr& msg) {
         const double now = ros::WallTime::now().toSec();
+        std::lock_guard<std::mutex> lock(mutex);
         if (!config.odom_frame.empty() && msg->header.frame_id != config.odom_frame) {
           ROS_ERROR_THROTTLE(2.0, "deploy_node: odometry frame '%s' is not ~odom_frame '%s'; ignored",
                              msg->header.frame_id.c_str(), config.odom_frame.c_str());
@@ -184,6 +189,7 @@ int main(int argc, char** argv) {
         topic, 1,
         [&, j](const std_msgs::Float64MultiArray::ConstPtr& msg) {
           const double now = ros::WallTime::now().toSec();
+          std::lock_guard<std::mutex> lock(mutex);
           const std::vector<double>& d = msg->data;
           if (d.size() != 8 || d[0] != kStateLayoutVersion || d[1] != j + 1) {
             ROS_ERROR_THROTTLE(2.0, "deploy_node: malformed state from robot %d (%zu values); ignored",
@@ -197,20 +203,26 @@ int main(int argc, char** argv) {
 
   std_msgs::Float64MultiArray state_msg;
   state_msg.data.assign(8, 0.0);
+  ros::AsyncSpinner spinner(1);
+  spinner.start();
   ros::WallRate rate(config.rate_hz);
   fd::GateState last_state = fd::GateState::stopped;
   while (!g_stop && ros::ok()) {
-    ros::spinOnce();
-    if (g_stop) break;
-    const fd::TickResult r = controller->tick(ros::WallTime::now().toSec());
-    cmd_pub.publish(twist(r.v, r.omega));
-    if (controller->has_own_pose()) {
-      const fd::Pose2D p = controller->own_pose();
-      const fd::ReferenceEstimate s = controller->estimate();
-      state_msg.data = {kStateLayoutVersion, static_cast<double>(self + 1), p.x, p.y, p.theta,
-                        s.x, s.y, s.theta};
-      state_pub.publish(state_msg);
+    fd::TickResult r;
+    bool broadcast = false;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      r = controller->tick(ros::WallTime::now().toSec());
+      if (controller->has_own_pose()) {
+        const fd::Pose2D p = controller->own_pose();
+        const fd::ReferenceEstimate s = controller->estimate();
+        state_msg.data = {kStateLayoutVersion, static_cast<double>(self + 1), p.x, p.y, p.theta,
+                          s.x, s.y, s.theta};
+        broadcast = true;
+      }
     }
+    cmd_pub.publish(twist(r.v, r.omega));
+    if (broadcast) state_pub.publish(state_msg);
     if (r.state != fd::GateState::running) {
       ROS_WARN_THROTTLE(2.0, "deploy_node robot%d: zero command: %s", self + 1,
                         fd::to_string(r.state));
@@ -222,10 +234,13 @@ int main(int argc, char** argv) {
                        r.formation_error);
     rate.sleep();
   }
-  controller->stop();
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    controller->stop();
+  }
   cmd_pub.publish(twist(0.0, 0.0));
-  ros::spinOnce();
   ros::WallDuration(0.2).sleep();
+  spinner.stop();
   ROS_INFO("deploy_node robot%d: stopped, zero command sent", self + 1);
   ros::shutdown();
   return 0;

@@ -1,0 +1,212 @@
+#!/usr/bin/python3
+"""Checks a rosbag of the deploy nodes (Debian's python3 rosbag API).
+
+  check_bag.py commands BAG --v-max V --omega-max W --accel-max A --alpha-max B --period T
+      every Twist on /robotK/RosAria/cmd_vel: finite, only linear.x and angular.z non-zero,
+      |v| <= V, |w| <= W, consecutive |dv| <= A*T and |dw| <= B*T (the gate's per-tick ramp).
+  check_bag.py formation BAG --offsets "x,y;..." --hand-offset D --reference x,y,theta
+               --max-error E --within S --min-distance R
+      from the first pose: mean hand-point formation error <= E by S seconds (and at the end),
+      no two axle centres closer than R at any common pose stamp.
+  check_bag.py watchdog BAG --robot K --timeout T0 --period T --margin M
+      after robot K's last pose: a zero command within T0 + T + M, and only zeros after it;
+      non-zero commands before the pose stopped (it was moving).
+  check_bag.py shutdown BAG --robot K
+      robot K's last command is zero, and it sent non-zero ones before.
+Prints one line per check; exit code 1 on the first failed check.
+"""
+import argparse
+import math
+import sys
+
+import rosbag
+
+
+def fail(message):
+    print("FAIL: " + message)
+    sys.exit(1)
+
+
+def twists(bag, robot=None):
+    """{robot: [(bag time s, msg)]} for every cmd_vel topic."""
+    out = {}
+    for topic, msg, t in bag.read_messages():
+        parts = topic.strip("/").split("/")
+        if len(parts) == 3 and parts[1:] == ["RosAria", "cmd_vel"] and parts[0].startswith("robot"):
+            k = int(parts[0][5:])
+            if robot is None or k == robot:
+                out.setdefault(k, []).append((t.to_sec(), msg))
+    return out
+
+
+def poses(bag):
+    """{robot: [(stamp s, bag time s, x, y, theta)]}."""
+    out = {}
+    for topic, msg, t in bag.read_messages():
+        parts = topic.strip("/").split("/")
+        if len(parts) == 3 and parts[1:] == ["RosAria", "pose"] and parts[0].startswith("robot"):
+            k = int(parts[0][5:])
+            q = msg.pose.pose.orientation
+            theta = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+            out.setdefault(k, []).append((msg.header.stamp.to_sec(), t.to_sec(),
+                                          msg.pose.pose.position.x, msg.pose.pose.position.y, theta))
+    return out
+
+
+def check_commands(bag, a):
+    cmds = twists(bag)
+    if len(cmds) == 0:
+        fail("no cmd_vel messages in the bag")
+    total = 0
+    tol = 1e-9
+    for k, seq in sorted(cmds.items()):
+        last = None
+        moving = 0
+        for t, m in seq:
+            values = [m.linear.x, m.linear.y, m.linear.z, m.angular.x, m.angular.y, m.angular.z]
+            if not all(math.isfinite(x) for x in values):
+                fail("robot%d: non-finite command at %.3f: %s" % (k, t, values))
+            if any(x != 0.0 for x in values[1:5]):
+                fail("robot%d: command with components other than linear.x, angular.z: %s" % (k, values))
+            v, w = m.linear.x, m.angular.z
+            if abs(v) > a.v_max + tol or abs(w) > a.omega_max + tol:
+                fail("robot%d: |v| = %.4f or |w| = %.4f beyond %.3f, %.3f" % (k, abs(v), abs(w), a.v_max, a.omega_max))
+            if last is not None:
+                dv, dw = abs(v - last[0]), abs(w - last[1])
+                # A zero forced by the watchdog may drop to rest at once; every other change ramps.
+                if (v, w) != (0.0, 0.0) and (dv > a.accel_max * a.period + tol or dw > a.alpha_max * a.period + tol):
+                    fail("robot%d: step dv = %.4f, dw = %.4f beyond %.3f, %.3f per tick at %.3f"
+                         % (k, dv, dw, a.accel_max * a.period, a.alpha_max * a.period, t))
+            moving += (v, w) != (0.0, 0.0)
+            last = (v, w)
+        total += len(seq)
+        print("ok: robot%d: %d commands (%d non-zero), all within |v| <= %.3f, |w| <= %.3f, "
+              "|dv| <= %.3f, |dw| <= %.3f per tick" % (k, len(seq), moving, a.v_max, a.omega_max,
+                                                      a.accel_max * a.period, a.alpha_max * a.period))
+    print("ok: %d commands checked" % total)
+
+
+def check_formation(bag, a):
+    offsets = [tuple(float(c) for c in f.split(",")) for f in a.offsets.split(";")]
+    rx, ry, rt = (float(c) for c in a.reference.split(","))
+    desired = [(rx + math.cos(rt) * fx - math.sin(rt) * fy, ry + math.sin(rt) * fx + math.cos(rt) * fy)
+               for fx, fy in offsets]
+    ps = poses(bag)
+    n = len(offsets)
+    if sorted(ps) != list(range(1, n + 1)):
+        fail("poses of robots %s in the bag, expected 1..%d" % (sorted(ps), n))
+    # The fleet publishes every robot with the same stamp per cycle: join on the stamp.
+    by_stamp = {}
+    for k, seq in ps.items():
+        for stamp, _, x, y, th in seq:
+            by_stamp.setdefault(stamp, {})[k] = (x, y, th)
+    stamps = sorted(s for s, d in by_stamp.items() if len(d) == n)
+    if len(stamps) < 10:
+        fail("only %d complete pose sets" % len(stamps))
+    t0 = stamps[0]
+    min_d, min_at = float("inf"), None
+    reached = None
+    errors = []
+    for s in stamps:
+        d = by_stamp[s]
+        e = 0.0
+        for i in range(n):
+            x, y, th = d[i + 1]
+            hx, hy = x + a.hand_offset * math.cos(th), y + a.hand_offset * math.sin(th)
+            e += math.hypot(hx - desired[i][0], hy - desired[i][1])
+        e /= n
+        errors.append((s - t0, e))
+        if reached is None and e <= a.max_error:
+            reached = s - t0
+        for i in range(1, n + 1):
+            for j in range(i + 1, n + 1):
+                dist = math.hypot(d[i][0] - d[j][0], d[i][1] - d[j][1])
+                if dist < min_d:
+                    min_d, min_at = dist, (s - t0, i, j)
+    print("ok: %d pose sets over %.1f s; start error %.3f m" % (len(stamps), stamps[-1] - t0, errors[0][1]))
+    for t_mark in (5, 10, 15, 20, 25, 30, 35, 40):
+        near = [e for t, e in errors if abs(t - t_mark) < 0.06]
+        if near:
+            print("    error at %2d s: %.3f m" % (t_mark, near[0]))
+    if reached is None or reached > a.within:
+        fail("mean formation error never <= %.3f m within %.1f s (minimum %.3f m)"
+             % (a.max_error, a.within, min(e for _, e in errors)))
+    final = errors[-1][1]
+    if final > a.max_error:
+        fail("mean formation error %.3f m at the end of the run (> %.3f m)" % (final, a.max_error))
+    print("ok: mean formation error <= %.3f m after %.1f s (limit %.1f s); %.3f m at the end"
+          % (a.max_error, reached, a.within, final))
+    if min_d < a.min_distance:
+        fail("robots %d and %d came %.3f m close at %.1f s (< %.2f m)" % (min_at[1], min_at[2], min_d, min_at[0], a.min_distance))
+    print("ok: minimum axle distance %.3f m (robots %d, %d at %.1f s) >= %.2f m"
+          % (min_d, min_at[1], min_at[2], min_at[0], a.min_distance))
+
+
+def check_watchdog(bag, a):
+    ps = poses(bag).get(a.robot, [])
+    cmds = twists(bag, a.robot).get(a.robot, [])
+    if not ps or not cmds:
+        fail("robot%d: %d poses and %d commands in the bag" % (a.robot, len(ps), len(cmds)))
+    t_last = ps[-1][1]
+    if cmds[-1][0] < t_last + a.timeout + a.period + a.margin + 0.5:
+        fail("robot%d: the bag ends %.2f s after the last pose; too short to see the watchdog"
+             % (a.robot, cmds[-1][0] - t_last))
+    before = [m for t, m in cmds if t <= t_last]
+    if not any((m.linear.x, m.angular.z) != (0.0, 0.0) for m in before):
+        fail("robot%d: never moved before its pose stopped" % a.robot)
+    deadline = t_last + a.timeout + a.period + a.margin
+    first_zero = None
+    for t, m in cmds:
+        if t <= t_last:
+            continue
+        zero = (m.linear.x, m.angular.z) == (0.0, 0.0)
+        if zero and first_zero is None:
+            first_zero = t
+        if t > deadline and not zero:
+            fail("robot%d: non-zero command %.3f s after the last pose (deadline %.3f s)"
+                 % (a.robot, t - t_last, deadline - t_last))
+    if first_zero is None or first_zero > deadline:
+        fail("robot%d: no zero command within %.3f s of the last pose" % (a.robot, deadline - t_last))
+    print("ok: robot%d: last pose at bag time %.3f; first zero command %.3f s later "
+          "(timeout %.2f s + period %.2f s + margin %.2f s = %.3f s); only zeros after it"
+          % (a.robot, t_last, first_zero - t_last, a.timeout, a.period, a.margin, deadline - t_last))
+
+
+def check_shutdown(bag, a):
+    cmds = twists(bag, a.robot).get(a.robot, [])
+    if not cmds:
+        fail("robot%d: no commands in the bag" % a.robot)
+    last = cmds[-1][1]
+    if (last.linear.x, last.angular.z) != (0.0, 0.0):
+        fail("robot%d: last command is (%.4f, %.4f), not zero" % (a.robot, last.linear.x, last.angular.z))
+    if not any((m.linear.x, m.angular.z) != (0.0, 0.0) for _, m in cmds):
+        fail("robot%d: never moved, the final zero proves nothing" % a.robot)
+    print("ok: robot%d: %d commands, the last one (bag time %.3f) is zero" % (a.robot, len(cmds), cmds[-1][0]))
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("check", choices=["commands", "formation", "watchdog", "shutdown"])
+    p.add_argument("bag")
+    p.add_argument("--v-max", type=float, default=0.7)
+    p.add_argument("--omega-max", type=float, default=1.0)
+    p.add_argument("--accel-max", type=float, default=1.0)
+    p.add_argument("--alpha-max", type=float, default=2.0)
+    p.add_argument("--period", type=float, default=0.1)
+    p.add_argument("--offsets", default="1.5,1.5;-1.5,1.5;1.5,-1.5;-1.5,-1.5")
+    p.add_argument("--hand-offset", type=float, default=0.6)
+    p.add_argument("--reference", default="0,0,0")
+    p.add_argument("--max-error", type=float, default=0.15)
+    p.add_argument("--within", type=float, default=40.0)
+    p.add_argument("--min-distance", type=float, default=0.4)
+    p.add_argument("--robot", type=int, default=1)
+    p.add_argument("--timeout", type=float, default=0.5)
+    p.add_argument("--margin", type=float, default=0.1)
+    a = p.parse_args()
+    with rosbag.Bag(a.bag) as bag:
+        {"commands": check_commands, "formation": check_formation,
+         "watchdog": check_watchdog, "shutdown": check_shutdown}[a.check](bag, a)
+
+
+if __name__ == "__main__":
+    main()

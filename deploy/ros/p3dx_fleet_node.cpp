@@ -108,12 +108,13 @@ int main(int argc, char** argv) {
       next_pose_s += 1.0 / pose_rate_hz;
       if (next_pose_s < now) next_pose_s = now + 1.0 / pose_rate_hz;
       ++seq;
+      const ros::Time stamp = ros::Time::now();  // one stamp per cycle: the robots' poses pair up
       for (int i = 0; i < n; ++i) {
         if (!sim.reports(i)) continue;
         const fd::SimPose p = sim.measured(i);
         nav_msgs::Odometry m;
         m.header.seq = seq;
-        m.header.stamp = ros::Time::now();
+        m.header.stamp = stamp;
         m.header.frame_id = prefix.substr(prefix.find_first_not_of('/')) + std::to_string(i + 1) + "/odom";
         m.child_frame_id = prefix.substr(prefix.find_first_not_of('/')) + std::to_string(i + 1) + "/base_link";
         m.pose.pose.position.x = p.x;

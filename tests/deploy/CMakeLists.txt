@@ -20,7 +20,8 @@ if(FORMATION_DEPLOY_ROS)
   set(ros_env "DEPLOY_PKG_DIR=${FORMATION_ROS_PACKAGE_DIR}"
               "WRITE_TEST_ACTOR=$<TARGET_FILE:deploy_write_test_actor>"
               "CHECK_BAG=${CMAKE_CURRENT_SOURCE_DIR}/ros/check_bag.py"
-              "TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/../data")
+              "TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/../data"
+              "LAUNCH_DIR=${PROJECT_SOURCE_DIR}/deploy/launch")
   foreach(test bad_config watchdog end_to_end)
     add_test(NAME deploy_ros_${test} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/ros/test_ros_${test}.sh)
     set_tests_properties(deploy_ros_${test} PROPERTIES LABELS "deploy;ros" TIMEOUT 150

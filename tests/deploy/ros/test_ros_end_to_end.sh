@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# End to end: the trained actor (tests/data/actor.bin, see tests/data/README.md) drives the
+# simulated P3DX fleet from scattered starts into the formation, through the launch file that
+# starts the four deploy nodes and the fleet. A rosbag of every pose and command is recorded and
+# checked afterwards: mean formation error <= 0.15 m within 40 s of the first pose (and still at
+# the end of the recording), no two axle centres closer than 0.4 m, every command within the
+# gate's limits.
+source "$(dirname "$0")/ros_test_lib.sh"
+ros_env_setup
+trap ros_cleanup EXIT
+ros_start_master 30
+
+ACTOR=${ACTOR:-$TEST_DATA/actor.bin}
+DURATION=${DURATION:-32}
+[ -f "$ACTOR" ] || fail "no trained actor at $ACTOR"
+
+topics=()
+for k in 1 2 3 4; do topics+=(/robot$k/RosAria/cmd_vel /robot$k/RosAria/pose); done
+start_bg rosbag rosbag record --duration=$DURATION -O "$WORK/run.bag" "${topics[@]}"
+start_bg roslaunch roslaunch "$LAUNCH_DIR/deploy_sim.launch" checkpoint:="$ACTOR" < /dev/null
+LAUNCH_PID=$LAST_PID
+
+wait_bag "$WORK/run.bag" $((DURATION + 40))
+kill -TERM "$LAUNCH_PID"
+rc=0; wait "$LAUNCH_PID" || rc=$?
+echo "roslaunch stopped (rc $rc)"
+
+/usr/bin/python3 "$CHECK_BAG" commands "$WORK/run.bag" --v-max 0.7 --omega-max 1.0 \
+  --accel-max 1.0 --alpha-max 2.0 --period 0.1
+/usr/bin/python3 "$CHECK_BAG" formation "$WORK/run.bag" --max-error 0.15 --within 40 \
+  --min-distance 0.4 --offsets "1.5,1.5;-1.5,1.5;1.5,-1.5;-1.5,-1.5" --hand-offset 0.6 \
+  --reference 0,0,0
+echo PASS

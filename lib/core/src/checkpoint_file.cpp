@@ -3,6 +3,8 @@
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
+// Header-only xxHash: formation::core then needs no extra library at link time (deploy/).
+#define XXH_INLINE_ALL
 #include <xxhash.h>
 #include <cereal/archives/portable_binary.hpp>
 

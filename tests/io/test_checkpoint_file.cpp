@@ -1,0 +1,577 @@
+#include "formation/core/checkpoint_file.h"
+
+#include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#define XXH_INLINE_ALL
+#include <xxhash.h>
+
+#include <csignal>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "alloc_counter.h"
+
+namespace formation {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A scratch directory per test, removed afterwards.
+class TempDir {
+ public:
+  TempDir() {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    path_ = fs::temp_directory_path() /
+            ("formation_io_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::permissions(path_, fs::perms::owner_all, ec);
+    fs::remove_all(path_, ec);
+  }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+std::vector<std::byte> read_file(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::vector<char> c((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<std::byte> b(c.size());
+  std::memcpy(b.data(), c.data(), c.size());
+  return b;
+}
+void write_raw(const fs::path& p, const std::vector<std::byte>& bytes) {
+  std::ofstream out(p, std::ios::binary | std::ios::trunc);
+  out.write(reinterpret_cast<const char*>(bytes.data()),
+            static_cast<std::streamsize>(bytes.size()));
+}
+
+std::uint32_t get_u32(const std::vector<std::byte>& b, std::size_t at) {
+  std::uint32_t x = 0;
+  for (int i = 0; i < 4; ++i) x |= static_cast<std::uint32_t>(b[at + i]) << (8 * i);
+  return x;
+}
+std::uint64_t get_u64(const std::vector<std::byte>& b, std::size_t at) {
+  std::uint64_t x = 0;
+  for (int i = 0; i < 8; ++i) x |= static_cast<std::uint64_t>(b[at + i]) << (8 * i);
+  return x;
+}
+void put_u32(std::vector<std::byte>& b, std::size_t at, std::uint32_t x) {
+  if (b.size() < at + 4) throw std::out_of_range("put_u32 outside the file");
+  std::byte le[4];
+  for (int i = 0; i < 4; ++i) le[i] = static_cast<std::byte>((x >> (8 * i)) & 0xFFU);
+  std::memcpy(b.data() + at, le, sizeof le);
+}
+void put_u64(std::vector<std::byte>& b, std::size_t at, std::uint64_t x) {
+  if (b.size() < at + 8) throw std::out_of_range("put_u64 outside the file");
+  std::byte le[8];
+  for (int i = 0; i < 8; ++i) le[i] = static_cast<std::byte>((x >> (8 * i)) & 0xFFU);
+  std::memcpy(b.data() + at, le, sizeof le);
+}
+
+// The layout as documented in checkpoint_file.h, recomputed independently here.
+std::size_t head_bytes(const std::vector<std::byte>& b) {
+  return 24 + 56 * std::size_t{get_u32(b, 16)};
+}
+std::size_t entry_at(std::size_t i) { return 24 + 56 * i; }
+void rehash_header(std::vector<std::byte>& b) {
+  const std::size_t head = head_bytes(b);
+  put_u64(b, head, XXH64(b.data(), head, 0));
+}
+// Recomputes section i's checksum (and then the header's), as a buggy or malicious writer would.
+void rehash_section(std::vector<std::byte>& b, std::size_t i) {
+  const std::size_t e = entry_at(i);
+  const std::uint64_t offset = get_u64(b, e + 32);
+  const std::uint64_t size = get_u64(b, e + 40);
+  put_u64(b, e + 48, XXH64(b.data() + offset, size, 0));
+  rehash_header(b);
+}
+
+CheckpointWriter sample_writer(int variant = 0) {
+  CheckpointWriter w(CheckpointKind::learner_state);
+  w.add_section("alpha", [&](SectionWriter& s) {
+    s.value(std::int32_t{-7 + variant});
+    s.value(std::uint64_t{1} << 40U);
+    s.value(true);
+    s.value(2.5);
+    s.value(CheckpointKind::actor_export);
+    s.string("hello, checkpoint");
+  });
+  w.add_section("beta.matrix", [&](SectionWriter& s) {
+    Eigen::MatrixXf m(3, 4);
+    for (int i = 0; i < 12; ++i) m.data()[i] = 0.25F * static_cast<float>(i) - 1.0F;
+    s.matrix(m);
+    Eigen::VectorXf v = Eigen::VectorXf::LinSpaced(5, -2.0F, 2.0F);
+    s.vector(v);
+  });
+  w.add_section("gamma-floats", [&](SectionWriter& s) {
+    std::vector<float> xs(1000);
+    for (std::size_t i = 0; i < xs.size(); ++i) xs[i] = 1.5F + static_cast<float>(i);
+    s.floats(xs);
+  });
+  return w;
+}
+
+void read_sample(const CheckpointReader& r) {
+  r.read_section("alpha", [](SectionReader& s) {
+    EXPECT_EQ(s.value<std::int32_t>(), -7);
+    EXPECT_EQ(s.value<std::uint64_t>(), std::uint64_t{1} << 40U);
+    EXPECT_TRUE(s.value<bool>());
+    EXPECT_EQ(s.value<double>(), 2.5);
+    EXPECT_EQ(s.value<CheckpointKind>(), CheckpointKind::actor_export);
+    EXPECT_EQ(s.string(100, "greeting"), "hello, checkpoint");
+  });
+  r.read_section("beta.matrix", [](SectionReader& s) {
+    Eigen::MatrixXf m;
+    s.matrix(m, 10, 10, "m");
+    ASSERT_EQ(m.rows(), 3);
+    ASSERT_EQ(m.cols(), 4);
+    for (int i = 0; i < 12; ++i) EXPECT_EQ(m.data()[i], 0.25F * static_cast<float>(i) - 1.0F);
+    Eigen::VectorXf v;
+    s.vector(v, 5, "v");
+    EXPECT_EQ(v, Eigen::VectorXf::LinSpaced(5, -2.0F, 2.0F));
+  });
+  r.read_section("gamma-floats", [](SectionReader& s) {
+    std::vector<float> xs;
+    s.floats(xs, 1000, "xs");
+    ASSERT_EQ(xs.size(), 1000U);
+    for (std::size_t i = 0; i < xs.size(); ++i) EXPECT_EQ(xs[i], 1.5F + static_cast<float>(i));
+  });
+}
+
+// Expects construction and parsing of `bytes` to fail with a one-line CheckpointError that
+// names the file and contains `fragment`.
+void expect_rejected(const std::vector<std::byte>& bytes, const std::string& fragment) {
+  try {
+    CheckpointReader r(bytes, "bad.ckpt", CheckpointKind::learner_state);
+    read_sample(r);
+    ADD_FAILURE() << "accepted a corrupted file; expected an error containing '" << fragment << "'";
+  } catch (const CheckpointError& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(what.rfind("bad.ckpt: ", 0), 0U) << what;
+    EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+    EXPECT_NE(what.find(fragment), std::string::npos) << "message: " << what;
+  }
+}
+
+TEST(CheckpointFile, RoundTripInMemoryAndOnDisk) {
+  const std::vector<std::byte> bytes = sample_writer().bytes();
+  CheckpointReader in_memory(bytes, "mem", CheckpointKind::learner_state);
+  EXPECT_EQ(in_memory.format_version(), checkpoint_format_version);
+  EXPECT_EQ(in_memory.section_names(),
+            (std::vector<std::string>{"alpha", "beta.matrix", "gamma-floats"}));
+  read_sample(in_memory);
+
+  TempDir dir;
+  const fs::path p = dir.path() / "state.ckpt";
+  sample_writer().write(p);
+  EXPECT_EQ(read_file(p), bytes);
+  read_sample(CheckpointReader(p, CheckpointKind::learner_state));
+  EXPECT_EQ(peek_checkpoint_kind(p), CheckpointKind::learner_state);
+}
+
+TEST(CheckpointFile, LayoutMatchesTheDocumentedFormat) {
+  const std::vector<std::byte> b = sample_writer().bytes();
+  EXPECT_EQ(std::memcmp(b.data(), "FORMCKPT", 8), 0);
+  EXPECT_EQ(get_u32(b, 8), 1U);
+  EXPECT_EQ(get_u32(b, 12), 2U);
+  EXPECT_EQ(get_u32(b, 16), 3U);
+  EXPECT_EQ(get_u32(b, 20), 0U);
+  const std::size_t head = head_bytes(b);
+  EXPECT_EQ(get_u64(b, head), XXH64(b.data(), head, 0));
+  std::uint64_t offset = head + 8;
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(get_u64(b, entry_at(i) + 32), offset);
+    const std::uint64_t size = get_u64(b, entry_at(i) + 40);
+    EXPECT_EQ(get_u64(b, entry_at(i) + 48), XXH64(b.data() + offset, size, 0));
+    EXPECT_EQ(static_cast<int>(b[offset]), 1) << "cereal little-endian flag";
+    offset += size;
+  }
+  EXPECT_EQ(offset, b.size());
+}
+
+TEST(CheckpointFile, SameContentGivesIdenticalBytes) {
+  EXPECT_EQ(sample_writer().bytes(), sample_writer().bytes());
+  EXPECT_NE(sample_writer(0).bytes(), sample_writer(1).bytes());
+}
+
+TEST(CheckpointFile, RejectsBadSectionNames) {
+  CheckpointWriter w(CheckpointKind::actor_export);
+  auto nothing = [](SectionWriter&) {};
+  EXPECT_THROW(w.add_section("", nothing), std::invalid_argument);
+  EXPECT_THROW(w.add_section("has space", nothing), std::invalid_argument);
+  EXPECT_THROW(w.add_section(std::string(32, 'a'), nothing), std::invalid_argument);
+  w.add_section(std::string(31, 'a'), nothing);
+  EXPECT_THROW(w.add_section(std::string(31, 'a'), nothing), std::invalid_argument);
+}
+
+TEST(CheckpointFile, EveryHeaderAndTableBitFlipIsRejected) {
+  const std::vector<std::byte> good = sample_writer().bytes();
+  const std::size_t head = head_bytes(good) + 8;
+  for (std::size_t at = 0; at < head; ++at) {
+    for (int bit : {0, 7}) {
+      std::vector<std::byte> b = good;
+      b[at] ^= static_cast<std::byte>(1U << bit);
+      EXPECT_THROW(CheckpointReader(b, "bad.ckpt", CheckpointKind::learner_state), CheckpointError)
+          << "byte " << at << " bit " << bit;
+    }
+  }
+}
+
+TEST(CheckpointFile, HeaderFieldsGiveSpecificMessages) {
+  const std::vector<std::byte> good = sample_writer().bytes();
+  {
+    std::vector<std::byte> b = good;
+    b[3] = std::byte{'X'};
+    expect_rejected(b, "magic is \"FORXCKPT\" (expected \"FORMCKPT\")");
+  }
+  {
+    std::vector<std::byte> b = good;
+    put_u32(b, 8, 2);
+    expect_rejected(b, "format version 2 is not supported (this build reads versions 1..1)");
+  }
+  {
+    std::vector<std::byte> b = good;
+    put_u32(b, 8, 0);
+    expect_rejected(b, "format version 0 is not supported");
+  }
+  {
+    std::vector<std::byte> b = good;
+    put_u32(b, 12, 1);
+    expect_rejected(b, "kind is actor_export (1) (expected learner_state (2))");
+  }
+  {
+    std::vector<std::byte> b = good;
+    put_u32(b, 12, 99);
+    expect_rejected(b, "unknown kind 99");
+  }
+  {
+    std::vector<std::byte> b = good;
+    put_u32(b, 16, 0x7FFFFFFF);
+    expect_rejected(b, "section count 2147483647 is too large (at most 65536)");
+  }
+  {
+    std::vector<std::byte> b = good;
+    put_u32(b, 16, 60000);
+    expect_rejected(b, "section table of 60000 entries needs");
+  }
+  {
+    std::vector<std::byte> b = good;
+    put_u32(b, 20, 5);
+    expect_rejected(b, "reserved header field is 5");
+  }
+  {
+    std::vector<std::byte> b = good;
+    b[entry_at(1)] ^= std::byte{1};
+    expect_rejected(b, "header checksum mismatch");
+  }
+}
+
+TEST(CheckpointFile, HugeSectionSizesAreRejectedWithoutAllocating) {
+  TempDir dir;
+  const std::vector<std::byte> good = sample_writer().bytes();
+  for (const std::uint64_t size : {std::uint64_t{1} << 40U, std::uint64_t{1} << 28U}) {
+    for (const bool rehash : {false, true}) {
+      std::vector<std::byte> b = good;
+      put_u64(b, entry_at(2) + 40, size);
+      if (rehash) rehash_header(b);
+      const fs::path p = dir.path() / "huge.ckpt";
+      write_raw(p, b);
+      test::AllocStats stats;
+      std::string what;
+      {
+        test::AllocCounter counter;
+        try {
+          CheckpointReader r(p, CheckpointKind::learner_state);
+        } catch (const CheckpointError& e) {
+          what = e.what();
+        }
+        stats = counter.stats();
+      }
+      EXPECT_NE(what.find(rehash ? "extends beyond the end" : "header checksum mismatch"),
+                std::string::npos)
+          << what;
+      EXPECT_LT(stats.largest, 1 << 20) << "size " << size;
+      EXPECT_LT(stats.bytes, 4 << 20) << "size " << size;
+    }
+  }
+}
+
+TEST(CheckpointFile, HugeLengthPrefixesInsideASectionAreRejectedWithoutAllocating) {
+  // A section that is correctly framed and checksummed but whose cereal length prefix lies:
+  // the bounded reader must refuse before resizing (cereal alone would allocate it).
+  for (const std::uint64_t n : {std::uint64_t{1} << 40U, std::uint64_t{1} << 28U}) {
+    CheckpointWriter w(CheckpointKind::learner_state);
+    w.add_section("lie", [&](SectionWriter& s) {
+      s.value(n);
+      s.value(1.0F);
+    });
+    const std::vector<std::byte> bytes = w.bytes();
+    const CheckpointReader r(bytes, "lie.ckpt", CheckpointKind::learner_state);
+    for (int what = 0; what < 4; ++what) {
+      test::AllocStats stats;
+      std::string message;
+      {
+        test::AllocCounter counter;
+        try {
+          r.read_section("lie", [&](SectionReader& s) {
+            std::vector<float> f;
+            std::vector<std::uint8_t> u;
+            Eigen::VectorXf v;
+            switch (what) {
+              case 0:
+                s.floats(f, std::numeric_limits<std::size_t>::max(), "weights");
+                break;
+              case 1:
+                s.values<std::uint8_t>(u, std::numeric_limits<std::size_t>::max(), "bytes");
+                break;
+              case 2:
+                (void)s.string(std::numeric_limits<std::size_t>::max(), "name");
+                break;
+              default:
+                s.vector(v, std::numeric_limits<std::int64_t>::max(), "v");
+                break;
+            }
+          });
+        } catch (const CheckpointError& e) {
+          message = e.what();
+        }
+        stats = counter.stats();
+      }
+      EXPECT_NE(message.find("lie.ckpt: section 'lie': "), std::string::npos) << message;
+      EXPECT_NE(message.find("has length " + std::to_string(n)), std::string::npos) << message;
+      EXPECT_NE(message.find("fit in the 4 bytes left"), std::string::npos) << message;
+      EXPECT_LT(stats.largest, 1 << 20);
+    }
+  }
+}
+
+TEST(CheckpointFile, TruncationAtEverySixteenthIsRejected) {
+  const std::vector<std::byte> good = sample_writer().bytes();
+  for (std::size_t k = 0; k < 16; ++k) {
+    const std::vector<std::byte> b(
+        good.begin(), good.begin() + static_cast<std::ptrdiff_t>(good.size() * k / 16));
+    EXPECT_THROW(CheckpointReader(b, "bad.ckpt", CheckpointKind::learner_state), CheckpointError)
+        << k << "/16";
+  }
+  std::vector<std::byte> b(good.begin(), good.end() - 1);
+  expect_rejected(b, "extends beyond the end");
+  expect_rejected({}, "file is 0 bytes, too small for a checkpoint header (at least 32 bytes)");
+}
+
+TEST(CheckpointFile, FlippedBitInFloatPayloadIsCaughtByTheChecksum) {
+  std::vector<std::byte> b = sample_writer().bytes();
+  const std::uint64_t offset = get_u64(b, entry_at(2) + 32);
+  b[offset + 9 + 4 * 500 + 2] ^= std::byte{0x10};  // inside float 500 of "gamma-floats"
+  expect_rejected(b, "section 'gamma-floats' checksum mismatch");
+}
+
+TEST(CheckpointFile, TrailingGarbageIsRejected) {
+  for (std::size_t extra : {1U, 100U}) {
+    std::vector<std::byte> b = sample_writer().bytes();
+    b.insert(b.end(), extra, std::byte{0});
+    expect_rejected(b, std::to_string(extra) + " trailing bytes after the last section");
+  }
+}
+
+TEST(CheckpointFile, WrongKindIsRejected) {
+  const std::vector<std::byte> b = sample_writer().bytes();
+  try {
+    CheckpointReader r(b, "x.ckpt", CheckpointKind::actor_export);
+    ADD_FAILURE() << "accepted the wrong kind";
+  } catch (const CheckpointError& e) {
+    EXPECT_STREQ(e.what(),
+                 "x.ckpt: checkpoint kind is learner_state (2) (expected actor_export (1))");
+  }
+}
+
+TEST(CheckpointFile, SectionContentErrorsNameFileAndSection) {
+  const std::vector<std::byte> bytes = sample_writer().bytes();
+  const CheckpointReader r(bytes, "s.ckpt", CheckpointKind::learner_state);
+  auto message = [&](const std::string& section, const std::function<void(SectionReader&)>& f) {
+    try {
+      r.read_section(section, f);
+    } catch (const CheckpointError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  // Not consumed exactly.
+  EXPECT_EQ(message("alpha", [](SectionReader& s) { (void)s.value<std::int32_t>(); }),
+            "s.ckpt: section 'alpha': 46 unread bytes at the end (the section is consumed "
+            "exactly)");
+  // Reading beyond the end.
+  EXPECT_NE(message("gamma-floats",
+                    [](SectionReader& s) {
+                      std::vector<float> xs;
+                      s.floats(xs, 1000, "xs");
+                      (void)s.value<double>();
+                    })
+                .find("truncated: 8 bytes needed (0 bytes left in the section)"),
+            std::string::npos);
+  // A known maximum.
+  EXPECT_EQ(message("gamma-floats",
+                    [](SectionReader& s) {
+                      std::vector<float> xs;
+                      s.floats(xs, 10, "weights");
+                    }),
+            "s.ckpt: section 'gamma-floats': weights has length 1000 (at most 10)");
+  // Exact shapes.
+  EXPECT_EQ(message("beta.matrix",
+                    [](SectionReader& s) {
+                      Eigen::MatrixXf m(4, 3);
+                      s.matrix_exact(m, "W");
+                    }),
+            "s.ckpt: section 'beta.matrix': W is 3x4 (expected 4x3)");
+  EXPECT_EQ(message("beta.matrix",
+                    [](SectionReader& s) {
+                      Eigen::MatrixXf m;
+                      s.matrix(m, 2, 100, "W");
+                    }),
+            "s.ckpt: section 'beta.matrix': W is 3x4 (at most 2x100)");
+  // A bool that is neither 0 nor 1 (the first byte of alpha's int32 -7 is 0xf9).
+  EXPECT_EQ(message("alpha", [](SectionReader& s) { (void)s.value<bool>(); }),
+            "s.ckpt: section 'alpha': bool value 249 (0 or 1)");
+  EXPECT_EQ(message("delta", [](SectionReader&) {}),
+            "s.ckpt: section 'delta' is missing (sections present: alpha, beta.matrix, "
+            "gamma-floats)");
+  // Exceptions thrown by the parser's own checks become CheckpointError too.
+  EXPECT_EQ(message("alpha", [](SectionReader&) { throw std::invalid_argument("bad thing"); }),
+            "s.ckpt: section 'alpha': bad thing (valid content)");
+}
+
+TEST(CheckpointFile, BadEndiannessFlagIsRejected) {
+  std::vector<std::byte> b = sample_writer().bytes();
+  b[get_u64(b, entry_at(0) + 32)] = std::byte{7};
+  rehash_section(b, 0);
+  expect_rejected(b, "section 'alpha': endianness flag is 7 (0 or 1)");
+}
+
+TEST(CheckpointFile, ErrorsNameTheMissingFile) {
+  TempDir dir;
+  const fs::path p = dir.path() / "nope.ckpt";
+  try {
+    CheckpointReader r(p, CheckpointKind::actor_export);
+    ADD_FAILURE();
+  } catch (const CheckpointError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind(p.string() + ": cannot open checkpoint", 0), 0U)
+        << e.what();
+  }
+}
+
+// ---- atomic writes ----------------------------------------------------------------------------
+
+std::vector<fs::path> temp_files(const fs::path& dir) {
+  std::vector<fs::path> out;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (e.path().filename().string().find(".tmp.") != std::string::npos) out.push_back(e.path());
+  }
+  return out;
+}
+
+CheckpointWriter big_writer() {
+  CheckpointWriter w(CheckpointKind::learner_state);
+  w.add_section("big", [](SectionWriter& s) {
+    std::vector<float> xs(100000, 3.0F);
+    s.floats(xs);
+  });
+  return w;
+}
+
+TEST(CheckpointFileAtomic, FailedWriteLeavesTheOldFileAndNoTemporary) {
+  TempDir dir;
+  const fs::path p = dir.path() / "state.ckpt";
+  sample_writer().write(p);
+  const std::vector<std::byte> old = read_file(p);
+
+  // The child may write at most 4 KiB per file: the 400 KB checkpoint's write fails (EFBIG).
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    std::signal(SIGXFSZ, SIG_IGN);
+    rlimit limit{4096, 4096};
+    ::setrlimit(RLIMIT_FSIZE, &limit);
+    int code = 3;
+    try {
+      big_writer().write(p);
+      code = 1;  // should have failed
+    } catch (const CheckpointError& e) {
+      code = std::string(e.what()).find("write failed") != std::string::npos ? 0 : 2;
+    }
+    ::_exit(code);
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "1: write succeeded, 2: wrong message";
+  EXPECT_EQ(read_file(p), old);
+  EXPECT_TRUE(temp_files(dir.path()).empty());
+  read_sample(CheckpointReader(p, CheckpointKind::learner_state));
+}
+
+TEST(CheckpointFileAtomic, FailedRenameLeavesNoTemporary) {
+  TempDir dir;
+  const fs::path p = dir.path() / "occupied";
+  fs::create_directories(p / "inside");  // rename(file, non-empty directory) fails
+  try {
+    sample_writer().write(p);
+    ADD_FAILURE() << "rename over a directory succeeded";
+  } catch (const CheckpointError& e) {
+    EXPECT_EQ(
+        std::string(e.what()).rfind(p.string() + ": cannot write checkpoint: rename failed", 0), 0U)
+        << e.what();
+  }
+  EXPECT_TRUE(fs::is_directory(p / "inside"));
+  EXPECT_TRUE(temp_files(dir.path()).empty());
+}
+
+TEST(CheckpointFileAtomic, MissingDirectoryFailsCleanly) {
+  TempDir dir;
+  const fs::path p = dir.path() / "no" / "such" / "dir.ckpt";
+  try {
+    sample_writer().write(p);
+    ADD_FAILURE() << "wrote into a missing directory";
+  } catch (const CheckpointError& e) {
+    EXPECT_EQ(
+        std::string(e.what()).rfind(p.string() + ": cannot write checkpoint: creating the "
+                                                 "temporary file failed: No such file or directory",
+                                    0),
+        0U)
+        << e.what();
+  }
+}
+
+TEST(CheckpointFileAtomic, ReadOnlyDirectoryFailsCleanly) {
+  TempDir dir;
+  if (::geteuid() == 0) GTEST_SKIP() << "root ignores directory permissions";
+  const fs::path p = dir.path() / "ro" / "state.ckpt";
+  fs::create_directories(p.parent_path());
+  sample_writer().write(p);
+  const std::vector<std::byte> old = read_file(p);
+  fs::permissions(p.parent_path(), fs::perms::owner_read | fs::perms::owner_exec);
+  EXPECT_THROW(big_writer().write(p), CheckpointError);
+  fs::permissions(p.parent_path(), fs::perms::owner_all);
+  EXPECT_EQ(read_file(p), old);
+  EXPECT_TRUE(temp_files(p.parent_path()).empty());
+}
+
+TEST(CheckpointFileAtomic, ReplacesAnExistingFile) {
+  TempDir dir;
+  const fs::path p = dir.path() / "state.ckpt";
+  sample_writer(0).write(p);
+  sample_writer(1).write(p);
+  EXPECT_EQ(read_file(p), sample_writer(1).bytes());
+  EXPECT_TRUE(temp_files(dir.path()).empty());
+}
+
+}  // namespace
+}  // namespace formation

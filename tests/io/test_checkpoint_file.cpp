@@ -4,8 +4,6 @@
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
-#define XXH_INLINE_ALL
-#include <xxhash.h>
 
 #include <csignal>
 #include <cstring>
@@ -15,6 +13,7 @@
 #include <vector>
 
 #include "alloc_counter.h"
+#include "checkpoint_bytes.h"
 
 namespace formation {
 namespace {
@@ -55,46 +54,14 @@ void write_raw(const fs::path& p, const std::vector<std::byte>& bytes) {
             static_cast<std::streamsize>(bytes.size()));
 }
 
-std::uint32_t get_u32(const std::vector<std::byte>& b, std::size_t at) {
-  std::uint32_t x = 0;
-  for (int i = 0; i < 4; ++i) x |= static_cast<std::uint32_t>(b[at + i]) << (8 * i);
-  return x;
-}
-std::uint64_t get_u64(const std::vector<std::byte>& b, std::size_t at) {
-  std::uint64_t x = 0;
-  for (int i = 0; i < 8; ++i) x |= static_cast<std::uint64_t>(b[at + i]) << (8 * i);
-  return x;
-}
-void put_u32(std::vector<std::byte>& b, std::size_t at, std::uint32_t x) {
-  if (b.size() < at + 4) throw std::out_of_range("put_u32 outside the file");
-  std::byte le[4];
-  for (int i = 0; i < 4; ++i) le[i] = static_cast<std::byte>((x >> (8 * i)) & 0xFFU);
-  std::memcpy(b.data() + at, le, sizeof le);
-}
-void put_u64(std::vector<std::byte>& b, std::size_t at, std::uint64_t x) {
-  if (b.size() < at + 8) throw std::out_of_range("put_u64 outside the file");
-  std::byte le[8];
-  for (int i = 0; i < 8; ++i) le[i] = static_cast<std::byte>((x >> (8 * i)) & 0xFFU);
-  std::memcpy(b.data() + at, le, sizeof le);
-}
-
-// The layout as documented in checkpoint_file.h, recomputed independently here.
-std::size_t head_bytes(const std::vector<std::byte>& b) {
-  return 24 + 56 * std::size_t{get_u32(b, 16)};
-}
-std::size_t entry_at(std::size_t i) { return 24 + 56 * i; }
-void rehash_header(std::vector<std::byte>& b) {
-  const std::size_t head = head_bytes(b);
-  put_u64(b, head, XXH64(b.data(), head, 0));
-}
-// Recomputes section i's checksum (and then the header's), as a buggy or malicious writer would.
-void rehash_section(std::vector<std::byte>& b, std::size_t i) {
-  const std::size_t e = entry_at(i);
-  const std::uint64_t offset = get_u64(b, e + 32);
-  const std::uint64_t size = get_u64(b, e + 40);
-  put_u64(b, e + 48, XXH64(b.data() + offset, size, 0));
-  rehash_header(b);
-}
+using test::entry_at;
+using test::get_u32;
+using test::get_u64;
+using test::head_bytes;
+using test::put_u32;
+using test::put_u64;
+using test::rehash_header;
+using test::rehash_section;
 
 CheckpointWriter sample_writer(int variant = 0) {
   CheckpointWriter w(CheckpointKind::learner_state);

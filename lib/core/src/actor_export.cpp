@@ -205,7 +205,8 @@ ActorExport load_actor_export(const std::filesystem::path& path) {
   try {
     validate(a);
   } catch (const std::invalid_argument& e) {
-    reader.fail(e.what(), "a valid actor export");
+    // validate()'s messages already end with the expected value in parentheses.
+    throw CheckpointError(reader.name() + ": " + e.what());
   }
   return a;
 }

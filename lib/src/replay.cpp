@@ -1,7 +1,11 @@
 #include "formation/lib/replay.h"
 
+#include <sys/mman.h>
+
 #include <algorithm>
+#include <cstdlib>
 #include <cstring>
+#include <new>
 #include <stdexcept>
 #include <string>
 
@@ -72,15 +76,48 @@ Minibatch::Minibatch(const ReplayLayout& layout, std::int64_t batch)
       next_obs(batch, layout.num_agents * layout.obs_dim),
       terminal(batch, 1) {}
 
+template <class T>
+ReplayBuffer::Storage<T>::Storage(std::size_t count) : size_(count) {
+  constexpr std::size_t huge = std::size_t{2} << 20;
+  const std::size_t bytes = std::max<std::size_t>(1, count * sizeof(T));
+  const std::size_t rounded = (bytes + huge - 1) / huge * huge;
+  void* p = std::aligned_alloc(huge, rounded);
+  if (p == nullptr) throw std::bad_alloc();
+  // Only a hint: without transparent huge pages the buffer works the same, a little slower.
+  ::madvise(p, rounded, MADV_HUGEPAGE);
+  std::memset(p, 0, rounded);
+  data_ = static_cast<T*>(p);
+}
+
+template <class T>
+ReplayBuffer::Storage<T>& ReplayBuffer::Storage<T>::operator=(Storage&& other) noexcept {
+  if (this != &other) {
+    std::free(data_);
+    data_ = other.data_;
+    size_ = other.size_;
+    other.data_ = nullptr;
+    other.size_ = 0;
+  }
+  return *this;
+}
+
+template <class T>
+ReplayBuffer::Storage<T>::~Storage() {
+  std::free(data_);
+}
+
+template class ReplayBuffer::Storage<float>;
+template class ReplayBuffer::Storage<std::uint8_t>;
+
 ReplayBuffer::ReplayBuffer(const ReplayLayout& layout) : layout_(layout) {
   validate(layout_);
   const auto cap = static_cast<std::size_t>(layout_.capacity);
   const auto n = static_cast<std::size_t>(layout_.num_agents);
-  obs_.assign(n * static_cast<std::size_t>(layout_.obs_dim) * cap, 0.0F);
-  act_.assign(n * static_cast<std::size_t>(layout_.act_dim) * cap, 0.0F);
-  rew_.assign(n * cap, 0.0F);
-  next_obs_.assign(obs_.size(), 0.0F);
-  terminal_.assign(cap, 0);
+  obs_ = Storage<float>(n * static_cast<std::size_t>(layout_.obs_dim) * cap);
+  act_ = Storage<float>(n * static_cast<std::size_t>(layout_.act_dim) * cap);
+  rew_ = Storage<float>(n * cap);
+  next_obs_ = Storage<float>(obs_.size());
+  terminal_ = Storage<std::uint8_t>(cap);
 }
 
 void ReplayBuffer::add_batch(const TransitionBatch& batch) {
@@ -179,7 +216,7 @@ void ReplayBuffer::gather(std::span<const std::int64_t> indices, const par::Exec
     const std::int64_t r0 = block * gather_block_size;
     const std::int64_t r1 = std::min<std::int64_t>(batch, r0 + gather_block_size);
     const std::int64_t* idx = indices.data();
-    auto copy_field = [&](const std::vector<float>& store, const Eigen::Ref<Eigen::MatrixXf>& dst,
+    auto copy_field = [&](const Storage<float>& store, const Eigen::Ref<Eigen::MatrixXf>& dst,
                           Eigen::Index features) {
       // dst is a Ref to caller memory; writing through a copy of the Ref writes that memory.
       for (Eigen::Index f = 0; f < features; ++f) {
@@ -193,8 +230,7 @@ void ReplayBuffer::gather(std::span<const std::int64_t> indices, const par::Exec
     copy_field(rew_, out.rew, layout_.num_agents);
     copy_field(next_obs_, out.next_obs, obs_features);
     float* t = const_cast<float*>(out.terminal.col(0).data());
-    for (std::int64_t r = r0; r < r1; ++r)
-      t[r] = static_cast<float>(terminal_[static_cast<std::size_t>(idx[r])]);
+    for (std::int64_t r = r0; r < r1; ++r) t[r] = static_cast<float>(terminal_.data()[idx[r]]);
   });
 }
 
@@ -243,7 +279,7 @@ void ReplayBuffer::save(CheckpointWriter& writer, std::string_view prefix) const
     writer.add_section(section_name(prefix, c), [&](SectionWriter& w) {
       w.value(s0);
       w.value(len);
-      auto field = [&](const std::vector<float>& store, std::int64_t features) {
+      auto field = [&](const Storage<float>& store, std::int64_t features) {
         for (std::int64_t f = 0; f < features; ++f) {
           w.floats(std::span<const float>(store.data() + f * cap + s0, ulen));
         }
@@ -319,7 +355,7 @@ void ReplayBuffer::load(const CheckpointReader& reader, std::string_view prefix)
                "expected " + std::to_string(s0_expected) + " + " + std::to_string(len_expected));
       }
       const auto ulen = static_cast<std::size_t>(len);
-      auto field = [&](std::vector<float>& store, std::int64_t features, const char* what) {
+      auto field = [&](Storage<float>& store, std::int64_t features, const char* what) {
         for (std::int64_t f = 0; f < features; ++f) {
           r.values_exact<float>(std::span<float>(store.data() + f * cap + s0, ulen), what);
         }

@@ -117,15 +117,40 @@ class ReplayBuffer {
   void load(const CheckpointReader& reader, std::string_view prefix = "replay");
 
  private:
+  // Zero-initialized storage on 2 MiB-aligned memory advised for transparent huge pages: random
+  // minibatch reads touch one cache line per field column, and 4 KiB pages would add a TLB miss
+  // to almost every one of them.
+  template <class T>
+  class Storage {
+   public:
+    Storage() = default;
+    explicit Storage(std::size_t count);
+    Storage(Storage&& other) noexcept : data_(other.data_), size_(other.size_) {
+      other.data_ = nullptr;
+      other.size_ = 0;
+    }
+    Storage& operator=(Storage&& other) noexcept;
+    Storage(const Storage&) = delete;
+    Storage& operator=(const Storage&) = delete;
+    ~Storage();
+    T* data() { return data_; }
+    const T* data() const { return data_; }
+    std::size_t size() const { return size_; }
+
+   private:
+    T* data_ = nullptr;
+    std::size_t size_ = 0;
+  };
+
   ReplayLayout layout_;
   std::int64_t size_ = 0;
   std::int64_t cursor_ = 0;
   std::uint64_t total_added_ = 0;
-  std::vector<float> obs_;       // (num_agents*obs_dim) x capacity
-  std::vector<float> act_;       // (num_agents*act_dim) x capacity
-  std::vector<float> rew_;       // num_agents x capacity
-  std::vector<float> next_obs_;  // like obs_
-  std::vector<std::uint8_t> terminal_;
+  Storage<float> obs_;       // (num_agents*obs_dim) x capacity
+  Storage<float> act_;       // (num_agents*act_dim) x capacity
+  Storage<float> rew_;       // num_agents x capacity
+  Storage<float> next_obs_;  // like obs_
+  Storage<std::uint8_t> terminal_;
 };
 
 }  // namespace formation::replay

@@ -40,10 +40,13 @@ std::string section_name(std::string_view prefix, std::int64_t chunk) {
   return std::string(prefix) + "." + digits;
 }
 
-// Slots per saved chunk: about 8 MiB of data, fixed by the layout alone.
+// Slots per saved chunk, fixed by the layout alone: about 8 MiB of data, but never more than
+// 4096 chunks for a full buffer (the file holds at most max_checkpoint_sections sections).
 std::int64_t chunk_slots(const ReplayLayout& layout) {
   const std::int64_t bytes_per_slot = floats_per_transition(layout) * 4 + 1;
-  return std::max<std::int64_t>(1, (std::int64_t{8} << 20) / bytes_per_slot);
+  const std::int64_t by_bytes = (std::int64_t{8} << 20) / bytes_per_slot;
+  const std::int64_t by_count = (layout.capacity + 4095) / 4096;
+  return std::max<std::int64_t>({1, by_bytes, by_count});
 }
 
 constexpr std::uint32_t replay_section_version = 1;

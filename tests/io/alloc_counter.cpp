@@ -5,6 +5,12 @@
 #include <cstdlib>
 #include <cstring>
 
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define FORMATION_COUNT_OPERATOR_NEW_ONLY 1
+#include <new>
+#endif
+
+#ifndef FORMATION_COUNT_OPERATOR_NEW_ONLY
 extern "C" {
 void* __libc_malloc(std::size_t size);
 void* __libc_calloc(std::size_t n, std::size_t size);
@@ -12,6 +18,8 @@ void* __libc_realloc(void* p, std::size_t size);
 void* __libc_memalign(std::size_t alignment, std::size_t size);
 void __libc_free(void* p);
 }
+
+#endif
 
 namespace {
 std::atomic<bool> g_enabled{false};
@@ -30,6 +38,8 @@ void record(std::size_t size) {
 }
 }  // namespace
 
+#ifndef FORMATION_COUNT_OPERATOR_NEW_ONLY
+// Interposes the C allocator: every heap allocation of the process is seen.
 extern "C" {
 void* malloc(std::size_t size) {
   record(size);
@@ -60,6 +70,33 @@ int posix_memalign(void** out, std::size_t alignment, std::size_t size) {
   return 0;
 }
 }
+
+#else
+// Sanitizers own malloc; count operator new instead (Eigen's aligned_malloc is then not seen).
+void* operator new(std::size_t size) {
+  record(size);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size) { return operator new(size); }
+void* operator new(std::size_t size, std::align_val_t al) {
+  record(size);
+  void* p = nullptr;
+  if (posix_memalign(&p, static_cast<std::size_t>(al), size == 0 ? 1 : size) != 0) {
+    throw std::bad_alloc();
+  }
+  return p;
+}
+void* operator new[](std::size_t size, std::align_val_t al) { return operator new(size, al); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+#endif
 
 namespace formation::test {
 

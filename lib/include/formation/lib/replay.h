@@ -110,10 +110,11 @@ class ReplayBuffer {
   const std::uint8_t* terminal_column() const { return terminal_.data(); }
 
   // Saves size, cursor, counters and the first size() slots as sections "<prefix>.meta" and
-  // "<prefix>.<chunk>" (chunks of about 8 MiB). prefix: 1..20 characters.
+  // "<prefix>.NNNNNN" (chunks of about 8 MiB, at most 4096 of them). prefix: 1..20 characters.
   void save(CheckpointWriter& writer, std::string_view prefix = "replay") const;
   // Restores from those sections. The stored layout must equal this buffer's; every size and
-  // chunk range is checked before data is read. Throws CheckpointError naming the file.
+  // chunk range is checked before data is read. Throws CheckpointError naming the file; after a
+  // failed load the buffer's contents are unspecified (size and cursor are unchanged).
   void load(const CheckpointReader& reader, std::string_view prefix = "replay");
 
  private:

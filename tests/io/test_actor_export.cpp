@@ -15,6 +15,7 @@
 #include "checkpoint_bytes.h"
 #include "formation/core/build_info.h"
 #include "formation/core/checkpoint_file.h"
+#include "formation/core/mlp_shape_io.h"
 #include "formation/core/rng.h"
 #include "formation/core/sha256.h"
 
@@ -336,6 +337,40 @@ TEST(ActorPolicy, ScalesTheTanhHead) {
   test::AllocCounter counter;
   policy.act(obs, action);
   EXPECT_EQ(counter.stats().calls, 0);
+}
+
+TEST(MlpShapeIo, RoundTripAndBounds) {
+  const MlpShape shape{{5, 7, 3}, {Activation::tanh, Activation::linear}};
+  MlpShape deep;
+  deep.sizes.assign(70, 4);
+  deep.activations.assign(69, Activation::relu);
+  CheckpointWriter w(CheckpointKind::learner_state);
+  w.add_section("shape", [&](SectionWriter& s) { write_mlp_shape(s, shape); });
+  w.add_section("deep", [&](SectionWriter& s) { write_mlp_shape(s, deep); });
+  w.add_section("badcode", [&](SectionWriter& s) {
+    s.values<int>(std::vector<int>{3, 2});
+    s.value(std::uint64_t{1});
+    s.value(std::uint8_t{7});
+  });
+  const CheckpointReader r(w.bytes(), "shape.ckpt", CheckpointKind::learner_state);
+  r.read_section("shape", [&](SectionReader& s) {
+    const MlpShape back = read_mlp_shape(s);
+    EXPECT_EQ(back.sizes, shape.sizes);
+    EXPECT_EQ(back.activations, shape.activations);
+  });
+  try {
+    r.read_section("deep", [&](SectionReader& s) { (void)read_mlp_shape(s); });
+    ADD_FAILURE();
+  } catch (const CheckpointError& e) {
+    EXPECT_STREQ(e.what(), "shape.ckpt: section 'deep': layer sizes has length 70 (at most 64)");
+  }
+  try {
+    r.read_section("badcode", [&](SectionReader& s) { (void)read_mlp_shape(s); });
+    ADD_FAILURE();
+  } catch (const CheckpointError& e) {
+    EXPECT_STREQ(e.what(),
+                 "shape.ckpt: section 'badcode': activation code 7 (0 linear, 1 relu, 2 tanh)");
+  }
 }
 
 TEST(ActorExport, EnvParamLookup) {

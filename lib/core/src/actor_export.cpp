@@ -5,30 +5,12 @@
 #include <string>
 
 #include "formation/core/checkpoint_file.h"
+#include "formation/core/mlp_shape_io.h"
 
 namespace formation {
 namespace {
 
 std::string robot_text(std::size_t i) { return "actor export: robot " + std::to_string(i) + ": "; }
-
-void write_shape(SectionWriter& w, const MlpShape& shape) {
-  w.values<int>(shape.sizes);
-  w.value(static_cast<std::uint64_t>(shape.activations.size()));
-  for (Activation a : shape.activations) w.value(a);
-}
-
-MlpShape read_shape(SectionReader& r) {
-  MlpShape shape;
-  r.values<int>(shape.sizes, 64, "layer sizes");
-  const std::uint64_t n = r.length(1, 64, "activations");
-  shape.activations.resize(static_cast<std::size_t>(n));
-  for (Activation& a : shape.activations) {
-    const auto code = r.value<std::uint8_t>();
-    if (code > 2) r.fail("activation code " + std::to_string(code), "0 linear, 1 relu, 2 tanh");
-    a = static_cast<Activation>(code);
-  }
-  return shape;
-}
 
 }  // namespace
 
@@ -131,7 +113,7 @@ std::vector<std::byte> actor_export_bytes(const ActorExport& actors) {
   });
   for (std::size_t i = 0; i < actors.shapes.size(); ++i) {
     writer.add_section("actor." + std::to_string(i), [&](SectionWriter& w) {
-      write_shape(w, actors.shapes[i]);
+      write_mlp_shape(w, actors.shapes[i]);
       w.value(actors.action_scale[i]);
       w.floats(actors.params[i]);
     });
@@ -186,7 +168,7 @@ ActorExport load_actor_export(const std::filesystem::path& path) {
   a.action_scale.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     reader.read_section("actor." + std::to_string(i), [&](SectionReader& r) {
-      a.shapes[i] = read_shape(r);
+      a.shapes[i] = read_mlp_shape(r);
       try {
         validate(a.shapes[i]);
       } catch (const std::invalid_argument& e) {

@@ -18,8 +18,8 @@ struct AnalyticControllerParams {
   float gain = 2.0F;              // k, 1/s
   bool feed_forward = true;       // add dp_i^d/dt of the reference motion (zero when static)
   bool avoidance = false;         // add the artificial-potential term
-  float avoidance_gain = 0.3F;    // k_rep, m^3/s
-  float avoidance_radius = 1.0F;  // rho, m: robots farther apart than this do not repel
+  float avoidance_gain = 1.0F;    // k_rep, m^3/s (chosen by a sweep, docs/envs.md)
+  float avoidance_radius = 1.5F;  // rho, m: robots farther apart than this do not repel
 };
 
 // Throws std::invalid_argument naming the key, the value and the valid range.

@@ -1,0 +1,273 @@
+// Every validation message, exact text: key, bad value, valid range.
+#include "formation/envs/formation_params.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <stdexcept>
+#include <string>
+
+#include "formation/envs/formation_batch.h"
+
+namespace formation::envs {
+namespace {
+
+std::string message_of(const FormationParams& params) {
+  try {
+    validate(params);
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+FormationParams with(const std::function<void(FormationParams&)>& change) {
+  FormationParams p;
+  change(p);
+  return p;
+}
+
+TEST(FormationParams, DefaultsAreValidAndMatchTheDesignCard) {
+  const FormationParams p;
+  EXPECT_NO_THROW(validate(p));
+  EXPECT_EQ(p.num_robots, 4);
+  EXPECT_EQ(p.dt, 0.1F);
+  EXPECT_EQ(p.hand_offset, 0.6F);
+  EXPECT_EQ(p.v_max, 1.0F);
+  EXPECT_EQ(p.omega_max, 1.0F);
+  EXPECT_EQ(p.graph, GraphKind::ring);
+  ASSERT_EQ(p.offsets.size(), 4U);
+  EXPECT_EQ(p.offsets[1].x, -1.5F);
+  EXPECT_EQ(p.offsets[2].y, -1.5F);
+  EXPECT_EQ(p.consensus_gain, 2.0F);
+  EXPECT_EQ(p.reference_gain, 2.0F);
+  EXPECT_EQ(p.informed, std::vector<int>{0});
+  EXPECT_EQ(p.control_weight, 0.01F);
+  EXPECT_EQ(p.r_safe, 0.6F);
+  EXPECT_EQ(p.r_col, 0.4F);
+  EXPECT_EQ(p.horizon, 100);
+  EXPECT_EQ(p.initial_half_width, 3.0F);
+}
+
+TEST(FormationParams, EveryBuiltInGraphIsValidForFourRobots) {
+  for (GraphKind kind : {GraphKind::ring, GraphKind::complete, GraphKind::line, GraphKind::star}) {
+    EXPECT_NO_THROW(validate(with([&](FormationParams& p) { p.graph = kind; })));
+  }
+}
+
+TEST(FormationParams, GraphEdges) {
+  const FormationModel ring = make_model(FormationParams{});
+  ASSERT_EQ(ring.edges.size(), 4U);
+  EXPECT_EQ(ring.degree, (std::vector<int>{2, 2, 2, 2}));
+  // Robot 0's neighbours in the ring 0-1-2-3-0, increasing order.
+  EXPECT_EQ(ring.neighbours[0], 1);
+  EXPECT_EQ(ring.neighbours[1], 3);
+  const FormationModel star =
+      make_model(with([](FormationParams& p) { p.graph = GraphKind::star; }));
+  EXPECT_EQ(star.degree, (std::vector<int>{3, 1, 1, 1}));
+  const FormationModel line =
+      make_model(with([](FormationParams& p) { p.graph = GraphKind::line; }));
+  EXPECT_EQ(line.degree, (std::vector<int>{1, 2, 2, 1}));
+  const FormationModel complete =
+      make_model(with([](FormationParams& p) { p.graph = GraphKind::complete; }));
+  EXPECT_EQ(complete.edges.size(), 6U);
+  EXPECT_EQ(ring.informed, (std::vector<std::uint8_t>{1, 0, 0, 0}));
+  EXPECT_EQ(ring.informed_gain[0], 2.0F);
+  EXPECT_EQ(ring.informed_gain[1], 0.0F);
+  EXPECT_EQ(ring.observation_dim, 12);
+  EXPECT_EQ(ring.reference_table.size(), 101U);
+}
+
+struct Case {
+  const char* name;
+  std::function<void(FormationParams&)> change;
+  const char* message;
+};
+
+TEST(FormationParams, EveryValidationMessage) {
+  const Case cases[] = {
+      {"N<2", [](FormationParams& p) { p.num_robots = 1; },
+       "num_robots: 1 is outside the valid range 2..64"},
+      {"N>64", [](FormationParams& p) { p.num_robots = 65; },
+       "num_robots: 65 is outside the valid range 2..64"},
+      {"dt=0", [](FormationParams& p) { p.dt = 0.0F; },
+       "dt: 0 is outside the valid range (0, inf)"},
+      {"dt<0", [](FormationParams& p) { p.dt = -0.1F; },
+       "dt: -0.1 is outside the valid range (0, inf)"},
+      {"dt nan", [](FormationParams& p) { p.dt = NAN; },
+       "dt: nan is outside the valid range (0, inf)"},
+      {"d", [](FormationParams& p) { p.hand_offset = 0.0F; },
+       "hand_offset: 0 is outside the valid range (0, inf)"},
+      {"v_max", [](FormationParams& p) { p.v_max = -1.0F; },
+       "v_max: -1 is outside the valid range (0, inf)"},
+      {"omega_max", [](FormationParams& p) { p.omega_max = 0.0F; },
+       "omega_max: 0 is outside the valid range (0, inf)"},
+      {"offset count", [](FormationParams& p) { p.offsets.pop_back(); },
+       "offsets: 3 entries for num_robots = 4 (need exactly one per robot)"},
+      {"offset count N", [](FormationParams& p) { p.num_robots = 5; },
+       "offsets: 4 entries for num_robots = 5 (need exactly one per robot)"},
+      {"coincident", [](FormationParams& p) { p.offsets[3] = p.offsets[1]; },
+       "offsets: robots 1 and 3 share the offset (-1.5, 1.5) (offsets must be distinct)"},
+      {"offset inf", [](FormationParams& p) { p.offsets[2].x = INFINITY; },
+       "offsets: inf is not finite"},
+      {"custom empty", [](FormationParams& p) { p.graph = GraphKind::custom; },
+       "edges: empty (a custom graph needs at least one edge)"},
+      {"self loop",
+       [](FormationParams& p) {
+         p.graph = GraphKind::custom;
+         p.edges = {{0, 1}, {1, 1}};
+       },
+       "edges: edge (1, 1) is a self loop"},
+      {"out of range",
+       [](FormationParams& p) {
+         p.graph = GraphKind::custom;
+         p.edges = {{0, 4}};
+       },
+       "edges: edge (0, 4) names robot 4, outside the valid range 0..3"},
+      {"negative robot",
+       [](FormationParams& p) {
+         p.graph = GraphKind::custom;
+         p.edges = {{-1, 2}};
+       },
+       "edges: edge (-1, 2) names robot -1, outside the valid range 0..3"},
+      {"duplicate",
+       [](FormationParams& p) {
+         p.graph = GraphKind::custom;
+         p.edges = {{0, 1}, {1, 2}, {1, 0}};
+       },
+       "edges: edge (1, 0) appears twice"},
+      {"disconnected",
+       [](FormationParams& p) {
+         p.graph = GraphKind::custom;
+         p.edges = {{0, 1}, {2, 3}};
+       },
+       "graph: disconnected (robot 2 cannot reach robot 0); the communication graph must be "
+       "connected"},
+      {"edges without custom",
+       [](FormationParams& p) {
+         p.edges = {{0, 1}};
+       },
+       "edges: 1 entries given but graph is not custom (edges are read only for graph = custom)"},
+      {"none informed", [](FormationParams& p) { p.informed.clear(); },
+       "informed: empty (at least one robot must observe the reference)"},
+      {"informed range", [](FormationParams& p) { p.informed = {5}; },
+       "informed: robot 5 is outside the valid range 0..3"},
+      {"informed twice",
+       [](FormationParams& p) {
+         p.informed = {2, 2};
+       },
+       "informed: robot 2 is listed twice"},
+      {"kappa 0", [](FormationParams& p) { p.consensus_gain = 0.0F; },
+       "consensus_gain: 0 is outside the valid range (0, inf)"},
+      {"kappa0 0", [](FormationParams& p) { p.reference_gain = -2.0F; },
+       "reference_gain: -2 is outside the valid range (0, inf)"},
+      {"unstable", [](FormationParams& p) { p.consensus_gain = 5.0F; },
+       "consensus_gain: dt*(consensus_gain*degree + reference_gain*informed) = 1.2 for robot 0 "
+       "(degree 2) is outside the stable range [0, 1)"},
+      {"unstable hub",
+       [](FormationParams& p) {
+         p.graph = GraphKind::star;
+         p.informed = {1};
+         p.dt = 0.2F;
+       },
+       "consensus_gain: dt*(consensus_gain*degree + reference_gain*informed) = 1.2 for robot 0 "
+       "(degree 3) is outside the stable range [0, 1)"},
+      {"theta0", [](FormationParams& p) { p.reference.theta0 = 4.0F; },
+       "reference.theta0: 4 is outside the valid range [-pi, pi]"},
+      {"line vx", [](FormationParams& p) { p.reference.vx = NAN; },
+       "reference.vx: nan is not finite"},
+      {"circle radius",
+       [](FormationParams& p) {
+         p.reference.kind = ReferenceKind::circle;
+         p.reference.radius = 0.0F;
+       },
+       "reference.radius: 0 is outside the valid range (0, inf)"},
+      {"circle speed",
+       [](FormationParams& p) {
+         p.reference.kind = ReferenceKind::circle;
+         p.reference.angular_speed = 20.0F;
+       },
+       "reference.angular_speed: 20 is outside the valid range |w| * dt < 1"},
+      {"error weight", [](FormationParams& p) { p.error_weight = -1.0F; },
+       "error_weight: -1 is outside the valid range [0, inf)"},
+      {"collision weight", [](FormationParams& p) { p.collision_weight = -0.5F; },
+       "collision_weight: -0.5 is outside the valid range [0, inf)"},
+      {"control weight", [](FormationParams& p) { p.control_weight = -0.01F; },
+       "control_weight: -0.01 is outside the valid range [0, inf)"},
+      {"r_safe", [](FormationParams& p) { p.r_safe = 0.0F; },
+       "r_safe: 0 is outside the valid range (0, inf)"},
+      {"r_col > r_safe", [](FormationParams& p) { p.r_col = 0.7F; },
+       "r_col: 0.7 is outside the valid range (0, r_safe = 0.6]"},
+      {"horizon", [](FormationParams& p) { p.horizon = 0; },
+       "horizon: 0 is outside the valid range 1..1000000"},
+      {"box", [](FormationParams& p) { p.initial_half_width = 0.0F; },
+       "initial_half_width: 0 is outside the valid range (0, inf)"},
+      {"box too small", [](FormationParams& p) { p.initial_half_width = 0.1F; },
+       "initial_half_width: 0.1 is outside the valid range [0.3, inf) for num_robots = 4 and "
+       "r_safe = 0.6"},
+      {"attempts", [](FormationParams& p) { p.max_initial_attempts = 0; },
+       "max_initial_attempts: 0 is outside the valid range 1..100000"},
+      {"sensing", [](FormationParams& p) { p.sensing_radius = -1.0F; },
+       "sensing_radius: -1 is outside the valid range [0, inf)"},
+      {"threshold", [](FormationParams& p) { p.formation_threshold = 0.0F; },
+       "formation_threshold: 0 is outside the valid range (0, inf)"},
+  };
+  for (const Case& c : cases) {
+    EXPECT_EQ(message_of(with(c.change)), c.message) << c.name;
+  }
+}
+
+TEST(FormationParams, BatchConstructionValidates) {
+  FormationParams disconnected;
+  disconnected.graph = GraphKind::custom;
+  disconnected.edges = {{0, 1}, {2, 3}};
+  EXPECT_THROW(FormationBatch(disconnected, 4, 1), std::invalid_argument);
+  try {
+    FormationBatch batch(FormationParams{}, 0, 1);
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "num_formations: 0 is outside the valid range 1..16777216");
+  }
+  try {
+    FormationBatch batch(FormationParams{}, 8, 1, rng::Stream::initial_state, 0);
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "block_size: 0 is outside the valid range 1..65536");
+  }
+  FormationBatch batch(FormationParams{}, 8, 1);
+  std::vector<float> too_few(10);
+  const par::Executor executor;
+  try {
+    batch.step(executor, too_few);
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "actions: 10 floats, expected num_robots * 2 * num_formations = 64");
+  }
+}
+
+TEST(FormationParams, ReferenceTrajectories) {
+  ReferenceParams line;
+  line.kind = ReferenceKind::line;
+  line.x0 = 1.0F;
+  line.vx = 0.5F;
+  line.vy = -0.25F;
+  const ReferencePoint at2 = reference_at(line, 2.0);
+  EXPECT_FLOAT_EQ(at2.x, 2.0F);
+  EXPECT_FLOAT_EQ(at2.y, -0.5F);
+  EXPECT_EQ(at2.vx, 0.5F);
+  ReferenceParams circle;
+  circle.kind = ReferenceKind::circle;
+  circle.radius = 2.0F;
+  circle.angular_speed = 0.5F;
+  const ReferencePoint c = reference_at(circle, M_PI);  // a quarter turn
+  EXPECT_NEAR(c.x, 0.0F, 1e-6F);
+  EXPECT_NEAR(c.y, 2.0F, 1e-6F);
+  EXPECT_NEAR(c.theta, M_PI / 2, 1e-6);
+  EXPECT_NEAR(c.vx, -1.0F, 1e-6F);  // speed R w = 1, tangent to the circle
+  EXPECT_NEAR(c.vy, 0.0F, 1e-6F);
+  EXPECT_EQ(c.omega, 0.5F);
+}
+
+}  // namespace
+}  // namespace formation::envs

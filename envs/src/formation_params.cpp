@@ -154,6 +154,18 @@ ReferencePoint reference_at(const ReferenceParams& r, double t) {
   return p;
 }
 
+ReferencePoint reference_for_step(const ReferenceParams& reference, double t, double dt) {
+  ReferencePoint now = reference_at(reference, t);
+  if (reference.kind == ReferenceKind::static_point) return now;
+  const ReferencePoint later = reference_at(reference, t + dt);
+  double turn = static_cast<double>(later.theta) - static_cast<double>(now.theta);
+  turn = std::remainder(turn, 2.0 * M_PI);
+  now.vx = static_cast<float>((static_cast<double>(later.x) - static_cast<double>(now.x)) / dt);
+  now.vy = static_cast<float>((static_cast<double>(later.y) - static_cast<double>(now.y)) / dt);
+  now.omega = static_cast<float>(turn / dt);
+  return now;
+}
+
 std::vector<Vec2> table2_offsets() {
   return {{1.5F, 1.5F}, {-1.5F, 1.5F}, {1.5F, -1.5F}, {-1.5F, -1.5F}};
 }
@@ -338,8 +350,9 @@ FormationModel make_model(const FormationParams& params) {
                                                                       : 0.0F);
   }
   for (int t = 0; t <= params.horizon; ++t) {
-    m.reference_table.push_back(
-        reference_at(params.reference, static_cast<double>(t) * static_cast<double>(params.dt)));
+    m.reference_table.push_back(reference_for_step(
+        params.reference, static_cast<double>(t) * static_cast<double>(params.dt),
+        static_cast<double>(params.dt)));
   }
   return m;
 }

@@ -65,6 +65,11 @@ struct ReferencePoint {
 // s^r(t) and its derivative, evaluated in double and rounded to float (off the hot path: the
 // batch tabulates it once per episode step; the deploy node calls it with its clock).
 ReferencePoint reference_at(const ReferenceParams& reference, double t);
+// The reference at t with the average rate over [t, t + dt] as its velocity:
+// (s^r(t + dt) ⊖ s^r(t)) / dt. The discrete consensus update feeds this rate forward, so
+// estimates that agree with the reference keep agreeing with it exactly (no Euler lag on a
+// circle). The batch's reference table holds these.
+ReferencePoint reference_for_step(const ReferenceParams& reference, double t, double dt);
 
 // Table II of the paper: the four slots around the formation centre.
 std::vector<Vec2> table2_offsets();
@@ -123,7 +128,7 @@ struct FormationModel {
   std::vector<int> degree;
   std::vector<std::uint8_t> informed;  // b_i
   std::vector<float> informed_gain;    // kappa0 * b_i
-  // reference_table[t] = reference_at(params.reference, t * dt) for t = 0..horizon.
+  // reference_table[t] = reference_for_step(params.reference, t * dt, dt) for t = 0..horizon.
   std::vector<ReferencePoint> reference_table;
 };
 

@@ -1,0 +1,516 @@
+// FormationBatch: the batched step against the scalar reference, auto-reset, observation
+// layout, reward terms, non-finite actions, and determinism (threads, backends, batch size).
+#include "formation/envs/formation_batch.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <vector>
+
+#include "formation/envs/reference_step.h"
+
+namespace formation::envs {
+namespace {
+
+std::uint32_t bits(float x) {
+  std::uint32_t b;
+  std::memcpy(&b, &x, sizeof b);
+  return b;
+}
+
+// Actions of formation k at `step`: a pure function of (seed, k, step), so formation k gets the
+// same actions whatever B. About 1% are NaN or +-inf, some are longer than v_max.
+void fill_actions(std::vector<float>& act, int num_robots, int num_formations, int step,
+                  std::uint64_t seed = 99) {
+  for (int k = 0; k < num_formations; ++k) {
+    for (int q = 0; q < num_robots * 2; ++q) {
+      const auto words = rng::philox_words(seed, rng::Stream::test, static_cast<std::uint32_t>(k),
+                                           static_cast<std::uint64_t>(step) * 64 + q / 4);
+      const std::uint32_t w = words[static_cast<std::size_t>(q % 4)];
+      float a = rng::uniform(w, -1.5F, 1.5F);
+      if (w % 211 == 0) a = std::numeric_limits<float>::quiet_NaN();
+      if (w % 223 == 0) a = (w & 1U) ? INFINITY : -INFINITY;
+      act[static_cast<std::size_t>(q * num_formations + k)] = a;
+    }
+  }
+}
+
+std::vector<float> formation_actions(const std::vector<float>& act, int num_robots, int b, int k) {
+  std::vector<float> out(static_cast<std::size_t>(num_robots * 2));
+  for (int q = 0; q < num_robots * 2; ++q) out[q] = act[static_cast<std::size_t>(q * b + k)];
+  return out;
+}
+
+// Agent-major observations of formation k from the batch layout.
+std::vector<float> formation_observations(std::span<const float> obs, int num_robots, int obs_dim,
+                                          int b, int k) {
+  std::vector<float> out;
+  for (int i = 0; i < num_robots; ++i) {
+    for (int f = 0; f < obs_dim; ++f)
+      out.push_back(obs[static_cast<std::size_t>((i * obs_dim + f) * b + k)]);
+  }
+  return out;
+}
+
+void expect_same_bits(const std::vector<float>& a, const std::vector<float>& b, const char* what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  for (std::size_t n = 0; n < a.size(); ++n)
+    ASSERT_EQ(bits(a[n]), bits(b[n])) << what << " [" << n << "]";
+}
+
+TEST(FormationBatch, MatchesTheScalarReferenceBitForBit) {
+  const FormationParams params;
+  const int b = 7;
+  const std::uint64_t seed = 42;
+  FormationBatch batch(params, b, seed, rng::Stream::initial_state, /*block_size=*/3);
+  const FormationModel& model = batch.model();
+  const int n = model.num_robots;
+  const int od = model.observation_dim;
+  std::vector<ReferenceFormation> ref(b);
+  std::vector<std::uint64_t> episode(b, 0);
+  std::vector<std::vector<float>> ret(b, std::vector<float>(n, 0.0F));
+  std::vector<float> min_dist(b), ttf(b, -1.0F);
+  std::vector<bool> collided(b, false);
+  auto start = [&](int k) {
+    reference_initial_state(model, seed, rng::Stream::initial_state, k, episode[k], ref[k]);
+    float m2 = INFINITY;
+    for (int i = 0; i < n; ++i) {
+      for (int j = i + 1; j < n; ++j) {
+        const float dx = ref[k].robots[j].pose.x - ref[k].robots[i].pose.x;
+        const float dy = ref[k].robots[j].pose.y - ref[k].robots[i].pose.y;
+        m2 = std::fmin(m2, dx * dx + dy * dy);
+      }
+    }
+    min_dist[k] = std::sqrt(m2);
+    ttf[k] = -1.0F;
+    collided[k] = false;
+    std::fill(ret[k].begin(), ret[k].end(), 0.0F);
+  };
+  for (int k = 0; k < b; ++k) {
+    start(k);
+    expect_same_bits(formation_observations(batch.observations(), n, od, b, k),
+                     reference_observations(model, ref[k]), "initial observations");
+  }
+  const par::Executor executor({2, par::Backend::tbb});
+  std::vector<float> act(static_cast<std::size_t>(batch.action_size()));
+  std::uint64_t nonfinite = 0;
+  for (int step = 0; step < 250; ++step) {
+    fill_actions(act, n, b, step);
+    batch.step(executor, act);
+    for (int k = 0; k < b; ++k) {
+      const std::vector<float> a = formation_actions(act, n, b, k);
+      const ReferenceStepResult r = reference_step(model, ref[k], a.data());
+      nonfinite += static_cast<std::uint64_t>(r.nonfinite_actions);
+      expect_same_bits(formation_observations(batch.next_observations(), n, od, b, k),
+                       r.observations, "next observations");
+      for (int i = 0; i < n; ++i) {
+        const auto at = static_cast<std::size_t>(i * b + k);
+        ASSERT_EQ(bits(batch.rewards()[at]), bits(r.rewards[i])) << step << " " << k << " " << i;
+        if (!r.episode_end) {  // (a formation that ended was reset: its twist is zero again)
+          ASSERT_EQ(bits(batch.state().last_v[at]), bits(ref[k].robots[i].last_twist.v));
+          ASSERT_EQ(bits(batch.state().last_omega[at]), bits(ref[k].robots[i].last_twist.omega));
+          ASSERT_EQ(bits(batch.state().robot_x[at]), bits(ref[k].robots[i].pose.x));
+          ASSERT_EQ(bits(batch.state().estimate_theta[at]), bits(ref[k].robots[i].estimate.theta));
+        } else {
+          ASSERT_EQ(batch.state().last_v[at], 0.0F);
+        }
+        ret[k][i] += r.rewards[i];
+      }
+      ASSERT_EQ(bits(batch.formation_error()[k]), bits(r.formation_error)) << step << " " << k;
+      ASSERT_EQ(batch.collision_pairs()[k], r.collision_pairs);
+      ASSERT_EQ(batch.episode_end()[k] != 0, r.episode_end);
+      ASSERT_EQ(batch.terminal()[k], 0);
+      min_dist[k] = std::fmin(min_dist[k], r.min_distance);
+      collided[k] = collided[k] || r.collision_pairs > 0;
+      if (ttf[k] < 0.0F && r.formation_error < params.formation_threshold) {
+        ttf[k] = static_cast<float>(ref[k].episode_step) * params.dt;
+      }
+      if (r.episode_end) {
+        const EpisodeSummary e = batch.completed_episode(k);
+        EXPECT_EQ(e.episode, episode[k]);
+        EXPECT_EQ(bits(e.final_error), bits(r.formation_error));
+        EXPECT_EQ(bits(e.final_axle_error), bits(r.axle_error));
+        EXPECT_EQ(bits(e.min_distance), bits(min_dist[k]));
+        EXPECT_EQ(e.collided, collided[k]);
+        EXPECT_EQ(bits(e.time_to_formation), bits(ttf[k]));
+        float sum = 0.0F;
+        for (int i = 0; i < n; ++i) {
+          EXPECT_EQ(bits(batch.completed_return()[static_cast<std::size_t>(i * b + k)]),
+                    bits(ret[k][i]));
+          sum += ret[k][i];
+        }
+        EXPECT_EQ(bits(e.mean_return), bits(sum / static_cast<float>(n)));
+        ++episode[k];
+        start(k);
+      }
+      expect_same_bits(formation_observations(batch.observations(), n, od, b, k),
+                       reference_observations(model, ref[k]), "observations");
+    }
+  }
+  EXPECT_EQ(batch.nonfinite_actions(), nonfinite);
+  EXPECT_GT(nonfinite, 0U);
+  EXPECT_EQ(episode[0], 2U);
+}
+
+TEST(FormationBatch, AutoResetAtTheHorizon) {
+  FormationParams params;
+  params.horizon = 5;
+  const int b = 3;
+  FormationBatch batch(params, b, 7);
+  const FormationModel& model = batch.model();
+  const int n = model.num_robots;
+  const int od = model.observation_dim;
+  const par::Executor executor;
+  std::vector<float> act(static_cast<std::size_t>(batch.action_size()), 0.2F);
+  // Stagger the episodes: formation k has already taken 2k steps.
+  FormationState state = batch.state();
+  state.episode_step = {0, 2, 4};
+  batch.restore(state);
+  const int expected_end[3] = {5, 3, 1};
+  for (int step = 1; step <= 10; ++step) {
+    const std::vector<float> before(batch.observations().begin(), batch.observations().end());
+    const std::span<const float> before_span = batch.observations();
+    std::vector<ReferenceFormation> pre(b);
+    batch.step(executor, act);
+    // The step never writes the buffer observations() returned before it.
+    expect_same_bits(std::vector<float>(before_span.begin(), before_span.end()), before,
+                     "previous observations");
+    for (int k = 0; k < b; ++k) {
+      const bool ends = (step - expected_end[k]) % 5 == 0 && step >= expected_end[k];
+      ASSERT_EQ(batch.episode_end()[k] != 0, ends) << step << " " << k;
+      const std::vector<float> next =
+          formation_observations(batch.next_observations(), n, od, b, k);
+      const std::vector<float> now = formation_observations(batch.observations(), n, od, b, k);
+      if (!ends) {
+        expect_same_bits(now, next, "observations of a running formation");
+        continue;
+      }
+      // Next episode: the initial state of counter episode_index, observation from it.
+      const std::uint64_t e = batch.state().episode_index[k];
+      EXPECT_EQ(e, static_cast<std::uint64_t>(1 + (step - expected_end[k]) / 5));
+      EXPECT_EQ(batch.state().episode_step[k], 0);
+      ReferenceFormation fresh;
+      reference_initial_state(model, 7, rng::Stream::initial_state, k, e, fresh);
+      for (int i = 0; i < n; ++i) {
+        EXPECT_EQ(bits(batch.state().robot_x[i * b + k]), bits(fresh.robots[i].pose.x));
+        EXPECT_EQ(bits(batch.state().robot_theta[i * b + k]), bits(fresh.robots[i].pose.theta));
+        EXPECT_EQ(bits(batch.state().estimate_y[i * b + k]), bits(fresh.robots[i].estimate.y));
+        EXPECT_EQ(batch.state().last_action_x[i * b + k], 0.0F);
+      }
+      expect_same_bits(now, reference_observations(model, fresh), "reset observations");
+      // next_observations is pre-reset: the last applied action (0.2, 0.2) is in it.
+      EXPECT_EQ(next[4], 0.2F);
+      EXPECT_EQ(now[4], 0.0F);
+    }
+  }
+}
+
+TEST(FormationBatch, ResetAllStartsTheNextEpisode) {
+  FormationBatch batch(FormationParams{}, 4, 3);
+  const par::Executor executor;
+  std::vector<float> act(static_cast<std::size_t>(batch.action_size()), 0.1F);
+  batch.step(executor, act);
+  batch.reset_all();
+  ReferenceFormation fresh;
+  reference_initial_state(batch.model(), 3, rng::Stream::initial_state, 2, 1, fresh);
+  EXPECT_EQ(batch.state().episode_index[2], 1U);
+  EXPECT_EQ(batch.state().robot_y[3 * 4 + 2], fresh.robots[3].pose.y);
+  EXPECT_EQ(batch.state().episode_step[2], 0);
+}
+
+// Observation layout, field by field, against values computed here from the state.
+TEST(FormationBatch, ObservationLayout) {
+  for (float sensing : {0.0F, 2.0F}) {
+    FormationParams params;
+    params.sensing_radius = sensing;
+    const int b = 2;
+    FormationBatch batch(params, b, 1);
+    FormationState s = batch.state();
+    // Formation 1: a hand-made state.
+    const float x[4] = {0.0F, 1.0F, -2.5F, 0.5F}, y[4] = {0.0F, 0.5F, 1.0F, -1.0F};
+    const float th[4] = {0.3F, -1.2F, 3.0F, 2.0F};
+    const float ex[4] = {0.1F, -0.2F, 0.0F, 0.3F}, ey[4] = {0.0F, 0.4F, -0.1F, 0.2F};
+    const float et[4] = {0.0F, 0.2F, -0.3F, 1.0F};
+    const float lax[4] = {0.5F, -0.1F, 0.0F, 0.7F}, lay[4] = {-0.5F, 0.2F, 0.9F, 0.0F};
+    for (int i = 0; i < 4; ++i) {
+      const int at = i * b + 1;
+      s.robot_x[at] = x[i];
+      s.robot_y[at] = y[i];
+      s.robot_theta[at] = th[i];
+      s.estimate_x[at] = ex[i];
+      s.estimate_y[at] = ey[i];
+      s.estimate_theta[at] = et[i];
+      s.last_action_x[at] = lax[i];
+      s.last_action_y[at] = lay[i];
+    }
+    batch.restore(s);
+    const std::span<const float> obs = batch.observations();
+    const int od = batch.observation_dim();
+    ASSERT_EQ(od, 12);
+    ASSERT_EQ(static_cast<std::int64_t>(obs.size()), batch.observation_size());
+    for (int i = 0; i < 4; ++i) {
+      const auto field = [&](int f) { return obs[static_cast<std::size_t>((i * od + f) * b + 1)]; };
+      const double c = std::cos(double(et[i])), sn = std::sin(double(et[i]));
+      const Vec2 f = params.offsets[i];
+      const double pdx = ex[i] + c * f.x - sn * f.y, pdy = ey[i] + sn * f.x + c * f.y;
+      const double hx = x[i] + 0.6 * std::cos(double(th[i])),
+                   hy = y[i] + 0.6 * std::sin(double(th[i]));
+      EXPECT_NEAR(field(0), pdx - hx, 1e-5) << i;
+      EXPECT_NEAR(field(1), pdy - hy, 1e-5) << i;
+      EXPECT_NEAR(field(2), std::cos(double(th[i])), 1e-6);
+      EXPECT_NEAR(field(3), std::sin(double(th[i])), 1e-6);
+      EXPECT_EQ(field(4), lax[i]);
+      EXPECT_EQ(field(5), lay[i]);
+      int slot = 6;
+      for (int j = 0; j < 4; ++j) {
+        if (j == i) continue;
+        const float rx = x[j] - x[i], ry = y[j] - y[i];
+        const bool seen = sensing == 0.0F || std::hypot(rx, ry) <= sensing;
+        EXPECT_EQ(field(slot), seen ? rx : 0.0F) << i << " " << j;
+        EXPECT_EQ(field(slot + 1), seen ? ry : 0.0F) << i << " " << j;
+        slot += 2;
+      }
+    }
+    if (sensing > 0.0F) {
+      // Robots 0 and 2 are 2.69 m apart: out of range for each other.
+      EXPECT_EQ(obs[static_cast<std::size_t>((0 * od + 6 + 2) * b + 1)], 0.0F);
+      EXPECT_EQ(obs[static_cast<std::size_t>((2 * od + 6 + 0) * b + 1)], 0.0F);
+    }
+  }
+}
+
+// A batch of one formation whose estimates sit exactly on the static reference (consensus then
+// leaves them unchanged) and whose robots stand where the test puts them.
+FormationBatch still_formation(const FormationParams& params, const float* x, const float* y,
+                               const float* th) {
+  FormationBatch batch(params, 1, 1);
+  FormationState s = batch.state();
+  for (int i = 0; i < params.num_robots; ++i) {
+    s.robot_x[i] = x[i];
+    s.robot_y[i] = y[i];
+    s.robot_theta[i] = th[i];
+    s.estimate_x[i] = 0.0F;
+    s.estimate_y[i] = 0.0F;
+    s.estimate_theta[i] = 0.0F;
+  }
+  batch.restore(s);
+  return batch;
+}
+
+TEST(FormationBatch, ErrorRewardTermAlone) {
+  FormationParams p;
+  p.collision_weight = 0.0F;
+  p.control_weight = 0.0F;
+  p.error_weight = 2.0F;
+  // Robot i's hand point 0.25 m * (i + 1) to the left of its slot, heading +x.
+  float x[4], y[4], th[4];
+  for (int i = 0; i < 4; ++i) {
+    x[i] = p.offsets[i].x - 0.6F - 0.25F * static_cast<float>(i + 1);
+    y[i] = p.offsets[i].y;
+    th[i] = 0.0F;
+  }
+  FormationBatch batch = still_formation(p, x, y, th);
+  const par::Executor executor;
+  const std::vector<float> zero(static_cast<std::size_t>(batch.action_size()), 0.0F);
+  batch.step(executor, zero);
+  double mean = 0;
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(batch.rewards()[i], -2.0 * 0.25 * (i + 1), 1e-6) << i;
+    mean += 0.25 * (i + 1) / 4;
+  }
+  EXPECT_NEAR(batch.formation_error()[0], mean, 1e-6);
+}
+
+TEST(FormationBatch, CollisionRewardTermAlone) {
+  FormationParams p;
+  p.error_weight = 0.0F;
+  p.control_weight = 0.0F;
+  p.collision_weight = 1.5F;
+  // Robots 0, 1, 2 on a line 0.5 m apart (0-1 and 1-2 inside r_safe = 0.6; 0-2 at 1.0 not),
+  // robot 3 far away; robots 0 and 1 also inside r_col? no: 0.5 > 0.4. Robot 1-2 at 0.35 is.
+  const float x[4] = {0.0F, 0.5F, 0.85F, 5.0F}, y[4] = {0.0F, 0.0F, 0.0F, 5.0F};
+  const float th[4] = {0.0F, 0.0F, 0.0F, 0.0F};
+  FormationBatch batch = still_formation(p, x, y, th);
+  const par::Executor executor;
+  const std::vector<float> zero(static_cast<std::size_t>(batch.action_size()), 0.0F);
+  batch.step(executor, zero);
+  EXPECT_EQ(batch.rewards()[0], -1.5F);
+  EXPECT_EQ(batch.rewards()[1], -3.0F);
+  EXPECT_EQ(batch.rewards()[2], -1.5F);
+  EXPECT_EQ(batch.rewards()[3], 0.0F);
+  EXPECT_EQ(batch.collision_pairs()[0], 1);
+}
+
+TEST(FormationBatch, ControlRewardTermAlone) {
+  FormationParams p;
+  p.error_weight = 0.0F;
+  p.collision_weight = 0.0F;
+  p.control_weight = 0.5F;
+  const float x[4] = {0, 3, 0, 3}, y[4] = {0, 0, 3, 3}, th[4] = {0, 0, 0, 0};
+  FormationBatch batch = still_formation(p, x, y, th);
+  const par::Executor executor;
+  std::vector<float> act(static_cast<std::size_t>(batch.action_size()), 0.0F);
+  act[0 * 2 + 0] = 0.3F;  // agent 0: (0.3, 0.4), |a|^2 = 0.25
+  act[0 * 2 + 1] = 0.4F;
+  act[1 * 2 + 0] = 3.0F;  // agent 1: (3, 4) clipped to norm 1
+  act[1 * 2 + 1] = 4.0F;
+  act[2 * 2 + 0] = NAN;  // agent 2: non-finite -> zero, no penalty
+  act[2 * 2 + 1] = 1.0F;
+  batch.step(executor, act);
+  EXPECT_NEAR(batch.rewards()[0], -0.5 * 0.25, 1e-7);
+  EXPECT_NEAR(batch.rewards()[1], -0.5, 1e-6);
+  EXPECT_EQ(batch.rewards()[2], 0.0F);
+  EXPECT_EQ(batch.rewards()[3], 0.0F);
+  EXPECT_EQ(batch.nonfinite_actions(), 1U);
+}
+
+TEST(FormationBatch, NoNaNEverEntersTheState) {
+  FormationBatch batch(FormationParams{}, 64, 5, rng::Stream::initial_state, 16);
+  const par::Executor executor;
+  std::vector<float> act(static_cast<std::size_t>(batch.action_size()));
+  const float specials[] = {NAN, INFINITY, -INFINITY, 3e38F, -3e38F, 1e-40F, 0.0F, 1e20F};
+  std::uint64_t expected_nonfinite = 0;
+  for (int step = 0; step < 150; ++step) {
+    rng::Lane lane(8, rng::Stream::test, 0, static_cast<std::uint64_t>(step) * 1000);
+    for (std::size_t q = 0; q < act.size(); ++q) act[q] = specials[lane.next_below(8)];
+    for (int k = 0; k < 64; ++k) {
+      for (int i = 0; i < 4; ++i) {
+        const float ax = act[static_cast<std::size_t>((i * 2) * 64 + k)];
+        const float ay = act[static_cast<std::size_t>((i * 2 + 1) * 64 + k)];
+        expected_nonfinite += std::isfinite(ax) && std::isfinite(ay) ? 0 : 1;
+      }
+    }
+    batch.step(executor, act);
+    const FormationState& s = batch.state();
+    for (const std::vector<float>* v :
+         {&s.robot_x, &s.robot_y, &s.robot_theta, &s.estimate_x, &s.estimate_y, &s.estimate_theta,
+          &s.last_v, &s.last_omega, &s.episode_return}) {
+      for (float value : *v) ASSERT_TRUE(std::isfinite(value)) << step;
+    }
+    for (std::size_t q = 0; q < s.last_v.size(); ++q) {
+      ASSERT_LE(std::fabs(s.last_omega[q]), 1.0F);
+      ASSERT_LE(std::hypot(s.last_action_x[q], s.last_action_y[q]), 1.0F + 1e-6F);
+    }
+    for (float value : batch.observations()) ASSERT_TRUE(std::isfinite(value));
+    for (float value : batch.rewards()) ASSERT_TRUE(std::isfinite(value));
+  }
+  EXPECT_EQ(batch.nonfinite_actions(), expected_nonfinite);
+}
+
+// ---- determinism ---------------------------------------------------------------------------
+
+struct RunResult {
+  FormationState state;
+  std::vector<float> obs, next_obs, rewards, error;
+  std::vector<std::uint8_t> ends;
+};
+
+RunResult run_batch(int b, int threads, par::Backend backend, int steps, int block_size = 64) {
+  FormationBatch batch(FormationParams{}, b, 2024, rng::Stream::initial_state, block_size);
+  const par::Executor executor({threads, backend});
+  std::vector<float> act(static_cast<std::size_t>(batch.action_size()));
+  RunResult r;
+  for (int step = 0; step < steps; ++step) {
+    fill_actions(act, 4, b, step);
+    batch.step(executor, act);
+    r.rewards.insert(r.rewards.end(), batch.rewards().begin(), batch.rewards().end());
+    r.error.insert(r.error.end(), batch.formation_error().begin(), batch.formation_error().end());
+    r.ends.insert(r.ends.end(), batch.episode_end().begin(), batch.episode_end().end());
+  }
+  r.state = batch.state();
+  r.obs.assign(batch.observations().begin(), batch.observations().end());
+  r.next_obs.assign(batch.next_observations().begin(), batch.next_observations().end());
+  return r;
+}
+
+void expect_same_state(const FormationState& a, const FormationState& b) {
+  expect_same_bits(a.robot_x, b.robot_x, "robot_x");
+  expect_same_bits(a.robot_y, b.robot_y, "robot_y");
+  expect_same_bits(a.robot_theta, b.robot_theta, "robot_theta");
+  expect_same_bits(a.estimate_x, b.estimate_x, "estimate_x");
+  expect_same_bits(a.estimate_y, b.estimate_y, "estimate_y");
+  expect_same_bits(a.estimate_theta, b.estimate_theta, "estimate_theta");
+  expect_same_bits(a.last_v, b.last_v, "last_v");
+  expect_same_bits(a.last_omega, b.last_omega, "last_omega");
+  expect_same_bits(a.episode_return, b.episode_return, "episode_return");
+  expect_same_bits(a.episode_min_distance, b.episode_min_distance, "min distance");
+  EXPECT_EQ(a.episode_step, b.episode_step);
+  EXPECT_EQ(a.episode_index, b.episode_index);
+  EXPECT_EQ(a.nonfinite_actions, b.nonfinite_actions);
+}
+
+TEST(FormationBatch, SameBitsForEveryThreadCountAndBackend) {
+  const int steps = 130;  // crosses the reset at T = 100
+  const RunResult want = run_batch(300, 1, par::Backend::openmp, steps);
+  for (par::Backend backend : {par::Backend::openmp, par::Backend::tbb}) {
+    for (int threads : {1, 2, 3, 8}) {
+      SCOPED_TRACE(std::string(par::to_string(backend)) + " x" + std::to_string(threads));
+      const RunResult got = run_batch(300, threads, backend, steps);
+      expect_same_state(got.state, want.state);
+      expect_same_bits(got.obs, want.obs, "observations");
+      expect_same_bits(got.next_obs, want.next_obs, "next observations");
+      expect_same_bits(got.rewards, want.rewards, "rewards");
+      expect_same_bits(got.error, want.error, "formation error");
+      EXPECT_EQ(got.ends, want.ends);
+    }
+  }
+}
+
+// Formation k follows the same trajectory whatever B (and whatever the block size).
+TEST(FormationBatch, FormationKIsTheSameForEveryBatchSize) {
+  const int steps = 130;
+  const RunResult big = run_batch(300, 2, par::Backend::tbb, steps);
+  for (int b : {1, 7}) {
+    for (int block_size : {1, 4, 256}) {
+      const RunResult small = run_batch(b, 1, par::Backend::openmp, steps, block_size);
+      for (int k = 0; k < b; ++k) {
+        for (int i = 0; i < 4; ++i) {
+          const auto s = static_cast<std::size_t>(i * b + k);
+          const auto l = static_cast<std::size_t>(i * 300 + k);
+          ASSERT_EQ(bits(small.state.robot_x[s]), bits(big.state.robot_x[l])) << b << " " << k;
+          ASSERT_EQ(bits(small.state.robot_theta[s]), bits(big.state.robot_theta[l]));
+          ASSERT_EQ(bits(small.state.estimate_theta[s]), bits(big.state.estimate_theta[l]));
+          ASSERT_EQ(bits(small.state.episode_return[s]), bits(big.state.episode_return[l]));
+          for (int step = 0; step < steps; ++step) {
+            ASSERT_EQ(bits(small.rewards[static_cast<std::size_t>(step * 4 * b) + s]),
+                      bits(big.rewards[static_cast<std::size_t>(step * 4 * 300) + l]));
+          }
+        }
+        for (int f = 0; f < 4 * 12; ++f) {
+          ASSERT_EQ(bits(small.obs[static_cast<std::size_t>(f * b + k)]),
+                    bits(big.obs[static_cast<std::size_t>(f * 300 + k)]));
+        }
+      }
+    }
+  }
+}
+
+TEST(FormationBatch, DifferentSeedsDiffer) {
+  FormationBatch a(FormationParams{}, 4, 1);
+  FormationBatch b(FormationParams{}, 4, 2);
+  EXPECT_NE(a.state().robot_x, b.state().robot_x);
+  FormationBatch c(FormationParams{}, 4, 1, rng::Stream::evaluation);
+  EXPECT_NE(a.state().robot_x, c.state().robot_x);
+}
+
+TEST(FormationBatch, InitialStatesRespectTheBoxAndRSafe) {
+  FormationBatch batch(FormationParams{}, 2000, 9);
+  const FormationState& s = batch.state();
+  for (int k = 0; k < 2000; ++k) {
+    for (int i = 0; i < 4; ++i) {
+      ASSERT_LE(std::fabs(s.robot_x[i * 2000 + k]), 3.0F);
+      ASSERT_LE(std::fabs(s.robot_y[i * 2000 + k]), 3.0F);
+      for (int j = i + 1; j < 4; ++j) {
+        ASSERT_GE(std::hypot(s.robot_x[j * 2000 + k] - s.robot_x[i * 2000 + k],
+                             s.robot_y[j * 2000 + k] - s.robot_y[i * 2000 + k]),
+                  0.6F * (1 - 1e-6F));
+      }
+    }
+  }
+  EXPECT_EQ(s.initial_state_fallbacks, 0U);
+}
+
+}  // namespace
+}  // namespace formation::envs

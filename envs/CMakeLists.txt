@@ -18,12 +18,22 @@ add_library(formation::envs ALIAS formation_envs)
 set_target_properties(formation_envs PROPERTIES EXPORT_NAME envs POSITION_INDEPENDENT_CODE ON)
 formation_defaults(formation_envs)
 target_link_libraries(formation_envs PUBLIC formation::envs_model formation::lib)
+# The batched loops need two flags that change no result, only what GCC may assume:
+#  -fno-math-errno     sqrt becomes one instruction instead of a branch to a call that may set
+#                      errno (sqrt is correctly rounded either way);
+#  -fno-trapping-math  GCC may evaluate both arms of a float select (wrap_angle, the clips),
+#                      i.e. if-convert and vectorize; we never read floating-point exception flags.
+# No reassociation, no contraction, no finite-math assumption (those would change bits). The
+# scalar reference (reference_step.cpp) is compiled WITHOUT them and the tests require bitwise
+# equality with the batch, which checks that claim.
+set(FORMATION_ENVS_VECTOR_FLAGS -fno-math-errno -fno-trapping-math)
 # Set FORMATION_ENVS_VEC_REPORT=ON to print GCC's vectorization report for the step.
 option(FORMATION_ENVS_VEC_REPORT "Print -fopt-info-vec for the environment step" OFF)
 if(FORMATION_ENVS_VEC_REPORT)
-  set_source_files_properties(src/formation_batch.cpp src/analytic_controller.cpp PROPERTIES
-                              COMPILE_OPTIONS "-fopt-info-vec-optimized;-fopt-info-vec-missed")
+  list(APPEND FORMATION_ENVS_VECTOR_FLAGS -fopt-info-vec-optimized -fopt-info-vec-missed)
 endif()
+set_source_files_properties(src/formation_batch.cpp src/analytic_controller.cpp PROPERTIES
+                            COMPILE_OPTIONS "${FORMATION_ENVS_VECTOR_FLAGS}")
 
 install(TARGETS formation_envs_model formation_envs EXPORT formationTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -60,21 +60,23 @@ void analytic_actions(const par::Executor& executor, const FormationBatch& batch
       const std::int64_t at = i * b + k0;
       const float* __restrict x = s.robot_x.data() + at;
       const float* __restrict y = s.robot_y.data() + at;
-      const float* __restrict th = s.robot_theta.data() + at;
+      const float* __restrict cs = s.robot_cos.data() + at;
+      const float* __restrict sn = s.robot_sin.data() + at;
       const float* __restrict ex = s.estimate_x.data() + at;
       const float* __restrict ey = s.estimate_y.data() + at;
       const float* __restrict et = s.estimate_theta.data() + at;
       float* __restrict ax = out + (i * 2 + 0) * b + k0;
       float* __restrict ay = out + (i * 2 + 1) * b + k0;
       const Vec2 f = p.offsets[static_cast<std::size_t>(i)];
+#pragma GCC ivdep
       for (std::int64_t k = 0; k < len; ++k) {
-        const fastmath::SinCos sc = fastmath::sincos(th[k]);
-        const Vec2 hand = hand_point(x[k], y[k], sc.cos, sc.sin, p.hand_offset);
+        const Vec2 hand = hand_point(x[k], y[k], cs[k], sn[k], p.hand_offset);
         const Vec2 desired = desired_position({ex[k], ey[k], et[k]}, f);
         ax[k] = gain * (desired.x - hand.x);
         ay[k] = gain * (desired.y - hand.y);
       }
       if (feed_forward) {
+#pragma GCC ivdep
         for (std::int64_t k = 0; k < len; ++k) {
           const ReferencePoint& ref = model.reference_table[static_cast<std::size_t>(
               s.episode_step[static_cast<std::size_t>(k0 + k)])];
@@ -88,6 +90,7 @@ void analytic_actions(const par::Executor& executor, const FormationBatch& batch
           if (j == i) continue;
           const float* __restrict xj = s.robot_x.data() + j * b + k0;
           const float* __restrict yj = s.robot_y.data() + j * b + k0;
+#pragma GCC ivdep
           for (std::int64_t k = 0; k < len; ++k) {
             const Vec2 push = repulsion(x[k] - xj[k], y[k] - yj[k], controller.avoidance_gain,
                                         controller.avoidance_radius);
@@ -96,6 +99,7 @@ void analytic_actions(const par::Executor& executor, const FormationBatch& batch
           }
         }
       }
+#pragma GCC ivdep
       for (std::int64_t k = 0; k < len; ++k) {
         const Vec2 a = clip_action_norm(ax[k], ay[k], p.v_max);
         ax[k] = a.x;

@@ -57,8 +57,8 @@ FormationBatch::FormationBatch(const FormationParams& params, int num_formations
   s.num_formations = num_formations;
   for (std::vector<float>* v :
        {&s.robot_x, &s.robot_y, &s.robot_theta, &s.estimate_x, &s.estimate_y, &s.estimate_theta,
-        &s.last_action_x, &s.last_action_y, &s.last_v, &s.last_omega, &s.episode_return,
-        &next_estimate_x_, &next_estimate_y_, &next_estimate_theta_, &rewards_,
+        &s.robot_cos, &s.robot_sin, &s.last_action_x, &s.last_action_y, &s.last_v, &s.last_omega,
+        &s.episode_return, &next_estimate_x_, &next_estimate_y_, &next_estimate_theta_, &rewards_,
         &completed_return_}) {
     *v = sized(nb);
   }
@@ -147,6 +147,9 @@ bool FormationBatch::start_episode(int k) {
   }
   for (int i = 0; i < n; ++i) {
     const auto at = static_cast<std::size_t>(i * b + k);
+    const fastmath::SinCos heading = fastmath::sincos(s.robot_theta[at]);
+    s.robot_cos[at] = heading.cos;
+    s.robot_sin[at] = heading.sin;
     const Estimate e =
         initial_estimate(s.robot_x[at], s.robot_y[at], p.offsets[static_cast<std::size_t>(i)]);
     s.estimate_x[at] = e.x;
@@ -249,6 +252,7 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
   const float omega_max = p.omega_max;
 
   // The reference at each formation's current episode step (a gather, once per formation).
+#pragma GCC ivdep
   for (std::int64_t k = 0; k < len; ++k) {
     const ReferencePoint& ref = model_.reference_table[static_cast<std::size_t>(
         s.episode_step[static_cast<std::size_t>(k0 + k)])];
@@ -269,25 +273,33 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
     float* __restrict x = s.robot_x.data() + at;
     float* __restrict y = s.robot_y.data() + at;
     float* __restrict th = s.robot_theta.data() + at;
+    float* __restrict cs = s.robot_cos.data() + at;
+    float* __restrict sn = s.robot_sin.data() + at;
     float* __restrict lax = s.last_action_x.data() + at;
     float* __restrict lay = s.last_action_y.data() + at;
     float* __restrict lv = s.last_v.data() + at;
     float* __restrict lw = s.last_omega.data() + at;
-    std::int32_t bad = 0;
+    // Non-finite flags go to a scratch row (an in-loop counter would keep the loop scalar).
+    std::int32_t* __restrict flags = counts + static_cast<std::int64_t>(i) * block_size_;
+#pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) {
-      bad += action_is_finite(ax[k], ay[k]) ? 0 : 1;
+      flags[k] = action_is_finite(ax[k], ay[k]) ? 0 : 1;
       const Vec2 a = applied_action(ax[k], ay[k], v_max);
-      const fastmath::SinCos sc = fastmath::sincos(th[k]);
-      const Twist u = limited_twist(a, sc.cos, sc.sin, d, omega_max);
-      const Pose moved = integrate_unicycle({x[k], y[k], th[k]}, u, dt);
+      const Twist u = limited_twist(a, cs[k], sn[k], d, omega_max);
+      const Pose moved = integrate_unicycle({x[k], y[k], th[k]}, cs[k], sn[k], u, dt);
+      const fastmath::SinCos heading = fastmath::sincos(moved.theta);
       x[k] = moved.x;
       y[k] = moved.y;
       th[k] = moved.theta;
+      cs[k] = heading.cos;
+      sn[k] = heading.sin;
       lax[k] = a.x;
       lay[k] = a.y;
       lv[k] = u.v;
       lw[k] = u.omega;
     }
+    std::int32_t bad = 0;
+    for (std::int64_t k = 0; k < len; ++k) bad += flags[k];
     nonfinite += static_cast<std::uint64_t>(bad);
   }
   block_nonfinite_[static_cast<std::size_t>(block)] = nonfinite;
@@ -301,6 +313,7 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
     float* __restrict sx = row(sum_x);
     float* __restrict sy = row(sum_y);
     float* __restrict st = row(sum_theta);
+#pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) sx[k] = sy[k] = st[k] = 0.0F;
     const int first = model_.neighbour_begin[static_cast<std::size_t>(i)];
     const int last = model_.neighbour_begin[static_cast<std::size_t>(i) + 1];
@@ -309,6 +322,7 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
       const float* __restrict jx = s.estimate_x.data() + jat;
       const float* __restrict jy = s.estimate_y.data() + jat;
       const float* __restrict jt = s.estimate_theta.data() + jat;
+#pragma GCC ivdep
       for (std::int64_t k = 0; k < len; ++k) {
         const Estimate diff = estimate_difference({jx[k], jy[k], jt[k]}, {ex[k], ey[k], et[k]});
         sx[k] += diff.x;
@@ -321,6 +335,7 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
     float* __restrict nx = next_estimate_x_.data() + at;
     float* __restrict ny = next_estimate_y_.data() + at;
     float* __restrict nt = next_estimate_theta_.data() + at;
+#pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) {
       const ReferencePoint ref{rx[k], ry[k], rt[k], rvx[k], rvy[k], rw[k]};
       const Estimate e =
@@ -332,6 +347,7 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
   }
 
   // 3. Errors and the first six observation fields of every agent.
+#pragma GCC ivdep
   for (std::int64_t k = 0; k < len; ++k) {
     sum_e[k] = 0.0F;
     sum_axle[k] = 0.0F;
@@ -342,7 +358,8 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
     const std::int64_t at = i * b + k0;
     const float* __restrict x = s.robot_x.data() + at;
     const float* __restrict y = s.robot_y.data() + at;
-    const float* __restrict th = s.robot_theta.data() + at;
+    const float* __restrict cs = s.robot_cos.data() + at;
+    const float* __restrict sn = s.robot_sin.data() + at;
     const float* __restrict lax = s.last_action_x.data() + at;
     const float* __restrict lay = s.last_action_y.data() + at;
     const float* __restrict nx = next_estimate_x_.data() + at;
@@ -352,9 +369,9 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
     std::int32_t* __restrict close = counts + static_cast<std::int64_t>(i) * block_size_;
     float* __restrict o = next_obs + (i * obs_dim) * b + k0;
     const Vec2 f = p.offsets[static_cast<std::size_t>(i)];
+#pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) {
-      const fastmath::SinCos sc = fastmath::sincos(th[k]);
-      const Vec2 hand = hand_point(x[k], y[k], sc.cos, sc.sin, d);
+      const Vec2 hand = hand_point(x[k], y[k], cs[k], sn[k], d);
       const Vec2 desired = desired_position({nx[k], ny[k], nt[k]}, f);
       const float ex = desired.x - hand.x;
       const float ey = desired.y - hand.y;
@@ -367,8 +384,8 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
       close[k] = 0;
       o[0 * b + k] = ex;
       o[1 * b + k] = ey;
-      o[2 * b + k] = sc.cos;
-      o[3 * b + k] = sc.sin;
+      o[2 * b + k] = cs[k];
+      o[3 * b + k] = sn[k];
       o[4 * b + k] = lax[k];
       o[5 * b + k] = lay[k];
     }
@@ -389,6 +406,7 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
       // Field of j in i's observation and of i in j's (others in increasing index order).
       float* __restrict oij = next_obs + (i * obs_dim + 6 + 2 * (j - 1)) * b + k0;
       float* __restrict oji = next_obs + (j * obs_dim + 6 + 2 * i) * b + k0;
+#pragma GCC ivdep
       for (std::int64_t k = 0; k < len; ++k) {
         const float dx = xj[k] - xi[k];
         const float dy = yj[k] - yi[k];
@@ -397,7 +415,7 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
         close_i[k] += in_zone;
         close_j[k] += in_zone;
         pairs_col[k] += d2 < r_col2 ? 1 : 0;
-        min_d2[k] = std::fmin(min_d2[k], d2);
+        min_d2[k] = d2 < min_d2[k] ? d2 : min_d2[k];
         const Vec2 seen_by_i = sensed_offset(xi[k], yi[k], xj[k], yj[k], sensing);
         const Vec2 seen_by_j = sensed_offset(xj[k], yj[k], xi[k], yi[k], sensing);
         oij[k] = seen_by_i.x;
@@ -417,6 +435,7 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
     const float* __restrict lay = s.last_action_y.data() + at;
     float* __restrict rew = rewards_.data() + at;
     float* __restrict ret = s.episode_return.data() + at;
+#pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) {
       const float r = agent_reward(err[k], close[k], {lax[k], lay[k]}, p.error_weight,
                                    p.collision_weight, p.control_weight);
@@ -427,31 +446,42 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
 
   // 6. Per-formation outputs and episode bookkeeping.
   const float inv_n = 1.0F / static_cast<float>(n_robots);
-  std::uint8_t any_end = 0;
+  const float threshold = p.formation_threshold;
+  const std::int32_t horizon = p.horizon;
+  float* __restrict error_out = formation_error_.data() + k0;
+  std::int32_t* __restrict pairs_out = collision_pairs_.data() + k0;
+  std::int32_t* __restrict steps_of = s.episode_step.data() + k0;
+  float* __restrict min_dist = s.episode_min_distance.data() + k0;
+  std::uint8_t* __restrict collided = s.episode_collided.data() + k0;
+  float* __restrict ttf = s.episode_time_to_formation.data() + k0;
+  std::uint8_t* __restrict terminal = terminal_.data() + k0;
+  std::uint8_t* __restrict ends = episode_end_.data() + k0;
+#pragma GCC ivdep
   for (std::int64_t k = 0; k < len; ++k) {
-    const auto kk = static_cast<std::size_t>(k0 + k);
     const float mean_error = sum_e[k] * inv_n;
-    formation_error_[kk] = mean_error;
-    collision_pairs_[kk] = pairs_col[k];
-    const std::int32_t steps = s.episode_step[kk] + 1;
-    s.episode_step[kk] = steps;
-    s.episode_min_distance[kk] = std::fmin(s.episode_min_distance[kk], std::sqrt(min_d2[k]));
-    s.episode_collided[kk] =
-        static_cast<std::uint8_t>(s.episode_collided[kk] | (pairs_col[k] > 0 ? 1 : 0));
-    const bool first_in_formation =
-        s.episode_time_to_formation[kk] < 0.0F && mean_error < p.formation_threshold;
-    s.episode_time_to_formation[kk] =
-        first_in_formation ? static_cast<float>(steps) * dt : s.episode_time_to_formation[kk];
-    terminal_[kk] = 0;
-    const std::uint8_t ends = steps >= p.horizon ? 1 : 0;
-    episode_end_[kk] = ends;
-    any_end = static_cast<std::uint8_t>(any_end | ends);
-    if (ends != 0) {
-      completed_final_error_[kk] = mean_error;
+    error_out[k] = mean_error;
+    pairs_out[k] = pairs_col[k];
+    const std::int32_t steps = steps_of[k] + 1;
+    steps_of[k] = steps;
+    const float distance = std::sqrt(min_d2[k]);
+    min_dist[k] = distance < min_dist[k] ? distance : min_dist[k];
+    collided[k] = static_cast<std::uint8_t>(collided[k] | (pairs_col[k] > 0 ? 1 : 0));
+    const bool first_in_formation = ttf[k] < 0.0F && mean_error < threshold;
+    ttf[k] = first_in_formation ? static_cast<float>(steps) * dt : ttf[k];
+    terminal[k] = 0;
+    ends[k] = steps >= horizon ? 1 : 0;
+  }
+  std::uint8_t any_end = 0;
+  for (std::int64_t k = 0; k < len; ++k) any_end = static_cast<std::uint8_t>(any_end | ends[k]);
+  if (any_end != 0) {
+    for (std::int64_t k = 0; k < len; ++k) {
+      if (ends[k] == 0) continue;
+      const auto kk = static_cast<std::size_t>(k0 + k);
+      completed_final_error_[kk] = error_out[k];
       completed_final_axle_error_[kk] = sum_axle[k] * inv_n;
-      completed_min_distance_[kk] = s.episode_min_distance[kk];
-      completed_collided_[kk] = s.episode_collided[kk];
-      completed_time_to_formation_[kk] = s.episode_time_to_formation[kk];
+      completed_min_distance_[kk] = min_dist[k];
+      completed_collided_[kk] = collided[k];
+      completed_time_to_formation_[kk] = ttf[k];
       completed_episode_index_[kk] = s.episode_index[kk];
       for (int i = 0; i < n_robots; ++i) {
         const auto at = static_cast<std::size_t>(i * b) + kk;
@@ -550,6 +580,13 @@ void FormationBatch::restore(const FormationState& saved) {
     }
   }
   state_ = saved;
+  state_.robot_cos.resize(nb);
+  state_.robot_sin.resize(nb);
+  for (std::size_t at = 0; at < nb; ++at) {
+    const fastmath::SinCos heading = fastmath::sincos(state_.robot_theta[at]);
+    state_.robot_cos[at] = heading.cos;
+    state_.robot_sin[at] = heading.sin;
+  }
   current_obs_ = 0;
   next_obs_ = 1;
   std::fill(observation_buffers_[1].begin(), observation_buffers_[1].end(), 0.0F);

@@ -195,6 +195,13 @@ void validate(const FormationParams& p) {
   require_positive("hand_offset", p.hand_offset);
   require_positive("v_max", p.v_max);
   require_positive("omega_max", p.omega_max);
+  // One step turns at most 1 rad (57 degrees): the integration's small-angle polynomials
+  // (robot_model.h) are exact to float rounding there, and a P3DX turns far less.
+  if (!(static_cast<double>(p.dt) * static_cast<double>(p.omega_max) <= 1.0)) {
+    fail("omega_max: dt*omega_max = " +
+         num(static_cast<double>(p.dt) * static_cast<double>(p.omega_max)) +
+         " is outside the valid range (0, 1] (at most 1 rad of turn per step)");
+  }
 
   if (static_cast<int>(p.offsets.size()) != n) {
     fail("offsets: " + std::to_string(p.offsets.size()) +

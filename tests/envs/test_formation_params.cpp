@@ -103,6 +103,9 @@ TEST(FormationParams, EveryValidationMessage) {
        "v_max: -1 is outside the valid range (0, inf)"},
       {"omega_max", [](FormationParams& p) { p.omega_max = 0.0F; },
        "omega_max: 0 is outside the valid range (0, inf)"},
+      {"turn per step", [](FormationParams& p) { p.omega_max = 20.0F; },
+       "omega_max: dt*omega_max = 2 is outside the valid range (0, 1] (at most 1 rad of turn per "
+       "step)"},
       {"offset count", [](FormationParams& p) { p.offsets.pop_back(); },
        "offsets: 3 entries for num_robots = 4 (need exactly one per robot)"},
       {"offset count N", [](FormationParams& p) { p.num_robots = 5; },

@@ -33,7 +33,10 @@ inline constexpr int kEpisodeCounterShift = 20;
 struct FormationState {
   int num_robots = 0;
   int num_formations = 0;
-  std::vector<float> robot_x, robot_y, robot_theta;           // axle pose
+  std::vector<float> robot_x, robot_y, robot_theta;  // axle pose
+  // fastmath::sincos(robot_theta), kept so that a step computes it once (derived: restore()
+  // recomputes it).
+  std::vector<float> robot_cos, robot_sin;
   std::vector<float> estimate_x, estimate_y, estimate_theta;  // s_i^r
   std::vector<float> last_action_x, last_action_y;            // applied a_i of the last step
   std::vector<float> last_v, last_omega;                      // applied (v, omega) of the last step

@@ -3,7 +3,8 @@
 // These functions are THE implementation: the batched step (FormationBatch), the scalar
 // reference step and the deploy node on the robots all call them, so the three compute the same
 // bits for the same inputs (one build, -ffp-contract=off, no -ffast-math). They are branch-free
-// (selects, no early returns) and call no libm function except sqrt, so GCC vectorizes the
+// (selects, no early returns) and call no libm function (sqrt becomes one instruction: the
+// environment is compiled with -fno-math-errno, which changes no result), so GCC vectorizes the
 // batch's loops over formations that inline them. Angles in radians, lengths in metres.
 #pragma once
 
@@ -47,7 +48,7 @@ inline bool action_is_finite(float ax, float ay) { return std::isfinite(ax) && s
 inline Vec2 clip_action_norm(float ax, float ay, float v_max) {
   const float norm2 = ax * ax + ay * ay;  // may be +inf for huge components: still "too long"
   const bool too_long = norm2 > v_max * v_max;
-  const float largest = std::fmax(std::fabs(ax), std::fabs(ay));
+  const float largest = std::fabs(ax) > std::fabs(ay) ? std::fabs(ax) : std::fabs(ay);
   const float scale_by = too_long ? largest : 1.0F;  // > 0 whenever too_long
   const float ux = ax / scale_by;
   const float uy = ay / scale_by;
@@ -67,9 +68,12 @@ inline Twist hand_point_to_twist(Vec2 a, float cos_theta, float sin_theta, float
   return {cos_theta * a.x + sin_theta * a.y, (cos_theta * a.y - sin_theta * a.x) / hand_offset};
 }
 
-// |omega| <= omega_max, i.e. |theta_{t+1} - theta_t| <= dt * omega_max (eq. 18).
+// |omega| <= omega_max, i.e. |theta_{t+1} - theta_t| <= dt * omega_max (eq. 18). Selects, not
+// std::fmin/fmax (a libm call that keeps the loop scalar); omega is never NaN here because the
+// action is finite after applied_action() and d > 0.
 inline float clamp_omega(float omega, float omega_max) {
-  return std::fmin(std::fmax(omega, -omega_max), omega_max);
+  const float upper = omega > omega_max ? omega_max : omega;
+  return upper < -omega_max ? -omega_max : upper;
 }
 
 // The twist sent to the wheels for hand-point command a (already applied_action()).
@@ -79,22 +83,41 @@ inline Twist limited_twist(Vec2 a, float cos_theta, float sin_theta, float hand_
   return {t.v, clamp_omega(t.omega, omega_max)};
 }
 
-// sin(u) / u, with the Taylor series near 0 (selected, not branched, so that it vectorizes).
-inline float sinc(float u, float sin_u) {
-  const bool tiny = std::fabs(u) < 1e-4F;
-  const float safe_u = tiny ? 1.0F : u;
-  return tiny ? 1.0F - u * u * (1.0F / 6.0F) : sin_u / safe_u;
+// sin(u) / u and cos(u) for a small angle |u| <= 1 by their Taylor polynomials (through u^8;
+// truncation below 3e-7 at |u| = 1, below float rounding for |u| <= 0.5). No range reduction:
+// the half turn of one step is small (validate() requires dt * omega_max <= 1, so
+// |u| <= 0.5), and these cost a fraction of a full sincos.
+inline float small_angle_sinc(float u) {
+  const float z = u * u;
+  return 1.0F +
+         z * (-1.0F / 6.0F + z * (1.0F / 120.0F + z * (-1.0F / 5040.0F + z * (1.0F / 362880.0F))));
+}
+inline float small_angle_cos(float u) {
+  const float z = u * u;
+  return 1.0F + z * (-0.5F + z * (1.0F / 24.0F + z * (-1.0F / 720.0F + z * (1.0F / 40320.0F))));
 }
 
-// Exact unicycle integration over dt with constant (v, omega). The robot moves along an arc
-// whose chord has length v dt sinc(omega dt / 2) and direction theta + omega dt / 2; this one
-// formula covers the straight line (omega = 0, sinc = 1) without a branch.
-inline Pose integrate_unicycle(Pose p, Twist u, float dt) {
+// Exact unicycle integration over dt with constant (v, omega), given cos and sin of the current
+// heading (callers that already have them save a sincos). The robot moves along an arc whose
+// chord has length v dt sinc(h) and direction theta + h, h = omega dt / 2; this one formula
+// covers the straight line (omega = 0: sinc = 1, direction theta) without a branch.
+// Precondition: |omega| dt <= 2 (limited_twist() and validate() guarantee |omega| dt <= 1).
+inline Pose integrate_unicycle(Pose p, float cos_theta, float sin_theta, Twist u, float dt) {
   const float half_turn = 0.5F * u.omega * dt;
-  const float chord = u.v * dt * sinc(half_turn, fastmath::sincos(half_turn).sin);
-  const fastmath::SinCos mid = fastmath::sincos(p.theta + half_turn);
-  return {p.x + chord * mid.cos, p.y + chord * mid.sin,
+  const float sinc_half = small_angle_sinc(half_turn);
+  const float cos_half = small_angle_cos(half_turn);
+  const float sin_half = half_turn * sinc_half;
+  const float chord = u.v * dt * sinc_half;
+  // (cos, sin) of theta + h by the angle-addition formulas.
+  const float mid_cos = cos_theta * cos_half - sin_theta * sin_half;
+  const float mid_sin = sin_theta * cos_half + cos_theta * sin_half;
+  return {p.x + chord * mid_cos, p.y + chord * mid_sin,
           fastmath::wrap_angle(p.theta + u.omega * dt)};
+}
+
+inline Pose integrate_unicycle(Pose p, Twist u, float dt) {
+  const fastmath::SinCos sc = fastmath::sincos(p.theta);
+  return integrate_unicycle(p, sc.cos, sc.sin, u, dt);
 }
 
 // ---- consensus on the formation reference ---------------------------------------------------

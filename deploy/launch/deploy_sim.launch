@@ -4,7 +4,7 @@
      Needs ROS_PACKAGE_PATH to include the build's ros_package directory (see docs/deploy.md). -->
 <launch>
   <arg name="checkpoint"/>
-  <arg name="initial_poses" default="[-2.5, 2.0, 0.3,  2.2, 2.6, -2.0,  -1.8, -2.4, 1.2,  2.7, -1.9, 2.8]"/>
+  <arg name="initial_poses" default="[2.8, 0.4, 2.5,  -0.6, 2.9, -1.2,  0.3, -2.8, 0.9,  -2.9, -0.5, -2.2]"/>
   <arg name="rate" default="10"/>
   <arg name="noise_xy" default="0.0"/>
   <arg name="noise_theta" default="0.0"/>

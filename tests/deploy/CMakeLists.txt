@@ -29,3 +29,8 @@ if(FORMATION_DEPLOY_ROS)
   endforeach()
   set_tests_properties(deploy_ros_end_to_end deploy_ros_watchdog PROPERTIES LABELS "deploy;ros;slow")
 endif()
+# Writes the imitation actor (tests/data/README.md); run by hand, not by ctest.
+add_executable(deploy_make_imitation_actor make_imitation_actor.cpp)
+formation_defaults(deploy_make_imitation_actor)
+target_link_libraries(deploy_make_imitation_actor PRIVATE formation::deploy formation::envs
+                                                          formation::core)

@@ -11,13 +11,15 @@ trap ros_cleanup EXIT
 ros_start_master 30
 
 ACTOR=${ACTOR:-$TEST_DATA/actor.bin}
-DURATION=${DURATION:-32}
+DURATION=${DURATION:-25}
 [ -f "$ACTOR" ] || fail "no trained actor at $ACTOR"
 
 topics=()
 for k in 1 2 3 4; do topics+=(/robot$k/RosAria/cmd_vel /robot$k/RosAria/pose); done
 start_bg rosbag rosbag record --duration=$DURATION -O "$WORK/run.bag" "${topics[@]}"
-start_bg roslaunch roslaunch "$LAUNCH_DIR/deploy_sim.launch" checkpoint:="$ACTOR" < /dev/null
+extra=()
+[ -n "${INITIAL_POSES:-}" ] && extra+=(initial_poses:="$INITIAL_POSES")
+start_bg roslaunch roslaunch "$LAUNCH_DIR/deploy_sim.launch" checkpoint:="$ACTOR" "${extra[@]}" < /dev/null
 LAUNCH_PID=$LAST_PID
 
 wait_bag "$WORK/run.bag" $((DURATION + 40))

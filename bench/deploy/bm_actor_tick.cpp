@@ -6,10 +6,10 @@
 
 #include <filesystem>
 
+#include "../../tests/deploy/test_actor.h"
 #include "formation/core/actor_export.h"
 #include "formation/deploy/agent_model.h"
 #include "formation/deploy/robot_controller.h"
-#include "../../tests/deploy/test_actor.h"
 
 namespace fd = formation::deploy;
 namespace fe = formation::envs;
@@ -45,7 +45,8 @@ static void BM_AgentAct(benchmark::State& state) {
   const formation::ActorExport actors = fd::testing::random_actor_export(params, 1);
   const fe::FormationModel model = fe::make_model(params);
   fd::AgentModel agent(actors, model, 1, {0, 2});
-  for (int j = 0; j < 4; ++j) agent.set_pose(j, {static_cast<float>(j) - 1.5F, 0.5F * static_cast<float>(j), 0.3F});
+  for (int j = 0; j < 4; ++j)
+    agent.set_pose(j, {static_cast<float>(j) - 1.5F, 0.5F * static_cast<float>(j), 0.3F});
   agent.initialize_estimate();
   for (auto _ : state) {
     const fd::AgentStep step = agent.act();

@@ -42,7 +42,7 @@ double yaw_of(const geometry_msgs::Quaternion& q) {
 
 struct NodeConfig {
   fd::ControllerOptions controller;
-  double rate_hz = 0.0;  // 0: 1 / model Δt
+  double rate_hz = 0.0;    // 0: 1 / model Δt
   std::string odom_frame;  // empty: accept any frame_id
   std::string peer_prefix = "/robot";
   fd::Pose2D odom_origin;  // pose of the robot's odometry frame in the shared world frame
@@ -135,9 +135,10 @@ int main(int argc, char** argv) {
   const fd::ControllerInfo& info = controller->info();
   const int self = config.controller.robot;
   if (std::abs(config.rate_hz * info.model_dt - 1.0) > 1e-6) {
-    ROS_WARN("deploy_node: rate %.3f Hz differs from the trained 1/dt = %.3f Hz; the consensus "
-             "still steps dt = %.3f s per tick",
-             config.rate_hz, 1.0 / info.model_dt, info.model_dt);
+    ROS_WARN(
+        "deploy_node: rate %.3f Hz differs from the trained 1/dt = %.3f Hz; the consensus "
+        "still steps dt = %.3f s per tick",
+        config.rate_hz, 1.0 / info.model_dt, info.model_dt);
   }
   ROS_INFO(
       "deploy_node %s: checkpoint=%s robot=%d of %d neighbours=[%s] (graph default [%s]) "
@@ -168,7 +169,8 @@ int main(int argc, char** argv) {
         const double now = ros::WallTime::now().toSec();
         std::lock_guard<std::mutex> lock(mutex);
         if (!config.odom_frame.empty() && msg->header.frame_id != config.odom_frame) {
-          ROS_ERROR_THROTTLE(2.0, "deploy_node: odometry frame '%s' is not ~odom_frame '%s'; ignored",
+          ROS_ERROR_THROTTLE(2.0,
+                             "deploy_node: odometry frame '%s' is not ~odom_frame '%s'; ignored",
                              msg->header.frame_id.c_str(), config.odom_frame.c_str());
           return;
         }
@@ -192,7 +194,8 @@ int main(int argc, char** argv) {
           std::lock_guard<std::mutex> lock(mutex);
           const std::vector<double>& d = msg->data;
           if (d.size() != 8 || d[0] != kStateLayoutVersion || d[1] != j + 1) {
-            ROS_ERROR_THROTTLE(2.0, "deploy_node: malformed state from robot %d (%zu values); ignored",
+            ROS_ERROR_THROTTLE(2.0,
+                               "deploy_node: malformed state from robot %d (%zu values); ignored",
                                j + 1, d.size());
             return;
           }
@@ -216,8 +219,14 @@ int main(int argc, char** argv) {
       if (controller->has_own_pose()) {
         const fd::Pose2D p = controller->own_pose();
         const fd::ReferenceEstimate s = controller->estimate();
-        state_msg.data = {kStateLayoutVersion, static_cast<double>(self + 1), p.x, p.y, p.theta,
-                          s.x, s.y, s.theta};
+        state_msg.data = {kStateLayoutVersion,
+                          static_cast<double>(self + 1),
+                          p.x,
+                          p.y,
+                          p.theta,
+                          s.x,
+                          s.y,
+                          s.theta};
         broadcast = true;
       }
     }

@@ -92,10 +92,11 @@ int main(int argc, char** argv) {
         },
         ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay()));
   }
-  ROS_INFO("p3dx_fleet: %d robots, rate %.1f Hz, pose_rate %.1f Hz, latency %.3f s, noise %.3f m "
-           "%.3f rad, drop robot %d after %.1f s, prefix %s",
-           n, rate_hz, pose_rate_hz, latency_s, sim_config.noise_xy, sim_config.noise_theta,
-           sim_config.drop_robot + 1, sim_config.drop_after_s, prefix.c_str());
+  ROS_INFO(
+      "p3dx_fleet: %d robots, rate %.1f Hz, pose_rate %.1f Hz, latency %.3f s, noise %.3f m "
+      "%.3f rad, drop robot %d after %.1f s, prefix %s",
+      n, rate_hz, pose_rate_hz, latency_s, sim_config.noise_xy, sim_config.noise_theta,
+      sim_config.drop_robot + 1, sim_config.drop_after_s, prefix.c_str());
 
   ros::WallRate rate(rate_hz);
   double next_pose_s = 0.0;
@@ -115,8 +116,10 @@ int main(int argc, char** argv) {
         nav_msgs::Odometry m;
         m.header.seq = seq;
         m.header.stamp = stamp;
-        m.header.frame_id = prefix.substr(prefix.find_first_not_of('/')) + std::to_string(i + 1) + "/odom";
-        m.child_frame_id = prefix.substr(prefix.find_first_not_of('/')) + std::to_string(i + 1) + "/base_link";
+        m.header.frame_id =
+            prefix.substr(prefix.find_first_not_of('/')) + std::to_string(i + 1) + "/odom";
+        m.child_frame_id =
+            prefix.substr(prefix.find_first_not_of('/')) + std::to_string(i + 1) + "/base_link";
         m.pose.pose.position.x = p.x;
         m.pose.pose.position.y = p.y;
         m.pose.pose.orientation.z = std::sin(0.5 * p.theta);

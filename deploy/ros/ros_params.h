@@ -46,8 +46,9 @@ inline int get_int(const ros::NodeHandle& nh, const std::string& key, int defaul
                    int hi, bool required = false) {
   XmlRpc::XmlRpcValue v;
   if (!nh.getParam(key, v)) {
-    if (required) throw std::invalid_argument("parameter ~" + key + " is required (an integer in [" +
-                                              std::to_string(lo) + ", " + std::to_string(hi) + "])");
+    if (required)
+      throw std::invalid_argument("parameter ~" + key + " is required (an integer in [" +
+                                  std::to_string(lo) + ", " + std::to_string(hi) + "])");
     return default_value;
   }
   if (v.getType() != XmlRpc::XmlRpcValue::TypeInt) {
@@ -88,8 +89,8 @@ inline XmlRpc::XmlRpcValue list_from_string(const std::string& key, const std::s
   int index = 0;
   while (!body.empty() && start <= body.size()) {
     const std::size_t comma = body.find(',', start);
-    const std::string item = body.substr(start, comma == std::string::npos ? std::string::npos
-                                                                           : comma - start);
+    const std::string item =
+        body.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
     char* end = nullptr;
     const double x = std::strtod(item.c_str(), &end);
     if (end == item.c_str() || std::string(end).find_first_not_of(" \t") != std::string::npos) {
@@ -116,7 +117,8 @@ inline std::vector<double> get_double_list(const ros::NodeHandle& nh, const std:
   std::vector<double> out;
   if (!present) return out;
   if (v.getType() == XmlRpc::XmlRpcValue::TypeString) v = list_from_string(key, v);
-  if (v.getType() == XmlRpc::XmlRpcValue::TypeInt || v.getType() == XmlRpc::XmlRpcValue::TypeDouble) {
+  if (v.getType() == XmlRpc::XmlRpcValue::TypeInt ||
+      v.getType() == XmlRpc::XmlRpcValue::TypeDouble) {
     XmlRpc::XmlRpcValue one;
     one[0] = v;  // `_name:=2` arrives as a number: a list of one
     v = one;
@@ -143,7 +145,8 @@ inline std::vector<int> get_int_list(const ros::NodeHandle& nh, const std::strin
   std::vector<int> out;
   if (!present) return out;
   if (v.getType() == XmlRpc::XmlRpcValue::TypeString) v = list_from_string(key, v);
-  if (v.getType() == XmlRpc::XmlRpcValue::TypeInt || v.getType() == XmlRpc::XmlRpcValue::TypeDouble) {
+  if (v.getType() == XmlRpc::XmlRpcValue::TypeInt ||
+      v.getType() == XmlRpc::XmlRpcValue::TypeDouble) {
     XmlRpc::XmlRpcValue one;
     one[0] = v;  // `_name:=2` arrives as a number: a list of one
     v = one;
@@ -154,8 +157,8 @@ inline std::vector<int> get_int_list(const ros::NodeHandle& nh, const std::strin
   }
   for (int k = 0; k < v.size(); ++k) {
     if (v[k].getType() != XmlRpc::XmlRpcValue::TypeInt) {
-      throw std::invalid_argument("parameter ~" + key + "[" + std::to_string(k) + "] = " +
-                                  describe(v[k]) + " is not an integer");
+      throw std::invalid_argument("parameter ~" + key + "[" + std::to_string(k) +
+                                  "] = " + describe(v[k]) + " is not an integer");
     }
     out.push_back(static_cast<int>(v[k]));
   }
@@ -163,7 +166,8 @@ inline std::vector<int> get_int_list(const ros::NodeHandle& nh, const std::strin
 }
 
 // Waits for the master without creating a NodeHandle (which would block forever).
-inline bool wait_for_master(double timeout_s, const volatile std::sig_atomic_t* stop_flag = nullptr) {
+inline bool wait_for_master(double timeout_s,
+                            const volatile std::sig_atomic_t* stop_flag = nullptr) {
   const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(timeout_s);
   while (!ros::master::check()) {
     if (ros::WallTime::now() > deadline) return false;

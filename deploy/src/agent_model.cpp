@@ -6,13 +6,13 @@
 
 namespace formation::deploy {
 
-void check_export_for_robot(const ActorExport& actors, const envs::FormationModel& model,
-                            int robot, int expected_robots, const std::string& source) {
+void check_export_for_robot(const ActorExport& actors, const envs::FormationModel& model, int robot,
+                            int expected_robots, const std::string& source) {
   const std::string where = source.empty() ? std::string("actor export") : source;
   if (actors.num_robots != model.num_robots) {
-    throw std::runtime_error(where + ": the actors are for " + std::to_string(actors.num_robots) +
-                             " robots but its environment has num_robots = " +
-                             std::to_string(model.num_robots));
+    throw std::runtime_error(
+        where + ": the actors are for " + std::to_string(actors.num_robots) +
+        " robots but its environment has num_robots = " + std::to_string(model.num_robots));
   }
   if (expected_robots != 0 && actors.num_robots != expected_robots) {
     throw std::runtime_error(where + ": trained for " + std::to_string(actors.num_robots) +
@@ -36,10 +36,7 @@ void check_export_for_robot(const ActorExport& actors, const envs::FormationMode
 
 AgentModel::AgentModel(const ActorExport& actors, const envs::FormationModel& model, int robot,
                        std::vector<int> neighbours)
-    : model_(model),
-      policy_(actors, robot),
-      robot_(robot),
-      neighbours_(std::move(neighbours)) {
+    : model_(model), policy_(actors, robot), robot_(robot), neighbours_(std::move(neighbours)) {
   const int n = model_.num_robots;
   std::sort(neighbours_.begin(), neighbours_.end());
   for (std::size_t k = 0; k < neighbours_.size(); ++k) {
@@ -73,8 +70,8 @@ void AgentModel::set_estimate(int j, const envs::Estimate& estimate) {
 
 void AgentModel::initialize_estimate() {
   const envs::Pose& own = poses_[static_cast<std::size_t>(robot_)];
-  estimate_ = envs::initial_estimate(own.x, own.y,
-                                     model_.params.offsets[static_cast<std::size_t>(robot_)]);
+  estimate_ =
+      envs::initial_estimate(own.x, own.y, model_.params.offsets[static_cast<std::size_t>(robot_)]);
   last_action_ = {};
   steps_ = 0;
 }
@@ -92,8 +89,8 @@ AgentStep AgentModel::act() {
   policy_.act(observation_, raw_action_);
   AgentStep step;
   step.applied = envs::applied_action(raw_action_[0], raw_action_[1], p.v_max);
-  step.twist = envs::limited_twist(step.applied, heading.cos, heading.sin, p.hand_offset,
-                                   p.omega_max);
+  step.twist =
+      envs::limited_twist(step.applied, heading.cos, heading.sin, p.hand_offset, p.omega_max);
   const float ex = desired.x - hand.x;
   const float ey = desired.y - hand.y;
   step.error = std::sqrt(ex * ex + ey * ey);
@@ -110,11 +107,11 @@ void AgentModel::update_estimate() {
   const envs::ReferencePoint ref =
       t < model_.reference_table.size()
           ? model_.reference_table[t]
-          : envs::reference_at(p.reference, static_cast<double>(steps_) * static_cast<double>(p.dt));
-  estimate_ = envs::consensus_update(estimate_, neighbour_buffer_.data(),
-                                     static_cast<int>(neighbour_buffer_.size()),
-                                     model_.informed_gain[static_cast<std::size_t>(robot_)], ref,
-                                     p.consensus_gain, p.dt);
+          : envs::reference_at(p.reference,
+                               static_cast<double>(steps_) * static_cast<double>(p.dt));
+  estimate_ = envs::consensus_update(
+      estimate_, neighbour_buffer_.data(), static_cast<int>(neighbour_buffer_.size()),
+      model_.informed_gain[static_cast<std::size_t>(robot_)], ref, p.consensus_gain, p.dt);
   ++steps_;
 }
 

@@ -67,20 +67,28 @@ std::string join(const std::vector<std::string>& items, char sep) {
 
 const char* graph_name(envs::GraphKind g) {
   switch (g) {
-    case envs::GraphKind::ring: return "ring";
-    case envs::GraphKind::complete: return "complete";
-    case envs::GraphKind::line: return "line";
-    case envs::GraphKind::star: return "star";
-    case envs::GraphKind::custom: return "custom";
+    case envs::GraphKind::ring:
+      return "ring";
+    case envs::GraphKind::complete:
+      return "complete";
+    case envs::GraphKind::line:
+      return "line";
+    case envs::GraphKind::star:
+      return "star";
+    case envs::GraphKind::custom:
+      return "custom";
   }
   return "?";
 }
 
 const char* reference_name(envs::ReferenceKind k) {
   switch (k) {
-    case envs::ReferenceKind::static_point: return "static";
-    case envs::ReferenceKind::line: return "line";
-    case envs::ReferenceKind::circle: return "circle";
+    case envs::ReferenceKind::static_point:
+      return "static";
+    case envs::ReferenceKind::line:
+      return "line";
+    case envs::ReferenceKind::circle:
+      return "circle";
   }
   return "?";
 }
@@ -96,7 +104,8 @@ std::map<std::string, std::string> env_params_of(const envs::FormationParams& p)
   m["omega_max"] = num(p.omega_max);
   m["graph"] = graph_name(p.graph);
   std::vector<std::string> items;
-  for (const envs::Edge& e : p.edges) items.push_back(std::to_string(e.a) + "," + std::to_string(e.b));
+  for (const envs::Edge& e : p.edges)
+    items.push_back(std::to_string(e.a) + "," + std::to_string(e.b));
   m["edges"] = join(items, ';');
   items.clear();
   for (const envs::Vec2& f : p.offsets) items.push_back(num(f.x) + "," + num(f.y));
@@ -129,13 +138,19 @@ envs::FormationParams formation_params_from_export(const ActorExport& a) {
   p.v_max = parse_float("v_max", get("v_max"));
   p.omega_max = parse_float("omega_max", get("omega_max"));
   const std::string graph = get("graph");
-  if (graph == "ring") p.graph = envs::GraphKind::ring;
-  else if (graph == "complete") p.graph = envs::GraphKind::complete;
-  else if (graph == "line") p.graph = envs::GraphKind::line;
-  else if (graph == "star") p.graph = envs::GraphKind::star;
-  else if (graph == "custom") p.graph = envs::GraphKind::custom;
-  else throw std::invalid_argument("env parameter graph = '" + graph +
-                                   "' is not one of ring, complete, line, star, custom");
+  if (graph == "ring")
+    p.graph = envs::GraphKind::ring;
+  else if (graph == "complete")
+    p.graph = envs::GraphKind::complete;
+  else if (graph == "line")
+    p.graph = envs::GraphKind::line;
+  else if (graph == "star")
+    p.graph = envs::GraphKind::star;
+  else if (graph == "custom")
+    p.graph = envs::GraphKind::custom;
+  else
+    throw std::invalid_argument("env parameter graph = '" + graph +
+                                "' is not one of ring, complete, line, star, custom");
   p.edges.clear();
   for (const std::string& e : split(get("edges"), ';')) {
     const std::vector<std::string> ab = split(e, ',');
@@ -145,26 +160,33 @@ envs::FormationParams formation_params_from_export(const ActorExport& a) {
   p.offsets.clear();
   for (const std::string& f : split(get("offsets"), ';')) {
     const std::vector<std::string> xy = split(f, ',');
-    if (xy.size() != 2) throw std::invalid_argument("env parameter offsets: '" + f + "' is not x,y");
+    if (xy.size() != 2)
+      throw std::invalid_argument("env parameter offsets: '" + f + "' is not x,y");
     p.offsets.push_back({parse_float("offsets", xy[0]), parse_float("offsets", xy[1])});
   }
   p.consensus_gain = parse_float("consensus_gain", get("consensus_gain"));
   p.reference_gain = parse_float("reference_gain", get("reference_gain"));
   p.informed.clear();
-  for (const std::string& i : split(get("informed"), ',')) p.informed.push_back(parse_int("informed", i));
+  for (const std::string& i : split(get("informed"), ','))
+    p.informed.push_back(parse_int("informed", i));
   const std::string kind = get("reference.kind");
-  if (kind == "static") p.reference.kind = envs::ReferenceKind::static_point;
-  else if (kind == "line") p.reference.kind = envs::ReferenceKind::line;
-  else if (kind == "circle") p.reference.kind = envs::ReferenceKind::circle;
-  else throw std::invalid_argument("env parameter reference.kind = '" + kind +
-                                   "' is not one of static, line, circle");
+  if (kind == "static")
+    p.reference.kind = envs::ReferenceKind::static_point;
+  else if (kind == "line")
+    p.reference.kind = envs::ReferenceKind::line;
+  else if (kind == "circle")
+    p.reference.kind = envs::ReferenceKind::circle;
+  else
+    throw std::invalid_argument("env parameter reference.kind = '" + kind +
+                                "' is not one of static, line, circle");
   p.reference.x0 = parse_float("reference.x0", get("reference.x0"));
   p.reference.y0 = parse_float("reference.y0", get("reference.y0"));
   p.reference.theta0 = parse_float("reference.theta0", get("reference.theta0"));
   p.reference.vx = parse_float("reference.vx", get("reference.vx"));
   p.reference.vy = parse_float("reference.vy", get("reference.vy"));
   p.reference.radius = parse_float("reference.radius", get("reference.radius"));
-  p.reference.angular_speed = parse_float("reference.angular_speed", get("reference.angular_speed"));
+  p.reference.angular_speed =
+      parse_float("reference.angular_speed", get("reference.angular_speed"));
   p.reference.phase = parse_float("reference.phase", get("reference.phase"));
   p.sensing_radius = parse_float("sensing_radius", get("sensing_radius"));
   p.horizon = parse_int("horizon", get("horizon"));

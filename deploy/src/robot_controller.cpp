@@ -26,8 +26,10 @@ bool finite(const envs::Pose& p) {
 }
 
 std::vector<int> graph_neighbours(const envs::FormationModel& model, int robot) {
-  const auto begin = static_cast<std::size_t>(model.neighbour_begin[static_cast<std::size_t>(robot)]);
-  const auto end = static_cast<std::size_t>(model.neighbour_begin[static_cast<std::size_t>(robot) + 1]);
+  const auto begin =
+      static_cast<std::size_t>(model.neighbour_begin[static_cast<std::size_t>(robot)]);
+  const auto end =
+      static_cast<std::size_t>(model.neighbour_begin[static_cast<std::size_t>(robot) + 1]);
   return {model.neighbours.begin() + static_cast<std::ptrdiff_t>(begin),
           model.neighbours.begin() + static_cast<std::ptrdiff_t>(end)};
 }

@@ -9,9 +9,9 @@ namespace {
 
 void require_range(const char* key, double value, double lo, double hi) {
   if (!std::isfinite(value) || !(value > lo) || value > hi) {
-    throw std::invalid_argument(std::string("safety gate: ") + key + " = " +
-                                std::to_string(value) + " is outside the valid range (" +
-                                std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    throw std::invalid_argument(std::string("safety gate: ") + key + " = " + std::to_string(value) +
+                                " is outside the valid range (" + std::to_string(lo) + ", " +
+                                std::to_string(hi) + "]");
   }
 }
 
@@ -32,13 +32,20 @@ void validate(const GateLimits& limits) {
 
 const char* to_string(GateState state) {
   switch (state) {
-    case GateState::running: return "running";
-    case GateState::no_pose_yet: return "no pose received yet";
-    case GateState::stale_pose: return "pose is stale";
-    case GateState::non_finite_input: return "non-finite input";
-    case GateState::non_finite_output: return "non-finite command";
-    case GateState::inputs_stale: return "neighbour data missing or stale";
-    case GateState::stopped: return "stopped";
+    case GateState::running:
+      return "running";
+    case GateState::no_pose_yet:
+      return "no pose received yet";
+    case GateState::stale_pose:
+      return "pose is stale";
+    case GateState::non_finite_input:
+      return "non-finite input";
+    case GateState::non_finite_output:
+      return "non-finite command";
+    case GateState::inputs_stale:
+      return "neighbour data missing or stale";
+    case GateState::stopped:
+      return "stopped";
   }
   return "unknown";
 }

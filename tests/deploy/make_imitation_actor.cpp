@@ -107,9 +107,10 @@ int main(int argc, char** argv) {
       }
     }
     // Noise decays over each episode so the data also holds the settled, in-formation states.
-    const float std_dev = 0.3F * (1.0F - static_cast<float>(s % params.horizon) /
-                                             static_cast<float>(params.horizon));
-    for (std::size_t q = 0; q < clean.size(); ++q) noisy[q] = clean[q] + std_dev * noise.next_normal();
+    const float std_dev =
+        0.3F * (1.0F - static_cast<float>(s % params.horizon) / static_cast<float>(params.horizon));
+    for (std::size_t q = 0; q < clean.size(); ++q)
+      noisy[q] = clean[q] + std_dev * noise.next_normal();
     batch.step(executor, noisy);
   }
 
@@ -130,7 +131,8 @@ int main(int argc, char** argv) {
   double loss_window = 0.0;
   for (int it = 1; it <= iterations; ++it) {
     for (int r = 0; r < batch_size; ++r) {
-      const auto idx = static_cast<Eigen::Index>(pick.next_below(static_cast<std::uint32_t>(samples)));
+      const auto idx =
+          static_cast<Eigen::Index>(pick.next_below(static_cast<std::uint32_t>(samples)));
       xb.row(r) = x.row(idx);
       yb.row(r) = y.row(idx);
     }
@@ -142,9 +144,11 @@ int main(int argc, char** argv) {
     const Mat diff = out - yb;
     loss_window += static_cast<double>(diff.squaredNorm()) / batch_size;
     const Mat d3 = (2.0F / batch_size) * diff.cwiseProduct((1.0F - out.array().square()).matrix());
-    const Mat d2 = (d3 * net.w3.transpose()).cwiseProduct((z2.array() > 0.0F).cast<float>().matrix());
-    const Mat d1 = (d2 * net.w2.transpose()).cwiseProduct((z1.array() > 0.0F).cast<float>().matrix());
-    const std::vector<Mat> grads = {xb.transpose() * d1, d1.colwise().sum(), h1.transpose() * d2,
+    const Mat d2 =
+        (d3 * net.w3.transpose()).cwiseProduct((z2.array() > 0.0F).cast<float>().matrix());
+    const Mat d1 =
+        (d2 * net.w2.transpose()).cwiseProduct((z1.array() > 0.0F).cast<float>().matrix());
+    const std::vector<Mat> grads = {xb.transpose() * d1, d1.colwise().sum(),  h1.transpose() * d2,
                                     d2.colwise().sum(),  h2.transpose() * d3, d3.colwise().sum()};
     // Adam with a step decay of the learning rate for the fine fit near the slots.
     const float lr = it < iterations / 2 ? 3e-3F : (it < 5 * iterations / 6 ? 1e-3F : 3e-4F);
@@ -156,8 +160,7 @@ int main(int argc, char** argv) {
     for (std::size_t p = 0; p < grads.size(); ++p) {
       adam.m[p] = 0.9F * adam.m[p] + 0.1F * grads[p];
       adam.v[p] = 0.999F * adam.v[p] + 0.001F * grads[p].cwiseProduct(grads[p]);
-      const Mat stepm = (lr / c1) * adam.m[p].array() /
-                        ((adam.v[p].array() / c2).sqrt() + 1e-8F);
+      const Mat stepm = (lr / c1) * adam.m[p].array() / ((adam.v[p].array() / c2).sqrt() + 1e-8F);
       Eigen::Map<Mat> target(targets[p], grads[p].rows(), grads[p].cols());
       target -= stepm;
     }
@@ -173,9 +176,9 @@ int main(int argc, char** argv) {
   a.observation_layout = "robot_model.h v1 (imitation of the analytic controller with avoidance)";
   const std::vector<float> flat = flatten(net);
   for (int i = 0; i < n_robots; ++i) {
-    a.shapes.push_back({{dim, hidden, hidden, 2},
-                        {formation::Activation::relu, formation::Activation::relu,
-                         formation::Activation::tanh}});
+    a.shapes.push_back(
+        {{dim, hidden, hidden, 2},
+         {formation::Activation::relu, formation::Activation::relu, formation::Activation::tanh}});
     a.params.push_back(flat);
     a.action_scale.push_back(params.v_max);
   }

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <string>
 
+#include <unistd.h>
+
 #include "formation/core/actor_export.h"
 #include "formation/core/build_info.h"
 #include "formation/core/rng.h"

@@ -152,9 +152,9 @@ TEST(DeployEquivalence, AgentModelObservationIsTheBatchObservation) {
   for (int i = 0; i < n; ++i) {
     fd::AgentModel agent(f.actors, model, i, {});
     for (int j = 0; j < n; ++j) {
-      agent.set_pose(j, {s.robot_x[static_cast<std::size_t>(j)],
-                         s.robot_y[static_cast<std::size_t>(j)],
-                         s.robot_theta[static_cast<std::size_t>(j)]});
+      agent.set_pose(
+          j, {s.robot_x[static_cast<std::size_t>(j)], s.robot_y[static_cast<std::size_t>(j)],
+              s.robot_theta[static_cast<std::size_t>(j)]});
     }
     agent.initialize_estimate();
     agent.act();

@@ -30,7 +30,7 @@ TEST(FleetSim, StraightLine) {
 TEST(FleetSim, ArcEndsOnTheCircle) {
   fd::FleetSim sim(one_robot());
   sim.command(0, 0.2, 0.4, 0.0);  // both reached within the first 0.01 s substep
-  sim.advance(0.3);                // well inside the 0.6 s watchdog
+  sim.advance(0.3);               // well inside the 0.6 s watchdog
   // Radius v / ω = 0.5 around (0, 0.5): the robot stays on that circle.
   const fd::SimPose& p = sim.truth(0);
   EXPECT_NEAR(std::hypot(p.x, p.y - 0.5), 0.5, 1e-12);

@@ -11,10 +11,9 @@
 #include <new>
 #include <string>
 
-#include "formation/deploy/robot_controller.h"
 #include "alloc_counter.h"
+#include "formation/deploy/robot_controller.h"
 #include "test_actor.h"
-
 
 namespace fd = formation::deploy;
 namespace fe = formation::envs;

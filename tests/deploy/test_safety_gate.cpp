@@ -142,8 +142,8 @@ TEST(SafetyGate, NonFinitePoseBeforeAnyValidOneIsAFault) {
 TEST(SafetyGate, ZeroOnNonFiniteCommandOrClock) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
-  for (const auto& [v, w] : {std::pair{nan, 0.0}, std::pair{0.0, nan}, std::pair{inf, 0.0},
-                             std::pair{0.0, -inf}}) {
+  for (const auto& [v, w] :
+       {std::pair{nan, 0.0}, std::pair{0.0, nan}, std::pair{inf, 0.0}, std::pair{0.0, -inf}}) {
     fd::SafetyGate gate(limits());
     double t = 0.0;
     settle(gate, t, 0.3, 0.3);

@@ -22,8 +22,8 @@ envs::FormationParams formation_params_from_export(const ActorExport& actors);
 // Checks that `actors` can drive agent `robot` of a fleet of `expected_robots` (0: any) and that
 // its observation layout is the one this build's robot_model.h writes. Throws std::runtime_error
 // with one line naming `source` (the file), the bad value and the valid range.
-void check_export_for_robot(const ActorExport& actors, const envs::FormationModel& model,
-                            int robot, int expected_robots, const std::string& source);
+void check_export_for_robot(const ActorExport& actors, const envs::FormationModel& model, int robot,
+                            int expected_robots, const std::string& source);
 
 struct AgentStep {
   envs::Vec2 applied;  // the actor's action after the non-finite and norm limits (eq. 17)
@@ -71,7 +71,7 @@ class AgentModel {
   std::vector<int> neighbours_;
   std::vector<envs::Pose> poses_;
   std::vector<float> positions_x_, positions_y_;
-  std::vector<envs::Estimate> estimates_;   // by robot index; only neighbours' are used
+  std::vector<envs::Estimate> estimates_;  // by robot index; only neighbours' are used
   std::vector<envs::Estimate> neighbour_buffer_;
   envs::Estimate estimate_;
   envs::Vec2 last_action_;

@@ -14,16 +14,16 @@ struct FleetSimConfig {
   std::vector<double> initial_poses;  // x, y, θ (m, m, rad) per robot, world frame
   // The plant's limits are the chassis' (p2os nav defaults and the vendor's 1.2 m/s), not the
   // controller's: the gate in front of it must be the one that keeps the robot slow.
-  double v_max = 1.2;               // m/s
-  double omega_max = 5.2;           // rad/s (300 deg/s)
-  double accel_max = 2.5;           // m/s^2
-  double alpha_max = 3.2;           // rad/s^2
-  double cmd_timeout_s = 0.6;       // RosAria: no cmd_vel for this long => stop
-  double substep_s = 0.01;          // integration step
-  double noise_xy = 0.0;            // std dev of reported x, y (m)
-  double noise_theta = 0.0;         // std dev of reported θ (rad)
-  std::uint64_t seed = 1;           // noise stream
-  int drop_robot = -1;              // 0-based robot whose pose stops being reported, -1 none
+  double v_max = 1.2;          // m/s
+  double omega_max = 5.2;      // rad/s (300 deg/s)
+  double accel_max = 2.5;      // m/s^2
+  double alpha_max = 3.2;      // rad/s^2
+  double cmd_timeout_s = 0.6;  // RosAria: no cmd_vel for this long => stop
+  double substep_s = 0.01;     // integration step
+  double noise_xy = 0.0;       // std dev of reported x, y (m)
+  double noise_theta = 0.0;    // std dev of reported θ (rad)
+  std::uint64_t seed = 1;      // noise stream
+  int drop_robot = -1;         // 0-based robot whose pose stops being reported, -1 none
   double drop_after_s = std::numeric_limits<double>::infinity();  // sim time of the drop
 };
 

@@ -30,30 +30,30 @@ struct ControllerOptions {
   int expected_robots = 0;      // fleet size the caller runs; 0 = accept the checkpoint's
   std::vector<int> neighbours;  // 0-based; empty = the checkpoint's communication graph
   bool neighbours_from_checkpoint = true;  // false: use `neighbours` as given (may not be empty)
-  GateLimits limits;            // speed/accel limits, control period and pose timeout
-  double peer_timeout_s = 0.5;  // a peer's broadcast older than this => zero
+  GateLimits limits;                       // speed/accel limits, control period and pose timeout
+  double peer_timeout_s = 0.5;             // a peer's broadcast older than this => zero
 };
 
 // What the node logs once at start.
 struct ControllerInfo {
   int robots = 0;
   int observation_dim = 0;
-  double model_dt = 0.0;      // Δt the actor was trained with (consensus step)
-  double hand_offset = 0.0;   // d
-  double model_v_max = 0.0;   // ‖a‖ bound of the model
+  double model_dt = 0.0;     // Δt the actor was trained with (consensus step)
+  double hand_offset = 0.0;  // d
+  double model_v_max = 0.0;  // ‖a‖ bound of the model
   double model_omega_max = 0.0;
-  std::vector<int> neighbours;         // effective, 0-based
-  std::vector<int> default_neighbours; // from the checkpoint's graph, 0-based
-  std::string build_fingerprint;       // of the build that trained the actor
+  std::vector<int> neighbours;          // effective, 0-based
+  std::vector<int> default_neighbours;  // from the checkpoint's graph, 0-based
+  std::string build_fingerprint;        // of the build that trained the actor
 };
 
 struct TickResult {
-  double v = 0.0, omega = 0.0;   // the command to publish (gated)
+  double v = 0.0, omega = 0.0;  // the command to publish (gated)
   GateState state = GateState::no_pose_yet;
-  bool limited = false;          // the gate changed the model's request
-  double action_x = 0.0, action_y = 0.0;  // the actor's hand-point velocity (after norm clip)
+  bool limited = false;                     // the gate changed the model's request
+  double action_x = 0.0, action_y = 0.0;    // the actor's hand-point velocity (after norm clip)
   double v_model = 0.0, omega_model = 0.0;  // the model's request before the gate
-  double formation_error = 0.0;  // ‖h_i − p_i^d‖ by this robot's own estimate
+  double formation_error = 0.0;             // ‖h_i − p_i^d‖ by this robot's own estimate
 };
 
 class RobotController {

@@ -14,25 +14,25 @@ namespace formation::deploy {
 // three others should never move at what the chassis can do. ω_max matches the trained model's
 // default ω_max (1 rad/s) so the gate does not change what the policy learned at cruise.
 struct GateLimits {
-  double v_max = 0.7;          // m/s, |linear.x|
-  double omega_max = 1.0;      // rad/s, |angular.z|
-  double accel_max = 1.0;      // m/s^2, |Δv| per second
-  double alpha_max = 2.0;      // rad/s^2, |Δω| per second
-  double period_s = 0.1;       // control period: the largest time step one output may ramp over
-  double pose_timeout_s = 0.5; // own pose older than this => zero
+  double v_max = 0.7;           // m/s, |linear.x|
+  double omega_max = 1.0;       // rad/s, |angular.z|
+  double accel_max = 1.0;       // m/s^2, |Δv| per second
+  double alpha_max = 2.0;       // rad/s^2, |Δω| per second
+  double period_s = 0.1;        // control period: the largest time step one output may ramp over
+  double pose_timeout_s = 0.5;  // own pose older than this => zero
 };
 
 // Throws std::invalid_argument naming the field, its value and the valid range.
 void validate(const GateLimits& limits);
 
 enum class GateState : std::uint8_t {
-  running = 0,          // output follows the request (possibly limited)
-  no_pose_yet = 1,      // no valid pose received since start
-  stale_pose = 2,       // the last valid pose is older than pose_timeout_s
-  non_finite_input = 3, // the last pose (or another input) was NaN/inf
-  non_finite_output = 4,// the requested (v, ω) was NaN/inf
-  inputs_stale = 5,     // the caller reports other inputs missing or stale (neighbours)
-  stopped = 6,          // the caller asked for a stop (shutdown)
+  running = 0,            // output follows the request (possibly limited)
+  no_pose_yet = 1,        // no valid pose received since start
+  stale_pose = 2,         // the last valid pose is older than pose_timeout_s
+  non_finite_input = 3,   // the last pose (or another input) was NaN/inf
+  non_finite_output = 4,  // the requested (v, ω) was NaN/inf
+  inputs_stale = 5,       // the caller reports other inputs missing or stale (neighbours)
+  stopped = 6,            // the caller asked for a stop (shutdown)
 };
 
 const char* to_string(GateState state);

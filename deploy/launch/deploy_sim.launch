@@ -6,6 +6,10 @@
   <arg name="checkpoint"/>
   <arg name="initial_poses" default="[2.8, 0.4, 2.5,  -0.6, 2.9, -1.2,  0.3, -2.8, 0.9,  -2.9, -0.5, -2.2]"/>
   <arg name="rate" default="10"/>
+  <arg name="v_max" default="0.7"/>
+  <arg name="omega_max" default="1.0"/>
+  <arg name="accel_max" default="1.0"/>
+  <arg name="alpha_max" default="2.0"/>
   <arg name="noise_xy" default="0.0"/>
   <arg name="noise_theta" default="0.0"/>
   <arg name="latency" default="0.0"/>
@@ -24,6 +28,10 @@
   <include file="$(dirname)/deploy_robots.launch">
     <arg name="checkpoint" value="$(arg checkpoint)"/>
     <arg name="rate" value="$(arg rate)"/>
+    <arg name="v_max" value="$(arg v_max)"/>
+    <arg name="omega_max" value="$(arg omega_max)"/>
+    <arg name="accel_max" value="$(arg accel_max)"/>
+    <arg name="alpha_max" value="$(arg alpha_max)"/>
     <arg name="output" value="$(arg output)"/>
   </include>
 </launch>

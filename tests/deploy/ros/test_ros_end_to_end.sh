@@ -19,6 +19,9 @@ for k in 1 2 3 4; do topics+=(/robot$k/RosAria/cmd_vel /robot$k/RosAria/pose); d
 start_bg rosbag rosbag record --duration=$DURATION -O "$WORK/run.bag" "${topics[@]}"
 extra=()
 [ -n "${INITIAL_POSES:-}" ] && extra+=(initial_poses:="$INITIAL_POSES")
+# The gate's limits (the launch file's defaults unless overridden, for experiments).
+V_MAX=${V_MAX:-0.7} OMEGA_MAX=${OMEGA_MAX:-1.0} ACCEL_MAX=${ACCEL_MAX:-1.0} ALPHA_MAX=${ALPHA_MAX:-2.0}
+extra+=(v_max:=$V_MAX omega_max:=$OMEGA_MAX accel_max:=$ACCEL_MAX alpha_max:=$ALPHA_MAX)
 start_bg roslaunch roslaunch "$LAUNCH_DIR/deploy_sim.launch" checkpoint:="$ACTOR" "${extra[@]}" < /dev/null
 LAUNCH_PID=$LAST_PID
 
@@ -27,8 +30,8 @@ kill -TERM "$LAUNCH_PID"
 rc=0; wait "$LAUNCH_PID" || rc=$?
 echo "roslaunch stopped (rc $rc)"
 
-/usr/bin/python3 "$CHECK_BAG" commands "$WORK/run.bag" --v-max 0.7 --omega-max 1.0 \
-  --accel-max 1.0 --alpha-max 2.0 --period 0.1
+/usr/bin/python3 "$CHECK_BAG" commands "$WORK/run.bag" --v-max $V_MAX --omega-max $OMEGA_MAX \
+  --accel-max $ACCEL_MAX --alpha-max $ALPHA_MAX --period 0.1
 /usr/bin/python3 "$CHECK_BAG" formation "$WORK/run.bag" --max-error 0.15 --within 40 \
   --min-distance 0.4 --offsets "1.5,1.5;-1.5,1.5;1.5,-1.5;-1.5,-1.5" --hand-offset 0.6 \
   --reference 0,0,0

@@ -11,6 +11,8 @@
   check_bag.py watchdog BAG --robot K --timeout T0 --period T --margin M
       after robot K's last pose: a zero command within T0 + T + M, and only zeros after it;
       non-zero commands before the pose stopped (it was moving).
+  check_bag.py peer BAG --robot K --peer J --timeout T0 --period T --margin M
+      robot K (a graph neighbour of J) sends only zeros from T0 + T + M after J went silent.
   check_bag.py shutdown BAG --robot K
       robot K's last command is zero, and it sent non-zero ones before.
 Prints one line per check; exit code 1 on the first failed check.
@@ -172,6 +174,27 @@ def check_watchdog(bag, a):
           % (a.robot, t_last, first_zero - t_last, a.timeout, a.period, a.margin, deadline - t_last))
 
 
+def check_peer(bag, a):
+    """Robot a.robot stops within peer timeout + period + margin of robot a.peer's last message."""
+    peer = twists(bag, a.peer).get(a.peer, [])
+    cmds = twists(bag, a.robot).get(a.robot, [])
+    if not peer or not cmds:
+        fail("robot%d / robot%d: no commands in the bag" % (a.peer, a.robot))
+    t_gone = peer[-1][0]  # the peer's final zero: its last broadcast was no later than this
+    deadline = t_gone + a.timeout + a.period + a.margin
+    if cmds[-1][0] < deadline + 0.5:
+        fail("robot%d: the bag ends too soon after robot%d stopped" % (a.robot, a.peer))
+    late = [(t, m) for t, m in cmds if t > deadline and (m.linear.x, m.angular.z) != (0.0, 0.0)]
+    if late:
+        fail("robot%d: non-zero command %.3f s after robot%d went silent (deadline %.3f s)"
+             % (a.robot, late[0][0] - t_gone, a.peer, deadline - t_gone))
+    if not any((m.linear.x, m.angular.z) != (0.0, 0.0) for t, m in cmds if t <= t_gone):
+        fail("robot%d: never moved before robot%d went silent" % (a.robot, a.peer))
+    print("ok: robot%d: only zero commands from %.3f s after its neighbour robot%d went silent "
+          "(peer timeout %.2f s + period %.2f s + margin %.2f s)"
+          % (a.robot, deadline - t_gone, a.peer, a.timeout, a.period, a.margin))
+
+
 def check_shutdown(bag, a):
     cmds = twists(bag, a.robot).get(a.robot, [])
     if not cmds:
@@ -186,7 +209,7 @@ def check_shutdown(bag, a):
 
 def main():
     p = argparse.ArgumentParser()
-    p.add_argument("check", choices=["commands", "formation", "watchdog", "shutdown"])
+    p.add_argument("check", choices=["commands", "formation", "watchdog", "peer", "shutdown"])
     p.add_argument("bag")
     p.add_argument("--v-max", type=float, default=0.7)
     p.add_argument("--omega-max", type=float, default=1.0)
@@ -200,12 +223,13 @@ def main():
     p.add_argument("--within", type=float, default=40.0)
     p.add_argument("--min-distance", type=float, default=0.4)
     p.add_argument("--robot", type=int, default=1)
+    p.add_argument("--peer", type=int, default=1)
     p.add_argument("--timeout", type=float, default=0.5)
     p.add_argument("--margin", type=float, default=0.1)
     a = p.parse_args()
     with rosbag.Bag(a.bag) as bag:
         {"commands": check_commands, "formation": check_formation,
-         "watchdog": check_watchdog, "shutdown": check_shutdown}[a.check](bag, a)
+         "watchdog": check_watchdog, "peer": check_peer, "shutdown": check_shutdown}[a.check](bag, a)
 
 
 if __name__ == "__main__":

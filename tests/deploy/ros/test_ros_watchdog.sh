@@ -3,7 +3,7 @@
 #  - the fleet stops publishing robot 2's pose after DROP_AFTER s: robot 2's node publishes zero
 #    within one control period past its pose timeout, and only zero afterwards;
 #  - robot 1's node gets SIGTERM and robot 3's SIGINT: each publishes a zero Twist before it
-#    exits (exit code 0).
+#    exits (exit code 0); robot 4, their neighbour, stops once their data is stale.
 # Any well-formed actor will do here (a seeded random one): the test is about the safety paths.
 source "$(dirname "$0")/ros_test_lib.sh"
 ros_env_setup
@@ -49,5 +49,8 @@ wait_bag "$WORK/watchdog.bag" 40
   --period 0.1 --margin 0.1
 /usr/bin/python3 "$CHECK_BAG" shutdown "$WORK/watchdog.bag" --robot 1
 /usr/bin/python3 "$CHECK_BAG" shutdown "$WORK/watchdog.bag" --robot 3
+# Robot 4's ring neighbours are robots 3 and 1, both stopped: its peer data goes stale.
+/usr/bin/python3 "$CHECK_BAG" peer "$WORK/watchdog.bag" --robot 4 --peer 1 --timeout 0.5 \
+  --period 0.1 --margin 0.1
 /usr/bin/python3 "$CHECK_BAG" commands "$WORK/watchdog.bag"
 echo PASS

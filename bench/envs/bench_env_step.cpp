@@ -1,5 +1,6 @@
 // BM_EnvStep: formation-steps per second of FormationBatch::step (limits, integration,
-// consensus, observations, rewards, auto-reset all included), B formations x threads.
+// consensus, observations, rewards, auto-reset all included), B formations x threads x backend
+// (tbb:0 = OpenMP, tbb:1 = TBB). The CPU column is the whole process (MeasureProcessCPUTime).
 // Actions are precomputed outside the timing (a fixed random set, reused every step).
 // BM_EnvStepReference: the scalar reference step, one formation at a time, one thread.
 //
@@ -25,8 +26,9 @@ std::vector<float> random_actions(std::int64_t size) {
 void BM_EnvStep(benchmark::State& state) {
   const int b = static_cast<int>(state.range(0));
   const int threads = static_cast<int>(state.range(1));
+  const par::Backend backend = state.range(2) == 0 ? par::Backend::openmp : par::Backend::tbb;
   FormationBatch batch(FormationParams{}, b, 1);
-  const par::Executor executor({threads, par::Backend::openmp});
+  const par::Executor executor({threads, backend});
   const std::vector<float> actions = random_actions(batch.action_size());
   for (int t = 0; t < 5; ++t) batch.step(executor, actions);  // warm-up
   for (auto _ : state) {
@@ -39,8 +41,8 @@ void BM_EnvStep(benchmark::State& state) {
   state.counters["threads"] = threads;
 }
 BENCHMARK(BM_EnvStep)
-    ->ArgNames({"B", "threads"})
-    ->ArgsProduct({{1, 64, 1024, 16384, 262144}, {1, 2}})
+    ->ArgNames({"B", "threads", "tbb"})
+    ->ArgsProduct({{1, 64, 1024, 16384, 262144}, {1, 2}, {0, 1}})
     ->UseRealTime()
     ->MeasureProcessCPUTime();
 

@@ -12,7 +12,7 @@ namespace {
 
 void require_positive(const char* key, float value) {
   if (!(value > 0.0F) || !std::isfinite(value)) {
-    throw std::invalid_argument(std::string(key) + ": " + std::to_string(value) +
+    throw std::invalid_argument(std::string(key) + ": " + format_value(static_cast<double>(value)) +
                                 " is outside the valid range (0, inf)");
   }
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -529,6 +530,27 @@ void FormationBatch::reset_all() {
   }
 }
 
+RobotSnapshot FormationBatch::robot(int i, int k) const {
+  if (i < 0 || i >= model_.num_robots || k < 0 || k >= num_formations_) {
+    throw std::invalid_argument("robot: (" + std::to_string(i) + ", " + std::to_string(k) +
+                                ") is outside the valid range (0.." +
+                                std::to_string(model_.num_robots - 1) + ", 0.." +
+                                std::to_string(num_formations_ - 1) + ")");
+  }
+  const auto at = static_cast<std::size_t>(i) * static_cast<std::size_t>(num_formations_) +
+                  static_cast<std::size_t>(k);
+  const FormationState& s = state_;
+  RobotSnapshot r;
+  r.pose = {s.robot_x[at], s.robot_y[at], s.robot_theta[at]};
+  r.hand =
+      hand_point(r.pose.x, r.pose.y, s.robot_cos[at], s.robot_sin[at], model_.params.hand_offset);
+  r.estimate = {s.estimate_x[at], s.estimate_y[at], s.estimate_theta[at]};
+  r.desired = desired_position(r.estimate, model_.params.offsets[static_cast<std::size_t>(i)]);
+  r.last_action = {s.last_action_x[at], s.last_action_y[at]};
+  r.last_twist = {s.last_v[at], s.last_omega[at]};
+  return r;
+}
+
 EpisodeSummary FormationBatch::completed_episode(int k) const {
   if (k < 0 || k >= num_formations_) {
     throw std::invalid_argument("formation: " + std::to_string(k) +
@@ -572,6 +594,29 @@ void FormationBatch::restore(const FormationState& saved) {
         std::to_string(saved.num_formations) + " formations does not match the batch's " +
         std::to_string(model_.num_robots) + " x " + std::to_string(num_formations_));
   }
+  const auto finite_field = [](const char* name, const std::vector<float>& v, float limit) {
+    for (std::size_t at = 0; at < v.size(); ++at) {
+      if (!(std::fabs(v[at]) <= limit)) {  // false for NaN too
+        throw std::invalid_argument(
+            "env state: " + std::string(name) + "[" + std::to_string(at) +
+            "] = " + format_value(static_cast<double>(v[at])) +
+            (limit < 4.0F ? " is outside the valid range [-pi, pi]" : " is not finite"));
+      }
+    }
+  };
+  const float pi = 3.14159265358979323846F;
+  const float any = std::numeric_limits<float>::max();
+  finite_field("robot_x", saved.robot_x, any);
+  finite_field("robot_y", saved.robot_y, any);
+  finite_field("robot_theta", saved.robot_theta, pi);
+  finite_field("estimate_x", saved.estimate_x, any);
+  finite_field("estimate_y", saved.estimate_y, any);
+  finite_field("estimate_theta", saved.estimate_theta, pi);
+  finite_field("last_action_x", saved.last_action_x, any);
+  finite_field("last_action_y", saved.last_action_y, any);
+  finite_field("last_v", saved.last_v, any);
+  finite_field("last_omega", saved.last_omega, any);
+  finite_field("episode_return", saved.episode_return, any);
   for (std::int32_t step : saved.episode_step) {
     if (step < 0 || step >= model_.params.horizon) {
       throw std::invalid_argument("env state: episode_step " + std::to_string(step) +

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <stdexcept>
 #include <string>
 
@@ -13,8 +14,13 @@ namespace {
 constexpr int kMaxRobots = 64;
 constexpr int kMaxHorizon = 1000000;
 
-// Shortest text that reads back as the same float ("0.1", "-3", "inf", "nan").
-std::string num(double value) {
+std::string num(double value) { return format_value(value); }
+
+[[noreturn]] void fail(const std::string& message) { throw std::invalid_argument(message); }
+
+}  // namespace
+
+std::string format_value(double value) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.9g", value);
   // Prefer the short form when it round-trips in float (what the user typed, mostly).
@@ -26,7 +32,7 @@ std::string num(double value) {
   return buf;
 }
 
-[[noreturn]] void fail(const std::string& message) { throw std::invalid_argument(message); }
+namespace {
 
 void require_positive(const char* key, float value) {
   if (!(value > 0.0F) || !std::isfinite(value)) {
@@ -120,6 +126,50 @@ int first_unreachable(const std::vector<Edge>& edges, int n) {
 }
 
 }  // namespace
+
+std::string_view to_string(GraphKind kind) {
+  switch (kind) {
+    case GraphKind::ring:
+      return "ring";
+    case GraphKind::complete:
+      return "complete";
+    case GraphKind::line:
+      return "line";
+    case GraphKind::star:
+      return "star";
+    case GraphKind::custom:
+      return "custom";
+  }
+  return "?";
+}
+
+GraphKind graph_kind_from_string(std::string_view name) {
+  for (GraphKind kind : {GraphKind::ring, GraphKind::complete, GraphKind::line, GraphKind::star,
+                         GraphKind::custom}) {
+    if (name == to_string(kind)) return kind;
+  }
+  fail("graph: '" + std::string(name) + "' is not one of ring, complete, line, star, custom");
+}
+
+std::string_view to_string(ReferenceKind kind) {
+  switch (kind) {
+    case ReferenceKind::static_point:
+      return "static";
+    case ReferenceKind::line:
+      return "line";
+    case ReferenceKind::circle:
+      return "circle";
+  }
+  return "?";
+}
+
+ReferenceKind reference_kind_from_string(std::string_view name) {
+  for (ReferenceKind kind :
+       {ReferenceKind::static_point, ReferenceKind::line, ReferenceKind::circle}) {
+    if (name == to_string(kind)) return kind;
+  }
+  fail("reference.kind: '" + std::string(name) + "' is not one of static, line, circle");
+}
 
 ReferencePoint reference_at(const ReferenceParams& r, double t) {
   ReferencePoint p;

@@ -487,6 +487,77 @@ TEST(FormationBatch, FormationKIsTheSameForEveryBatchSize) {
   }
 }
 
+template <class F>
+std::string message_of_call(const F& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(FormationBatch, RestoreChecksTheState) {
+  FormationBatch batch(FormationParams{}, 3, 1);
+  FormationState s = batch.state();
+  s.robot_theta[4] = 4.0F;
+  EXPECT_EQ(message_of_call([&] { batch.restore(s); }),
+            "env state: robot_theta[4] = 4 is outside the valid range [-pi, pi]");
+  s = batch.state();
+  s.estimate_y[2] = NAN;
+  EXPECT_EQ(message_of_call([&] { batch.restore(s); }),
+            "env state: estimate_y[2] = nan is not finite");
+  s = batch.state();
+  s.episode_step[1] = 100;
+  EXPECT_EQ(message_of_call([&] { batch.restore(s); }),
+            "env state: episode_step 100 is outside the valid range 0..99");
+  s = batch.state();
+  s.robot_x.pop_back();
+  EXPECT_EQ(message_of_call([&] { batch.restore(s); }),
+            "env state: 4 robots x 3 formations does not match the batch's 4 x 3");
+  FormationBatch other(FormationParams{}, 5, 1);
+  EXPECT_EQ(message_of_call([&] { batch.restore(other.state()); }),
+            "env state: 4 robots x 5 formations does not match the batch's 4 x 3");
+  EXPECT_EQ(message_of_call([&] { batch.robot(4, 0); }),
+            "robot: (4, 0) is outside the valid range (0..3, 0..2)");
+  EXPECT_EQ(message_of_call([&] { batch.completed_episode(3); }),
+            "formation: 3 is outside the valid range 0..2");
+}
+
+// Restoring a saved state continues bit for bit (what a checkpoint relies on).
+TEST(FormationBatch, RestoreContinuesBitForBit) {
+  const par::Executor executor;
+  FormationBatch a(FormationParams{}, 5, 3);
+  std::vector<float> act(static_cast<std::size_t>(a.action_size()));
+  for (int step = 0; step < 40; ++step) {
+    fill_actions(act, 4, 5, step);
+    a.step(executor, act);
+  }
+  FormationBatch b(FormationParams{}, 5, 3);
+  b.restore(a.state());
+  expect_same_bits(std::vector<float>(b.observations().begin(), b.observations().end()),
+                   std::vector<float>(a.observations().begin(), a.observations().end()),
+                   "restored observations");
+  for (int step = 40; step < 130; ++step) {
+    fill_actions(act, 4, 5, step);
+    a.step(executor, act);
+    b.step(executor, act);
+  }
+  expect_same_state(b.state(), a.state());
+}
+
+TEST(FormationBatch, RobotSnapshot) {
+  FormationBatch batch(FormationParams{}, 2, 4);
+  const RobotSnapshot r = batch.robot(2, 1);
+  const FormationState& s = batch.state();
+  EXPECT_EQ(r.pose.x, s.robot_x[2 * 2 + 1]);
+  EXPECT_NEAR(r.hand.x, s.robot_x[5] + 0.6 * std::cos(double(s.robot_theta[5])), 1e-6);
+  // Initial estimate (p - f, 0): the desired point is the axle centre itself.
+  EXPECT_NEAR(r.desired.x, r.pose.x, 1e-6);
+  EXPECT_NEAR(r.desired.y, r.pose.y, 1e-6);
+  EXPECT_EQ(r.last_twist.v, 0.0F);
+}
+
 TEST(FormationBatch, DifferentSeedsDiffer) {
   FormationBatch a(FormationParams{}, 4, 1);
   FormationBatch b(FormationParams{}, 4, 2);

@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "formation/envs/analytic_controller.h"
 #include "formation/envs/formation_batch.h"
 
 namespace formation::envs {
@@ -247,6 +248,49 @@ TEST(FormationParams, BatchConstructionValidates) {
   } catch (const std::invalid_argument& e) {
     EXPECT_STREQ(e.what(), "actions: 10 floats, expected num_robots * 2 * num_formations = 64");
   }
+}
+
+template <class F>
+std::string message_of_call(const F& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(FormationParams, KindNames) {
+  for (GraphKind kind : {GraphKind::ring, GraphKind::complete, GraphKind::line, GraphKind::star,
+                         GraphKind::custom}) {
+    EXPECT_EQ(graph_kind_from_string(to_string(kind)), kind);
+  }
+  for (ReferenceKind kind :
+       {ReferenceKind::static_point, ReferenceKind::line, ReferenceKind::circle}) {
+    EXPECT_EQ(reference_kind_from_string(to_string(kind)), kind);
+  }
+  EXPECT_EQ(message_of_call([] { graph_kind_from_string("tree"); }),
+            "graph: 'tree' is not one of ring, complete, line, star, custom");
+  EXPECT_EQ(message_of_call([] { reference_kind_from_string("spiral"); }),
+            "reference.kind: 'spiral' is not one of static, line, circle");
+}
+
+TEST(FormationParams, ControllerValidationMessages) {
+  AnalyticControllerParams c;
+  EXPECT_NO_THROW(validate(c));
+  c.gain = 0.0F;
+  EXPECT_EQ(message_of_call([&] { validate(c); }),
+            "controller.gain: 0 is outside the valid range (0, inf)");
+  c = {};
+  c.avoidance = true;
+  c.avoidance_radius = -1.0F;
+  EXPECT_EQ(message_of_call([&] { validate(c); }),
+            "controller.avoidance_radius: -1 is outside the valid range (0, inf)");
+  c = {};
+  c.avoidance = true;
+  c.avoidance_gain = NAN;
+  EXPECT_EQ(message_of_call([&] { validate(c); }),
+            "controller.avoidance_gain: nan is outside the valid range (0, inf)");
 }
 
 TEST(FormationParams, ReferenceTrajectories) {

@@ -20,6 +20,7 @@
 
 #include "formation/core/rng.h"
 #include "formation/envs/formation_params.h"
+#include "formation/envs/robot_model.h"
 #include "formation/lib/parallel.h"
 
 namespace formation::envs {
@@ -61,6 +62,16 @@ struct EpisodeSummary {
   bool collided = false;            // some pair of axle centres closer than r_col at some step
   float min_distance = 0.0F;        // m, minimum axle distance over the episode (start included)
   float time_to_formation = -1.0F;  // s, first time the mean error < formation_threshold; -1: never
+};
+
+// One robot's current state with its derived points (for trajectory files and tests).
+struct RobotSnapshot {
+  Pose pose;          // axle centre and heading
+  Vec2 hand;          // h_i
+  Estimate estimate;  // s_i^r
+  Vec2 desired;       // p_i^d from the robot's own estimate
+  Vec2 last_action;   // applied a_i of the last step
+  Twist last_twist;   // applied (v, omega) of the last step
 };
 
 class FormationBatch {
@@ -120,8 +131,12 @@ class FormationBatch {
 
   // ---- state --------------------------------------------------------------------------------
   const FormationState& state() const { return state_; }
-  // Continue from a saved state (same params and B); throws std::invalid_argument otherwise.
+  // Continue from a saved state (same params and B): checks every size, that every float is
+  // finite, headings in [-pi, pi] and episode steps in 0..T-1 (std::invalid_argument naming the
+  // field); robot_cos/robot_sin are recomputed. Observations are recomputed from the state.
   void restore(const FormationState& state);
+  // Robot i of formation k now.
+  RobotSnapshot robot(int i, int k) const;
   std::uint64_t nonfinite_actions() const { return state_.nonfinite_actions; }
 
  private:

@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace formation::envs {
@@ -28,6 +29,10 @@ enum class GraphKind : std::uint8_t {
   custom,    // FormationParams::edges
 };
 
+std::string_view to_string(GraphKind kind);
+// "ring", "complete", "line", "star", "custom"; throws std::invalid_argument naming the values.
+GraphKind graph_kind_from_string(std::string_view name);
+
 struct Edge {
   int a = 0;
   int b = 0;
@@ -39,6 +44,10 @@ enum class ReferenceKind : std::uint8_t {
   line,          // centre (x0 + vx t, y0 + vy t), heading theta0
   circle,        // centre (x0 + R cos(phase + w t), y0 + R sin(phase + w t)), heading theta0 + w t
 };
+
+std::string_view to_string(ReferenceKind kind);
+// "static", "line", "circle"; throws std::invalid_argument naming the values.
+ReferenceKind reference_kind_from_string(std::string_view name);
 
 struct ReferenceParams {
   ReferenceKind kind = ReferenceKind::static_point;
@@ -108,6 +117,10 @@ struct FormationParams {
   float sensing_radius = 0.0F;       // m: 0 = unlimited; robots farther away read as (0, 0)
   float formation_threshold = 0.1F;  // m: "in formation" when the mean error drops below this
 };
+
+// The shortest text that reads back as the same float ("0.1", "-3", "inf", "nan"): how every
+// error message of the environment prints a value.
+std::string format_value(double value);
 
 // Throws std::invalid_argument("<key>: <value> ... <valid range>") on the first bad field.
 void validate(const FormationParams& params);

@@ -29,6 +29,8 @@ enum FloatRow : int {
   sum_error,
   sum_axle_error,
   min_distance2,
+  desired_x,
+  desired_y,
   num_float_rows
 };
 
@@ -280,24 +282,35 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
     float* __restrict lay = s.last_action_y.data() + at;
     float* __restrict lv = s.last_v.data() + at;
     float* __restrict lw = s.last_omega.data() + at;
-    // Non-finite flags go to a scratch row (an in-loop counter would keep the loop scalar).
+    // Four short loops rather than one: one loop over everything runs out of SSE registers
+    // and spills (measured 1.5x slower). Non-finite flags go to a scratch row (an in-loop
+    // counter would keep the loop scalar).
     std::int32_t* __restrict flags = counts + static_cast<std::int64_t>(i) * block_size_;
 #pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) {
       flags[k] = action_is_finite(ax[k], ay[k]) ? 0 : 1;
       const Vec2 a = applied_action(ax[k], ay[k], v_max);
-      const Twist u = limited_twist(a, cs[k], sn[k], d, omega_max);
-      const Pose moved = integrate_unicycle({x[k], y[k], th[k]}, cs[k], sn[k], u, dt);
-      const fastmath::SinCos heading = fastmath::sincos(moved.theta);
+      lax[k] = a.x;
+      lay[k] = a.y;
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const Twist u = limited_twist({lax[k], lay[k]}, cs[k], sn[k], d, omega_max);
+      lv[k] = u.v;
+      lw[k] = u.omega;
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const Pose moved = integrate_unicycle({x[k], y[k], th[k]}, cs[k], sn[k], {lv[k], lw[k]}, dt);
       x[k] = moved.x;
       y[k] = moved.y;
       th[k] = moved.theta;
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const fastmath::SinCos heading = fastmath::sincos(th[k]);
       cs[k] = heading.cos;
       sn[k] = heading.sin;
-      lax[k] = a.x;
-      lay[k] = a.y;
-      lv[k] = u.v;
-      lw[k] = u.omega;
     }
     std::int32_t bad = 0;
     for (std::int64_t k = 0; k < len; ++k) bad += flags[k];
@@ -328,7 +341,10 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
         const Estimate diff = estimate_difference({jx[k], jy[k], jt[k]}, {ex[k], ey[k], et[k]});
         sx[k] += diff.x;
         sy[k] += diff.y;
-        st[k] += diff.theta;
+      }
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
+        st[k] += estimate_difference({jx[k], jy[k], jt[k]}, {ex[k], ey[k], et[k]}).theta;
       }
     }
     const float gain_i = model_.informed_gain[static_cast<std::size_t>(i)];
@@ -336,14 +352,25 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
     float* __restrict nx = next_estimate_x_.data() + at;
     float* __restrict ny = next_estimate_y_.data() + at;
     float* __restrict nt = next_estimate_theta_.data() + at;
+    // One loop per component (the compiler drops the other two components' arithmetic):
+    // fewer live pointers, no spills.
 #pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) {
       const ReferencePoint ref{rx[k], ry[k], rt[k], rvx[k], rvy[k], rw[k]};
-      const Estimate e =
-          consensus_finish({ex[k], ey[k], et[k]}, {sx[k], sy[k], st[k]}, gain_i, ref, kappa, dt);
-      nx[k] = e.x;
-      ny[k] = e.y;
-      nt[k] = e.theta;
+      nx[k] =
+          consensus_finish({ex[k], ey[k], et[k]}, {sx[k], sy[k], st[k]}, gain_i, ref, kappa, dt).x;
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const ReferencePoint ref{rx[k], ry[k], rt[k], rvx[k], rvy[k], rw[k]};
+      ny[k] =
+          consensus_finish({ex[k], ey[k], et[k]}, {sx[k], sy[k], st[k]}, gain_i, ref, kappa, dt).y;
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const ReferencePoint ref{rx[k], ry[k], rt[k], rvx[k], rvy[k], rw[k]};
+      nt[k] = consensus_finish({ex[k], ey[k], et[k]}, {sx[k], sy[k], st[k]}, gain_i, ref, kappa, dt)
+                  .theta;
     }
   }
 
@@ -370,21 +397,35 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
     std::int32_t* __restrict close = counts + static_cast<std::int64_t>(i) * block_size_;
     float* __restrict o = next_obs + (i * obs_dim) * b + k0;
     const Vec2 f = p.offsets[static_cast<std::size_t>(i)];
+    float* __restrict pdx = row(desired_x);
+    float* __restrict pdy = row(desired_y);
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const Vec2 desired = desired_position({nx[k], ny[k], nt[k]}, f);
+      pdx[k] = desired.x;
+      pdy[k] = desired.y;
+    }
 #pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) {
       const Vec2 hand = hand_point(x[k], y[k], cs[k], sn[k], d);
-      const Vec2 desired = desired_position({nx[k], ny[k], nt[k]}, f);
+      const Vec2 desired{pdx[k], pdy[k]};
       const float ex = desired.x - hand.x;
       const float ey = desired.y - hand.y;
-      const float px = desired.x - x[k];
-      const float py = desired.y - y[k];
       const float e = std::sqrt(ex * ex + ey * ey);
       err[k] = e;
       sum_e[k] += e;
-      sum_axle[k] += std::sqrt(px * px + py * py);
-      close[k] = 0;
       o[0 * b + k] = ex;
       o[1 * b + k] = ey;
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const float px = pdx[k] - x[k];
+      const float py = pdy[k] - y[k];
+      sum_axle[k] += std::sqrt(px * px + py * py);
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      close[k] = 0;
       o[2 * b + k] = cs[k];
       o[3 * b + k] = sn[k];
       o[4 * b + k] = lax[k];
@@ -417,6 +458,9 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
         close_j[k] += in_zone;
         pairs_col[k] += d2 < r_col2 ? 1 : 0;
         min_d2[k] = d2 < min_d2[k] ? d2 : min_d2[k];
+      }
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
         const Vec2 seen_by_i = sensed_offset(xi[k], yi[k], xj[k], yj[k], sensing);
         const Vec2 seen_by_j = sensed_offset(xj[k], yj[k], xi[k], yi[k], sensing);
         oij[k] = seen_by_i.x;

@@ -3,9 +3,10 @@
 // These functions are THE implementation: the batched step (FormationBatch), the scalar
 // reference step and the deploy node on the robots all call them, so the three compute the same
 // bits for the same inputs (one build, -ffp-contract=off, no -ffast-math). They are branch-free
-// (selects, no early returns) and call no libm function (sqrt becomes one instruction: the
-// environment is compiled with -fno-math-errno, which changes no result), so GCC vectorizes the
-// batch's loops over formations that inline them. Angles in radians, lengths in metres.
+// (selects, no early returns) and call no libm function but sqrt, so GCC vectorizes the batch's
+// loops over formations that inline them (the batch's translation units add -fno-math-errno and
+// -fno-trapping-math, which change no result: the scalar reference is built without them and
+// matches bit for bit). Angles in radians, lengths in metres.
 #pragma once
 
 #include <cmath>

@@ -39,5 +39,28 @@ TEST(AnalyticController, AvoidanceCutsCollisions) {
   EXPECT_LT(avoid.fraction_collided, plain.fraction_collided);
 }
 
+// Feed-forward of the reference motion: with it the controller tracks a moving line and a
+// circle; without it a proportional controller lags by about |v_ref| / k.
+TEST(AnalyticController, FeedForwardTracksMovingReferences) {
+  const par::Executor executor;
+  for (ReferenceKind kind : {ReferenceKind::line, ReferenceKind::circle}) {
+    FormationParams p;
+    p.horizon = 200;
+    p.reference.kind = kind;
+    p.reference.vx = 0.2F;
+    p.reference.vy = 0.1F;
+    p.reference.radius = 2.0F;
+    p.reference.angular_speed = 0.15F;
+    AnalyticControllerParams with_ff;
+    AnalyticControllerParams without_ff;
+    without_ff.feed_forward = false;
+    const AnalyticReport tracked = evaluate_analytic(executor, p, with_ff, 300, 3);
+    const AnalyticReport lagging = evaluate_analytic(executor, p, without_ff, 300, 3);
+    EXPECT_GE(tracked.fraction_reached, 0.99) << to_string(kind);
+    EXPECT_LT(tracked.mean_final_error, 0.01) << to_string(kind);
+    EXPECT_GT(lagging.mean_final_error, 0.05) << to_string(kind);
+  }
+}
+
 }  // namespace
 }  // namespace formation::envs

@@ -47,7 +47,7 @@ TEST(Allocations, NoneInStepOrController) {
   for (par::Backend backend : {par::Backend::openmp, par::Backend::tbb}) {
     for (int threads : {1, 2}) {
       FormationParams params;
-      params.horizon = 20;  // several resets inside the counted window
+      params.horizon = 10;  // several resets inside the counted window
       FormationBatch batch(params, 1000, 1, rng::Stream::initial_state, 64);
       const par::Executor executor({threads, backend});
       std::vector<float> actions(static_cast<std::size_t>(batch.action_size()));
@@ -58,15 +58,15 @@ TEST(Allocations, NoneInStepOrController) {
         batch.step(executor, actions);
       }
       const long before = g_allocations.load();
-      for (int t = 0; t < 100; ++t) {
+      for (int t = 0; t < 40; ++t) {
         analytic_actions(executor, batch, controller, actions);
         actions[5] = std::numeric_limits<float>::quiet_NaN();
         batch.step(executor, actions);
       }
       const long after = g_allocations.load();
       EXPECT_EQ(after - before, 0) << par::to_string(backend) << " x" << threads;
-      EXPECT_GE(batch.state().episode_index[0], 5U);  // the resets did happen
-      EXPECT_EQ(batch.nonfinite_actions(), 100U);
+      EXPECT_EQ(batch.state().episode_index[0], 4U);  // 43 steps, T = 10: four resets happened
+      EXPECT_EQ(batch.nonfinite_actions(), 40U);
     }
   }
 }

@@ -19,7 +19,7 @@ void print(const char* name, const AnalyticReport& r) {
 // The design card's yardstick: from 1000 seeded random starts the plain controller reaches a
 // mean formation error <= 0.05 m within the horizon on at least 99% of the formations.
 TEST(AnalyticController, PlainControllerReachesTheFormation) {
-  const par::Executor executor({2, par::Backend::openmp});
+  const par::Executor executor;
   const AnalyticReport r = evaluate_analytic(executor, FormationParams{}, {}, 1000, 2026);
   print("plain", r);
   EXPECT_EQ(r.episodes, 1000);
@@ -28,7 +28,7 @@ TEST(AnalyticController, PlainControllerReachesTheFormation) {
 }
 
 TEST(AnalyticController, AvoidanceCutsCollisions) {
-  const par::Executor executor({2, par::Backend::openmp});
+  const par::Executor executor;
   const AnalyticReport plain = evaluate_analytic(executor, FormationParams{}, {}, 1000, 2026);
   AnalyticControllerParams with_avoidance;
   with_avoidance.avoidance = true;

@@ -372,9 +372,12 @@ void validate(const FormationParams& p) {
          num(needed) + ", inf) for num_robots = " + std::to_string(n) +
          " and r_safe = " + num(p.r_safe));
   }
-  if (p.max_initial_attempts < 1 || p.max_initial_attempts > 100000) {
+  // Every attempt draws 3N words from the episode's lane, which owns 2^20 Philox blocks
+  // (4 words each, see kEpisodeCounterShift): the attempts must fit, or episodes would overlap.
+  const int max_attempts = std::min(100000, (4 << 20) / (3 * n));
+  if (p.max_initial_attempts < 1 || p.max_initial_attempts > max_attempts) {
     fail("max_initial_attempts: " + std::to_string(p.max_initial_attempts) +
-         " is outside the valid range 1..100000");
+         " is outside the valid range 1.." + std::to_string(max_attempts));
   }
   require_non_negative("sensing_radius", p.sensing_radius);
   require_positive("formation_threshold", p.formation_threshold);

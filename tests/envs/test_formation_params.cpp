@@ -212,6 +212,14 @@ TEST(FormationParams, EveryValidationMessage) {
        "r_safe = 0.6"},
       {"attempts", [](FormationParams& p) { p.max_initial_attempts = 0; },
        "max_initial_attempts: 0 is outside the valid range 1..100000"},
+      {"attempts for N = 64",
+       [](FormationParams& p) {
+         p.num_robots = 64;
+         p.offsets = circle_offsets(64, 10.0F);
+         p.graph = GraphKind::line;
+         p.max_initial_attempts = 30000;
+       },
+       "max_initial_attempts: 30000 is outside the valid range 1..21845"},
       {"sensing", [](FormationParams& p) { p.sensing_radius = -1.0F; },
        "sensing_radius: -1 is outside the valid range [0, inf)"},
       {"threshold", [](FormationParams& p) { p.formation_threshold = 0.0F; },

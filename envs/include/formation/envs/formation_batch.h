@@ -26,7 +26,7 @@
 namespace formation::envs {
 
 // Philox blocks reserved per episode of one formation: e << 20 leaves 2^20 blocks (4 M words)
-// for one start's rejection rounds, far more than max_initial_attempts can use.
+// for one start's rejection rounds; validate() bounds max_initial_attempts * 3N by that.
 inline constexpr int kEpisodeCounterShift = 20;
 
 // Everything that evolves: the whole state a checkpoint must hold to continue bit for bit.

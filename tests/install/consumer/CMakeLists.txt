@@ -1,0 +1,6 @@
+cmake_minimum_required(VERSION 3.22)
+project(formation_consumer CXX)
+find_package(formation 0.1 REQUIRED)
+add_executable(consumer main.cpp)
+target_compile_features(consumer PRIVATE cxx_std_20)
+target_link_libraries(consumer PRIVATE formation::envs)

@@ -322,6 +322,46 @@ TEST(CheckpointFile, HugeLengthPrefixesInsideASectionAreRejectedWithoutAllocatin
   }
 }
 
+TEST(CheckpointFile, LargeFilesAreJudgedByTheirHeaderBeforeBeingRead) {
+  TempDir dir;
+  // A sparse 1 GiB file: a garbage header, and a valid header whose table misses the file size.
+  const fs::path garbage = dir.path() / "garbage.bin";
+  {
+    std::ofstream out(garbage, std::ios::binary);
+    out << "not a checkpoint at all";
+  }
+  fs::resize_file(garbage, std::uintmax_t{1} << 30U);
+  const fs::path padded = dir.path() / "padded.ckpt";
+  write_raw(padded, sample_writer().bytes());
+  fs::resize_file(padded, std::uintmax_t{1} << 30U);
+  for (const auto& [path, fragment] :
+       {std::pair{garbage, std::string("magic is \"not a ch\"")},
+        std::pair{padded, std::string("trailing bytes after the last section")}}) {
+    test::AllocStats stats;
+    std::string what;
+    {
+      test::AllocCounter counter;
+      try {
+        CheckpointReader r(path, CheckpointKind::learner_state);
+      } catch (const CheckpointError& e) {
+        what = e.what();
+      }
+      stats = counter.stats();
+    }
+    EXPECT_NE(what.find(fragment), std::string::npos) << what;
+    EXPECT_LT(stats.bytes, 1 << 20);
+  }
+}
+
+TEST(CheckpointFile, DuplicateSectionNamesAreRejected) {
+  std::vector<std::byte> b = sample_writer().bytes();
+  std::byte name[32] = {};
+  std::memcpy(name, "alpha", 5);
+  std::memcpy(b.data() + entry_at(2), name, sizeof name);
+  rehash_header(b);
+  expect_rejected(b, "section 'alpha' appears twice (unique section names)");
+}
+
 TEST(CheckpointFile, TruncationAtEverySixteenthIsRejected) {
   const std::vector<std::byte> good = sample_writer().bytes();
   for (std::size_t k = 0; k < 16; ++k) {

@@ -405,61 +405,87 @@ void SectionReader::vector_exact(Eigen::Ref<Eigen::VectorXf> v, std::string_view
 // ---- CheckpointReader --------------------------------------------------------------------------
 
 namespace {
-std::vector<std::byte> read_whole_file(const std::filesystem::path& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) {
-    const int err = errno;
-    throw CheckpointError(path.string() + ": cannot open checkpoint: " + system_reason(err) +
-                          " (a readable checkpoint file)");
-  }
-  struct stat st {};
-  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-    ::close(fd);
-    throw CheckpointError(path.string() + ": not a regular file (a checkpoint file)");
-  }
-  // The real size of the file on disk, not a number read from it.
-  std::vector<std::byte> bytes(static_cast<std::size_t>(st.st_size));
-  std::size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t r = ::read(fd, bytes.data() + done, bytes.size() - done);
-    if (r < 0 && errno == EINTR) continue;
-    if (r <= 0) {
-      const int err = r < 0 ? errno : 0;
-      ::close(fd);
-      throw CheckpointError(path.string() + ": read failed after " + std::to_string(done) +
-                            " bytes: " + (r < 0 ? system_reason(err) : "file shrank") + " (" +
-                            std::to_string(bytes.size()) + " bytes)");
+// An open checkpoint file; reads grow a byte vector on demand, so nothing is allocated beyond
+// what the already validated header and table say the file holds.
+class InputFile {
+ public:
+  explicit InputFile(const std::filesystem::path& path) : path_(path) {
+    fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd_ < 0) {
+      const int err = errno;
+      throw CheckpointError(path.string() + ": cannot open checkpoint: " + system_reason(err) +
+                            " (a readable checkpoint file)");
     }
-    done += static_cast<std::size_t>(r);
+    struct stat st {};
+    if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode)) {
+      ::close(fd_);
+      throw CheckpointError(path.string() + ": not a regular file (a checkpoint file)");
+    }
+    size_ = static_cast<std::uint64_t>(st.st_size);
   }
-  ::close(fd);
-  return bytes;
-}
+  ~InputFile() { ::close(fd_); }
+  InputFile(const InputFile&) = delete;
+  InputFile& operator=(const InputFile&) = delete;
+  std::uint64_t size() const { return size_; }
+
+  // Extends `bytes` (the file's first bytes.size() bytes) to the first n bytes; n <= size().
+  void read_to(std::vector<std::byte>& bytes, std::uint64_t n) const {
+    std::size_t done = bytes.size();
+    if (done >= n) return;
+    try {
+      bytes.resize(static_cast<std::size_t>(n));
+    } catch (const std::bad_alloc&) {
+      throw CheckpointError(path_.string() + ": a checkpoint of " + std::to_string(n) +
+                            " bytes does not fit in memory (less than the free memory)");
+    }
+    while (done < bytes.size()) {
+      const ssize_t r =
+          ::pread(fd_, bytes.data() + done, bytes.size() - done, static_cast<off_t>(done));
+      if (r < 0 && errno == EINTR) continue;
+      if (r <= 0) {
+        const int err = r < 0 ? errno : 0;
+        throw CheckpointError(path_.string() + ": read failed after " + std::to_string(done) +
+                              " bytes: " + (r < 0 ? system_reason(err) : "the file shrank") + " (" +
+                              std::to_string(size_) + " bytes)");
+      }
+      done += static_cast<std::size_t>(r);
+    }
+  }
+
+ private:
+  std::filesystem::path path_;
+  int fd_ = -1;
+  std::uint64_t size_ = 0;
+};
 }  // namespace
 
 CheckpointReader::CheckpointReader(const std::filesystem::path& path, CheckpointKind expected_kind)
-    : name_(path.string()), bytes_(read_whole_file(path)) {
-  parse_(expected_kind);
+    : name_(path.string()) {
+  const InputFile file(path);
+  parse_(expected_kind, file.size(), [&](std::uint64_t n) { file.read_to(bytes_, n); });
 }
 
 CheckpointReader::CheckpointReader(std::vector<std::byte> bytes, std::string name,
                                    CheckpointKind expected_kind)
     : name_(std::move(name)), bytes_(std::move(bytes)) {
-  parse_(expected_kind);
+  parse_(expected_kind, bytes_.size(), [](std::uint64_t) {});
 }
 
 void CheckpointReader::fail(std::string_view what, std::string_view expected) const {
   throw CheckpointError(name_ + ": " + std::string(what) + " (" + std::string(expected) + ")");
 }
 
-void CheckpointReader::parse_(CheckpointKind expected_kind) {
-  const std::uint64_t file_size = bytes_.size();
-  const std::byte* p = bytes_.data();
+// Checks in the order of the file, reading only what the checks so far allow: the fixed header,
+// then the table (at most 65536 entries), then the sections the table describes.
+void CheckpointReader::parse_(CheckpointKind expected_kind, std::uint64_t file_size,
+                              const std::function<void(std::uint64_t)>& load_prefix) {
   constexpr std::uint64_t min_size = checkpoint_header_bytes + 8;
   if (file_size < min_size) {
     fail("file is " + std::to_string(file_size) + " bytes, too small for a checkpoint header",
          "at least " + std::to_string(min_size) + " bytes");
   }
+  load_prefix(checkpoint_header_bytes);
+  const std::byte* p = bytes_.data();
   if (std::memcmp(p, checkpoint_magic, sizeof checkpoint_magic) != 0) {
     fail("not a formation checkpoint: magic is \"" + escaped(p, 8) + "\"", "expected \"FORMCKPT\"");
   }
@@ -488,6 +514,8 @@ void CheckpointReader::parse_(CheckpointKind expected_kind) {
   }
   const std::uint32_t reserved = get_u32(p + 20);
   if (reserved != 0) fail("reserved header field is " + std::to_string(reserved), "expected 0");
+  load_prefix(head + 8);
+  p = bytes_.data();
   const std::uint64_t stored_head_hash = get_u64(p + head);
   const std::uint64_t head_hash = XXH64(p, head, 0);
   if (head_hash != stored_head_hash) {
@@ -497,6 +525,7 @@ void CheckpointReader::parse_(CheckpointKind expected_kind) {
   }
   std::uint64_t expected_offset = head + 8;
   sections_.reserve(count);
+  std::set<std::string, std::less<>> seen;
   for (std::uint32_t i = 0; i < count; ++i) {
     const std::byte* e =
         p + checkpoint_header_bytes + std::uint64_t{i} * checkpoint_table_entry_bytes;
@@ -526,21 +555,25 @@ void CheckpointReader::parse_(CheckpointKind expected_kind) {
                std::to_string(file_size) + "-byte file",
            "at most " + std::to_string(file_size - offset) + " bytes");
     }
-    for (const Section& s : sections_) {
-      if (s.name == name) fail("section '" + name + "' appears twice", "unique section names");
+    if (!seen.insert(name).second) {
+      fail("section '" + name + "' appears twice", "unique section names");
     }
-    const std::uint64_t actual = XXH64(p + offset, size, 0);
-    if (actual != hash) {
-      fail("section '" + name + "' checksum mismatch: computed " + hex64(actual) + ", stored " +
-               hex64(hash),
-           "section content unmodified");
-    }
-    sections_.push_back({std::move(name), offset, size});
+    sections_.push_back({std::move(name), offset, size, hash});
     expected_offset = offset + size;
   }
   if (expected_offset != file_size) {
     fail(std::to_string(file_size - expected_offset) + " trailing bytes after the last section",
          "file ends at byte " + std::to_string(expected_offset));
+  }
+  load_prefix(file_size);
+  p = bytes_.data();
+  for (const Section& s : sections_) {
+    const std::uint64_t actual = XXH64(p + s.offset, s.size, 0);
+    if (actual != s.hash) {
+      fail("section '" + s.name + "' checksum mismatch: computed " + hex64(actual) + ", stored " +
+               hex64(s.hash),
+           "section content unmodified");
+    }
   }
 }
 

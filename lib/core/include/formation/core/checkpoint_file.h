@@ -195,8 +195,10 @@ class SectionReader {
   std::unique_ptr<cereal::PortableBinaryInputArchive> archive_;
 };
 
-// Opens and fully validates a file: size, magic, version, kind, table, every checksum, no
-// trailing bytes. Sections are then parsed on demand from the verified bytes in memory.
+// Opens and fully validates a file: size, magic, version, kind, table, no trailing bytes, every
+// checksum. It reads the fixed header first, then the table, and the sections only once the
+// table has been checked against the file size. Sections are then parsed on demand from the
+// verified bytes in memory.
 class CheckpointReader {
  public:
   CheckpointReader(const std::filesystem::path& path, CheckpointKind expected_kind);
@@ -223,8 +225,11 @@ class CheckpointReader {
     std::string name;
     std::uint64_t offset;
     std::uint64_t size;
+    std::uint64_t hash;
   };
-  void parse_(CheckpointKind expected_kind);
+  // load_prefix(n) makes bytes_ hold at least the file's first n bytes (n <= file_size).
+  void parse_(CheckpointKind expected_kind, std::uint64_t file_size,
+              const std::function<void(std::uint64_t)>& load_prefix);
   const Section& find_(std::string_view section) const;
   std::string name_;
   std::vector<std::byte> bytes_;

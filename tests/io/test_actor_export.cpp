@@ -332,6 +332,12 @@ TEST(ActorPolicy, ScalesTheTanhHead) {
     EXPECT_EQ(action[1], 0.5F * raw[1]);
     EXPECT_LE(std::abs(action[0]), 0.5F);
   }
+  try {
+    ActorPolicy bad(a, 4);
+    ADD_FAILURE();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "actor export: robot 4 is outside the valid range 0..3");
+  }
   std::vector<float> obs(12, 0.1F);
   float action[2];
   test::AllocCounter counter;

@@ -1,5 +1,6 @@
 #include "formation/core/actor_export.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -202,10 +203,25 @@ const std::string& env_param(const ActorExport& actors, std::string_view key) {
   return it->second;
 }
 
+namespace {
+std::size_t checked_robot(const ActorExport& actors, int robot) {
+  const std::size_t n =
+      std::min({actors.shapes.size(), actors.params.size(), actors.action_scale.size()});
+  if (robot < 0 || static_cast<std::size_t>(robot) >= n) {
+    throw std::invalid_argument("actor export: robot " + std::to_string(robot) +
+                                " is outside the valid range 0.." +
+                                std::to_string(static_cast<long long>(n) - 1));
+  }
+  return static_cast<std::size_t>(robot);
+}
+}  // namespace
+
 ActorPolicy::ActorPolicy(const ActorExport& actors, int robot)
-    : net_(actors.shapes.at(static_cast<std::size_t>(robot)),
-           actors.params.at(static_cast<std::size_t>(robot)), 1),
-      scale_(actors.action_scale.at(static_cast<std::size_t>(robot))) {}
+    : net_([&] {
+        const std::size_t i = checked_robot(actors, robot);
+        return MlpInference(actors.shapes[i], actors.params[i], 1);
+      }()),
+      scale_(actors.action_scale[static_cast<std::size_t>(robot)]) {}
 
 void ActorPolicy::act(std::span<const float> observation, std::span<float> action) {
   net_.forward_one(observation, action);

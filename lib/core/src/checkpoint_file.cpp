@@ -203,20 +203,16 @@ void CheckpointWriter::add_section(std::string_view name,
   sections_.push_back(std::move(section));
 }
 
-std::vector<std::byte> CheckpointWriter::bytes() const {
+std::vector<std::byte> CheckpointWriter::head_() const {
   const std::size_t n = sections_.size();
-  const std::size_t head = checkpoint_header_bytes + n * checkpoint_table_entry_bytes;
-  std::size_t total = head + 8;
-  for (const Section& s : sections_) total += s.bytes.size();
-
   std::vector<std::byte> out;
-  out.reserve(total);
+  out.reserve(checkpoint_header_bytes + n * checkpoint_table_entry_bytes + 8);
   for (char c : checkpoint_magic) out.push_back(static_cast<std::byte>(c));
   put_u32(out, checkpoint_format_version);
   put_u32(out, static_cast<std::uint32_t>(kind_));
   put_u32(out, static_cast<std::uint32_t>(n));
   put_u32(out, 0);
-  std::uint64_t offset = head + 8;
+  std::uint64_t offset = checkpoint_header_bytes + n * checkpoint_table_entry_bytes + 8;
   for (const Section& s : sections_) {
     char name[32] = {};
     std::memcpy(name, s.name.data(), s.name.size());
@@ -227,6 +223,14 @@ std::vector<std::byte> CheckpointWriter::bytes() const {
     offset += s.bytes.size();
   }
   put_u64(out, XXH64(out.data(), out.size(), 0));
+  return out;
+}
+
+std::vector<std::byte> CheckpointWriter::bytes() const {
+  std::vector<std::byte> out = head_();
+  std::size_t total = out.size();
+  for (const Section& s : sections_) total += s.bytes.size();
+  out.reserve(total);
   for (const Section& s : sections_) {
     const auto* p = reinterpret_cast<const std::byte*>(s.bytes.data());
     out.insert(out.end(), p, p + s.bytes.size());
@@ -234,11 +238,10 @@ std::vector<std::byte> CheckpointWriter::bytes() const {
   return out;
 }
 
-void CheckpointWriter::write(const std::filesystem::path& path) const {
-  write_file_atomically(path, bytes());
-}
-
-void write_file_atomically(const std::filesystem::path& path, std::span<const std::byte> bytes) {
+namespace {
+// Writes the pieces, in order, to `path` atomically (see the header comment).
+void write_pieces_atomically(const std::filesystem::path& path,
+                             std::span<const std::span<const std::byte>> pieces) {
   const std::filesystem::path tmp =
       path.string() + ".tmp." + std::to_string(static_cast<long long>(::getpid()));
   auto fail = [&](const std::string& step, int err) {
@@ -254,18 +257,20 @@ void write_file_atomically(const std::filesystem::path& path, std::span<const st
                           "failed: " +
                           system_reason(err) + " (temporary file " + tmp.string() + ")");
   }
-  const std::byte* p = bytes.data();
-  std::size_t left = bytes.size();
-  while (left > 0) {
-    const ssize_t w = ::write(fd, p, std::min<std::size_t>(left, std::size_t{1} << 30));
-    if (w < 0) {
-      if (errno == EINTR) continue;
-      const int err = errno;
-      ::close(fd);
-      fail("write", err);
+  for (const std::span<const std::byte> piece : pieces) {
+    const std::byte* p = piece.data();
+    std::size_t left = piece.size();
+    while (left > 0) {
+      const ssize_t w = ::write(fd, p, std::min<std::size_t>(left, std::size_t{1} << 30));
+      if (w < 0) {
+        if (errno == EINTR) continue;
+        const int err = errno;
+        ::close(fd);
+        fail("write", err);
+      }
+      p += w;
+      left -= static_cast<std::size_t>(w);
     }
-    p += w;
-    left -= static_cast<std::size_t>(w);
   }
   if (::fsync(fd) != 0) {
     const int err = errno;
@@ -282,6 +287,24 @@ void write_file_atomically(const std::filesystem::path& path, std::span<const st
     ::fsync(dfd);
     ::close(dfd);
   }
+}
+}  // namespace
+
+void CheckpointWriter::write(const std::filesystem::path& path) const {
+  // Header and table, then every section straight from its buffer: no copy of the payload.
+  const std::vector<std::byte> head = head_();
+  std::vector<std::span<const std::byte>> pieces;
+  pieces.reserve(sections_.size() + 1);
+  pieces.emplace_back(head);
+  for (const Section& s : sections_) {
+    pieces.emplace_back(reinterpret_cast<const std::byte*>(s.bytes.data()), s.bytes.size());
+  }
+  write_pieces_atomically(path, pieces);
+}
+
+void write_file_atomically(const std::filesystem::path& path, std::span<const std::byte> bytes) {
+  const std::span<const std::byte> one[] = {bytes};
+  write_pieces_atomically(path, one);
 }
 
 // ---- SectionReader -----------------------------------------------------------------------------

@@ -120,8 +120,8 @@ class CheckpointWriter {
 
   // The whole file as bytes (what write() puts on disk).
   std::vector<std::byte> bytes() const;
-  // Atomic write (see the file comment). Throws CheckpointError naming the path and the
-  // system's reason on failure.
+  // Atomic write (see the file comment), straight from the section buffers. Throws
+  // CheckpointError naming the path and the system's reason on failure.
   void write(const std::filesystem::path& path) const;
 
   CheckpointKind kind() const { return kind_; }
@@ -132,6 +132,7 @@ class CheckpointWriter {
     std::string name;
     std::vector<char> bytes;
   };
+  std::vector<std::byte> head_() const;  // header, table and header checksum
   CheckpointKind kind_;
   std::vector<Section> sections_;
   std::set<std::string, std::less<>> names_;

@@ -8,6 +8,7 @@
 
 #include <vector>
 
+#include "formation/core/checkpoint_file.h"
 #include "formation/core/mlp_inference.h"
 #include "formation/core/rng.h"
 #include "formation/lib/replay.h"
@@ -119,6 +120,41 @@ void BM_ReplaySampleGather(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_ReplaySampleGather)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
+
+// Replay checkpoint of a full paper-scale buffer (4 agents, 12 observations, 10^6 transitions,
+// 436 MB), in memory: save = sections + file bytes; load = validation, checksums and parse.
+void BM_ReplayCheckpoint(benchmark::State& state) {
+  using namespace formation::replay;
+  const ReplayLayout layout{4, 12, 2, 1'000'000};
+  ReplayBuffer buf(layout);
+  const std::int64_t b = 10000;
+  std::vector<float> obs(static_cast<std::size_t>(4 * 12 * b), 0.5F), act(8 * b, 0.1F),
+      rew(4 * b, -1.0F);
+  std::vector<std::uint8_t> term(b, 0);
+  for (int i = 0; i < 100; ++i) buf.add_batch({obs, act, rew, obs, term, b});
+  const bool load = state.range(0) == 1;
+  std::vector<std::byte> bytes;
+  {
+    formation::CheckpointWriter w(formation::CheckpointKind::learner_state);
+    buf.save(w);
+    bytes = w.bytes();
+  }
+  ReplayBuffer restored(layout);
+  for (auto _ : state) {
+    if (load) {
+      const formation::CheckpointReader r(bytes, "bench", formation::CheckpointKind::learner_state);
+      restored.load(r);
+    } else {
+      formation::CheckpointWriter w(formation::CheckpointKind::learner_state);
+      buf.save(w);
+      const std::vector<std::byte> out = w.bytes();
+      benchmark::DoNotOptimize(out.data());
+    }
+  }
+  state.SetBytesProcessed(state.iterations() * static_cast<std::int64_t>(bytes.size()));
+  state.SetLabel(load ? "load" : "save");
+}
+BENCHMARK(BM_ReplayCheckpoint)->Arg(0)->Arg(1)->Iterations(3)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -98,7 +98,8 @@ void BM_ActorForward(benchmark::State& state) {
 }
 BENCHMARK(BM_ActorForward)->Arg(1)->Arg(1024)->Unit(benchmark::kMicrosecond);
 
-// Replay: sample and gather a 1024 minibatch of the paper's 4-agent layout, 1 thread.
+// Replay: sample and gather a 1024 minibatch of the paper's 4-agent layout (10^6 slots).
+// Args: threads, backend (0 OpenMP, 1 TBB).
 void BM_ReplaySampleGather(benchmark::State& state) {
   using namespace formation::replay;
   const ReplayLayout layout{4, 12, 2, 1'000'000};
@@ -110,7 +111,9 @@ void BM_ReplaySampleGather(benchmark::State& state) {
   for (int i = 0; i < 1000; ++i) buf.add_batch({obs, act, rew, obs, term, b});
   std::vector<std::int64_t> idx(1024);
   Minibatch mb(layout, 1024);
-  formation::par::Executor ex({static_cast<int>(state.range(0)), formation::par::Backend::openmp});
+  const auto backend =
+      state.range(1) == 0 ? formation::par::Backend::openmp : formation::par::Backend::tbb;
+  formation::par::Executor ex({static_cast<int>(state.range(0)), backend});
   std::uint64_t u = 0;
   for (auto _ : state) {
     buf.sample_indices(1, u++, idx);
@@ -119,7 +122,12 @@ void BM_ReplaySampleGather(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(BM_ReplaySampleGather)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ReplaySampleGather)
+    ->ArgNames({"threads", "tbb"})
+    ->Args({1, 0})
+    ->Args({2, 0})
+    ->Args({2, 1})
+    ->Unit(benchmark::kMicrosecond);
 
 // Replay checkpoint of a full paper-scale buffer (4 agents, 12 observations, 10^6 transitions,
 // 436 MB), in memory: save = sections + file bytes; load = validation, checksums and parse.

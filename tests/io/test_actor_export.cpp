@@ -317,6 +317,41 @@ TEST(ActorExportCorrupt, MissingActorSection) {
             "6 sections for 5 robots (expected meta, env and one actor.<i> per robot: 7)");
 }
 
+// Random byte changes inside sections, with the checksums recomputed so that every change
+// reaches the section parser: each load either succeeds with a valid export or throws
+// CheckpointError, never anything else, and never allocates more than the file could justify.
+TEST(ActorExportCorrupt, RechecksummedRandomMutationsOnlyGiveCheckpointErrors) {
+  const std::vector<std::byte> good = actor_export_bytes(sample_export());
+  const std::size_t sections = test::get_u32(good, 16);
+  rng::Lane lane(99, rng::Stream::test, 0);
+  int rejected = 0, loaded = 0;
+  std::int64_t largest = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    std::vector<std::byte> b = good;
+    const std::size_t s = lane.next_below(static_cast<std::uint32_t>(sections));
+    const std::uint64_t size = test::section_size(b, s);
+    // Bias towards the first bytes of a section, where its sizes and counts live.
+    const std::uint64_t span = lane.next_below(2) == 0 ? std::min<std::uint64_t>(size, 64) : size;
+    const std::size_t at = static_cast<std::size_t>(test::section_offset(b, s)) +
+                           lane.next_below(static_cast<std::uint32_t>(span));
+    b[at] ^= static_cast<std::byte>(1 + lane.next_below(255));
+    test::rehash_section(b, s);
+    test::AllocCounter counter;
+    try {
+      const ActorExport a = actor_export_from_bytes(std::move(b), "fuzz.bin");
+      EXPECT_EQ(invalid_message(a), "valid");
+      ++loaded;
+    } catch (const CheckpointError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind("fuzz.bin: ", 0), 0U) << e.what();
+      ++rejected;
+    }
+    largest = std::max(largest, counter.stats().largest);
+  }
+  EXPECT_GT(rejected, 1000);
+  EXPECT_GT(loaded, 100);  // most changed weights are still valid weights
+  EXPECT_LT(largest, 1 << 20);
+}
+
 TEST(ActorPolicy, ScalesTheTanhHead) {
   const ActorExport a = sample_export();
   ActorPolicy policy(a, 2);

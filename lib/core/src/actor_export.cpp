@@ -126,8 +126,8 @@ void save_actor_export(const std::filesystem::path& path, const ActorExport& act
   write_file_atomically(path, actor_export_bytes(actors));
 }
 
-ActorExport load_actor_export(const std::filesystem::path& path) {
-  const CheckpointReader reader(path, CheckpointKind::actor_export);
+namespace {
+ActorExport parse_actor_export(const CheckpointReader& reader) {
   ActorExport a;
   reader.read_section("meta", [&](SectionReader& r) {
     a.num_robots = r.value<std::int32_t>();
@@ -192,6 +192,17 @@ ActorExport load_actor_export(const std::filesystem::path& path) {
     throw CheckpointError(reader.name() + ": " + e.what());
   }
   return a;
+}
+
+}  // namespace
+
+ActorExport load_actor_export(const std::filesystem::path& path) {
+  return parse_actor_export(CheckpointReader(path, CheckpointKind::actor_export));
+}
+
+ActorExport actor_export_from_bytes(std::vector<std::byte> bytes, std::string name) {
+  return parse_actor_export(
+      CheckpointReader(std::move(bytes), std::move(name), CheckpointKind::actor_export));
 }
 
 const std::string& env_param(const ActorExport& actors, std::string_view key) {

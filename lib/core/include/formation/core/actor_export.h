@@ -61,6 +61,8 @@ void save_actor_export(const std::filesystem::path& path, const ActorExport& act
 std::vector<std::byte> actor_export_bytes(const ActorExport& actors);
 // Reads and fully validates. Any problem throws CheckpointError naming the file.
 ActorExport load_actor_export(const std::filesystem::path& path);
+// The same from bytes in memory; `name` stands for the path in messages.
+ActorExport actor_export_from_bytes(std::vector<std::byte> bytes, std::string name);
 
 // The value of env_params[key]; throws std::invalid_argument naming the missing key.
 const std::string& env_param(const ActorExport& actors, std::string_view key);

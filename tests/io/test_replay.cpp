@@ -8,6 +8,7 @@
 #include "alloc_counter.h"
 #include "checkpoint_bytes.h"
 #include "formation/core/checkpoint_file.h"
+#include "formation/core/rng.h"
 
 namespace formation::replay {
 namespace {
@@ -24,13 +25,13 @@ struct EnvBatch {
   std::vector<float> obs, act, rew, next_obs;
   std::vector<std::uint8_t> terminal;
   std::int64_t size;
-  EnvBatch(const ReplayLayout& l, std::int64_t first, std::int64_t b) : size(b) {
-    const auto ub = static_cast<std::size_t>(b);
-    obs.resize(static_cast<std::size_t>(l.num_agents * l.obs_dim) * ub);
-    next_obs.resize(obs.size());
-    act.resize(static_cast<std::size_t>(l.num_agents * l.act_dim) * ub);
-    rew.resize(static_cast<std::size_t>(l.num_agents) * ub);
-    terminal.resize(ub);
+  EnvBatch(const ReplayLayout& l, std::int64_t first, std::int64_t b)
+      : obs(static_cast<std::size_t>(l.num_agents * l.obs_dim * b), 0.0F),
+        act(static_cast<std::size_t>(l.num_agents * l.act_dim * b), 0.0F),
+        rew(static_cast<std::size_t>(l.num_agents * b), 0.0F),
+        next_obs(obs.size(), 0.0F),
+        terminal(static_cast<std::size_t>(b), 0),
+        size(b) {
     for (std::int64_t k = 0; k < b; ++k) {
       const std::int64_t t = first + k;
       for (int a = 0; a < l.num_agents; ++a) {
@@ -392,6 +393,39 @@ TEST(ReplayCheckpoint, RejectsInconsistentCountersAndChunks) {
     EXPECT_NE(load_error(b, small).find("section 'replay.000000' checksum mismatch"),
               std::string::npos);
   }
+}
+
+TEST(ReplayCheckpoint, RechecksummedRandomMutationsOnlyGiveCheckpointErrors) {
+  ReplayBuffer buf(small);
+  buf.add_batch(EnvBatch(small, 0, 7).view());
+  const std::vector<std::byte> good = saved(buf);
+  const std::size_t sections = test::get_u32(good, 16);
+  rng::Lane lane(5, rng::Stream::test, 1);
+  int rejected = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    std::vector<std::byte> b = good;
+    const std::size_t s = 1 + lane.next_below(static_cast<std::uint32_t>(sections - 1));
+    const std::uint64_t size = test::section_size(b, s);
+    const std::size_t at =
+        static_cast<std::size_t>(test::section_offset(b, s)) +
+        lane.next_below(static_cast<std::uint32_t>(std::min<std::uint64_t>(size, 80)));
+    b[at] ^= static_cast<std::byte>(1 + lane.next_below(255));
+    test::rehash_section(b, s);
+    ReplayBuffer restored(small);
+    test::AllocCounter counter;
+    try {
+      const CheckpointReader reader(std::move(b), "fuzz.ckpt", CheckpointKind::learner_state);
+      restored.load(reader);
+      EXPECT_LE(restored.size(), small.capacity);
+      EXPECT_GE(restored.cursor(), 0);
+      EXPECT_LT(restored.cursor(), small.capacity);
+    } catch (const CheckpointError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind("fuzz.ckpt: ", 0), 0U) << e.what();
+      ++rejected;
+    }
+    EXPECT_LT(counter.stats().largest, 1 << 16);
+  }
+  EXPECT_GT(rejected, 500);
 }
 
 }  // namespace

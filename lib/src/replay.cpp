@@ -83,12 +83,14 @@ template <class T>
 ReplayBuffer::Storage<T>::Storage(std::size_t count) : size_(count) {
   constexpr std::size_t huge = std::size_t{2} << 20;
   const std::size_t bytes = std::max<std::size_t>(1, count * sizeof(T));
-  const std::size_t rounded = (bytes + huge - 1) / huge * huge;
-  void* p = std::aligned_alloc(huge, rounded);
+  // Small arrays (tests, tiny layouts) stay on ordinary cache-line-aligned memory.
+  const std::size_t alignment = bytes >= 2 * huge ? huge : 64;
+  const std::size_t rounded = (bytes + alignment - 1) / alignment * alignment;
+  void* p = std::aligned_alloc(alignment, rounded);
   if (p == nullptr) throw std::bad_alloc();
   // Only a hint: without transparent huge pages the buffer works the same, a little slower.
-  ::madvise(p, rounded, MADV_HUGEPAGE);
-  std::memset(p, 0, rounded);
+  if (alignment == huge) ::madvise(p, rounded, MADV_HUGEPAGE);
+  std::memset(p, 0, bytes);
   data_ = static_cast<T*>(p);
 }
 

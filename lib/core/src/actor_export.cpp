@@ -1,5 +1,6 @@
 #include "formation/core/actor_export.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -125,8 +126,8 @@ void save_actor_export(const std::filesystem::path& path, const ActorExport& act
   write_file_atomically(path, actor_export_bytes(actors));
 }
 
-ActorExport load_actor_export(const std::filesystem::path& path) {
-  const CheckpointReader reader(path, CheckpointKind::actor_export);
+namespace {
+ActorExport parse_actor_export(const CheckpointReader& reader) {
   ActorExport a;
   reader.read_section("meta", [&](SectionReader& r) {
     a.num_robots = r.value<std::int32_t>();
@@ -193,6 +194,17 @@ ActorExport load_actor_export(const std::filesystem::path& path) {
   return a;
 }
 
+}  // namespace
+
+ActorExport load_actor_export(const std::filesystem::path& path) {
+  return parse_actor_export(CheckpointReader(path, CheckpointKind::actor_export));
+}
+
+ActorExport actor_export_from_bytes(std::vector<std::byte> bytes, std::string name) {
+  return parse_actor_export(
+      CheckpointReader(std::move(bytes), std::move(name), CheckpointKind::actor_export));
+}
+
 const std::string& env_param(const ActorExport& actors, std::string_view key) {
   const auto it = actors.env_params.find(std::string(key));
   if (it == actors.env_params.end()) {
@@ -202,10 +214,25 @@ const std::string& env_param(const ActorExport& actors, std::string_view key) {
   return it->second;
 }
 
+namespace {
+std::size_t checked_robot(const ActorExport& actors, int robot) {
+  const std::size_t n =
+      std::min({actors.shapes.size(), actors.params.size(), actors.action_scale.size()});
+  if (robot < 0 || static_cast<std::size_t>(robot) >= n) {
+    throw std::invalid_argument("actor export: robot " + std::to_string(robot) +
+                                " is outside the valid range 0.." +
+                                std::to_string(static_cast<long long>(n) - 1));
+  }
+  return static_cast<std::size_t>(robot);
+}
+}  // namespace
+
 ActorPolicy::ActorPolicy(const ActorExport& actors, int robot)
-    : net_(actors.shapes.at(static_cast<std::size_t>(robot)),
-           actors.params.at(static_cast<std::size_t>(robot)), 1),
-      scale_(actors.action_scale.at(static_cast<std::size_t>(robot))) {}
+    : net_([&] {
+        const std::size_t i = checked_robot(actors, robot);
+        return MlpInference(actors.shapes[i], actors.params[i], 1);
+      }()),
+      scale_(actors.action_scale[static_cast<std::size_t>(robot)]) {}
 
 void ActorPolicy::act(std::span<const float> observation, std::span<float> action) {
   net_.forward_one(observation, action);

@@ -120,8 +120,8 @@ class CheckpointWriter {
 
   // The whole file as bytes (what write() puts on disk).
   std::vector<std::byte> bytes() const;
-  // Atomic write (see the file comment). Throws CheckpointError naming the path and the
-  // system's reason on failure.
+  // Atomic write (see the file comment), straight from the section buffers. Throws
+  // CheckpointError naming the path and the system's reason on failure.
   void write(const std::filesystem::path& path) const;
 
   CheckpointKind kind() const { return kind_; }
@@ -132,6 +132,7 @@ class CheckpointWriter {
     std::string name;
     std::vector<char> bytes;
   };
+  std::vector<std::byte> head_() const;  // header, table and header checksum
   CheckpointKind kind_;
   std::vector<Section> sections_;
   std::set<std::string, std::less<>> names_;
@@ -195,8 +196,10 @@ class SectionReader {
   std::unique_ptr<cereal::PortableBinaryInputArchive> archive_;
 };
 
-// Opens and fully validates a file: size, magic, version, kind, table, every checksum, no
-// trailing bytes. Sections are then parsed on demand from the verified bytes in memory.
+// Opens and fully validates a file: size, magic, version, kind, table, no trailing bytes, every
+// checksum. It reads the fixed header first, then the table, and the sections only once the
+// table has been checked against the file size. Sections are then parsed on demand from the
+// verified bytes in memory.
 class CheckpointReader {
  public:
   CheckpointReader(const std::filesystem::path& path, CheckpointKind expected_kind);
@@ -223,8 +226,11 @@ class CheckpointReader {
     std::string name;
     std::uint64_t offset;
     std::uint64_t size;
+    std::uint64_t hash;
   };
-  void parse_(CheckpointKind expected_kind);
+  // load_prefix(n) makes bytes_ hold at least the file's first n bytes (n <= file_size).
+  void parse_(CheckpointKind expected_kind, std::uint64_t file_size,
+              const std::function<void(std::uint64_t)>& load_prefix);
   const Section& find_(std::string_view section) const;
   std::string name_;
   std::vector<std::byte> bytes_;

@@ -8,6 +8,10 @@ formation_test(deploy_test_robot_controller SOURCES test_robot_controller.cpp al
                LIBS formation::deploy formation::envs_model formation::core LABELS deploy)
 formation_test(deploy_test_equivalence SOURCES test_equivalence.cpp
                LIBS formation::deploy formation::envs LABELS deploy)
+formation_test(deploy_test_closed_loop SOURCES test_closed_loop.cpp LIBS formation::deploy
+               LABELS deploy)
+target_compile_definitions(deploy_test_closed_loop PRIVATE
+  FORMATION_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../data")
 formation_test(deploy_test_export_params SOURCES test_export_params.cpp
                LIBS formation::deploy formation::envs_model formation::core LABELS deploy)
 

@@ -66,6 +66,9 @@ int main(int argc, char** argv) {
     sim_config.cmd_timeout_s = rp::get_double(pnh, "cmd_timeout", 0.6, 0.01, 10.0);
     sim_config.substep_s = std::min(0.01, 1.0 / rate_hz);
     prefix = rp::get_string(pnh, "prefix", "/robot");
+    if (prefix.find_first_not_of('/') == std::string::npos) {
+      throw std::invalid_argument("parameter ~prefix = '" + prefix + "' needs a name, e.g. /robot");
+    }
     fd::validate(sim_config);
   } catch (const std::exception& e) {
     ROS_FATAL("p3dx_fleet: %s", e.what());
@@ -80,6 +83,7 @@ int main(int argc, char** argv) {
   std::vector<ros::Publisher> pose_pubs;
   std::vector<ros::Subscriber> cmd_subs;
   std::vector<std::deque<Pending>> pending(static_cast<std::size_t>(n));
+  const std::string frame_prefix = prefix.substr(prefix.find_first_not_of('/'));
   for (int i = 0; i < n; ++i) {
     const std::string ns = prefix + std::to_string(i + 1) + "/RosAria/";
     pose_pubs.push_back(nh.advertise<nav_msgs::Odometry>(ns + "pose", 10));
@@ -116,10 +120,8 @@ int main(int argc, char** argv) {
         nav_msgs::Odometry m;
         m.header.seq = seq;
         m.header.stamp = stamp;
-        m.header.frame_id =
-            prefix.substr(prefix.find_first_not_of('/')) + std::to_string(i + 1) + "/odom";
-        m.child_frame_id =
-            prefix.substr(prefix.find_first_not_of('/')) + std::to_string(i + 1) + "/base_link";
+        m.header.frame_id = frame_prefix + std::to_string(i + 1) + "/odom";
+        m.child_frame_id = frame_prefix + std::to_string(i + 1) + "/base_link";
         m.pose.pose.position.x = p.x;
         m.pose.pose.position.y = p.y;
         m.pose.pose.orientation.z = std::sin(0.5 * p.theta);

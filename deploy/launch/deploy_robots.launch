@@ -19,6 +19,10 @@
   <arg name="origin3" default="[0.0, 0.0, 0.0]"/>
   <arg name="origin4" default="[0.0, 0.0, 0.0]"/>
   <arg name="output" default="log"/>
+  <!-- learned (the checkpoint's actors) or analytic (demo: proportional hand-point law, no
+       avoidance; the checkpoint still gives the formation's parameters) -->
+  <arg name="controller" default="learned"/>
+  <arg name="analytic_gain" default="2.0"/>
 
   <group ns="robot1">
     <node pkg="formation_deploy" type="deploy_node" name="deploy" output="$(arg output)" required="true">
@@ -28,6 +32,7 @@
       <param name="v_max" value="$(arg v_max)"/> <param name="omega_max" value="$(arg omega_max)"/>
       <param name="accel_max" value="$(arg accel_max)"/> <param name="alpha_max" value="$(arg alpha_max)"/>
       <param name="pose_timeout" value="$(arg pose_timeout)"/> <param name="peer_timeout" value="$(arg peer_timeout)"/>
+      <param name="controller" value="$(arg controller)"/> <param name="analytic_gain" value="$(arg analytic_gain)"/>
       <param name="odom_frame" value="robot1/odom"/>
       <rosparam param="odom_origin" subst_value="true">$(arg origin1)</rosparam>
     </node>
@@ -40,6 +45,7 @@
       <param name="v_max" value="$(arg v_max)"/> <param name="omega_max" value="$(arg omega_max)"/>
       <param name="accel_max" value="$(arg accel_max)"/> <param name="alpha_max" value="$(arg alpha_max)"/>
       <param name="pose_timeout" value="$(arg pose_timeout)"/> <param name="peer_timeout" value="$(arg peer_timeout)"/>
+      <param name="controller" value="$(arg controller)"/> <param name="analytic_gain" value="$(arg analytic_gain)"/>
       <param name="odom_frame" value="robot2/odom"/>
       <rosparam param="odom_origin" subst_value="true">$(arg origin2)</rosparam>
     </node>
@@ -52,6 +58,7 @@
       <param name="v_max" value="$(arg v_max)"/> <param name="omega_max" value="$(arg omega_max)"/>
       <param name="accel_max" value="$(arg accel_max)"/> <param name="alpha_max" value="$(arg alpha_max)"/>
       <param name="pose_timeout" value="$(arg pose_timeout)"/> <param name="peer_timeout" value="$(arg peer_timeout)"/>
+      <param name="controller" value="$(arg controller)"/> <param name="analytic_gain" value="$(arg analytic_gain)"/>
       <param name="odom_frame" value="robot3/odom"/>
       <rosparam param="odom_origin" subst_value="true">$(arg origin3)</rosparam>
     </node>
@@ -64,6 +71,7 @@
       <param name="v_max" value="$(arg v_max)"/> <param name="omega_max" value="$(arg omega_max)"/>
       <param name="accel_max" value="$(arg accel_max)"/> <param name="alpha_max" value="$(arg alpha_max)"/>
       <param name="pose_timeout" value="$(arg pose_timeout)"/> <param name="peer_timeout" value="$(arg peer_timeout)"/>
+      <param name="controller" value="$(arg controller)"/> <param name="analytic_gain" value="$(arg analytic_gain)"/>
       <param name="odom_frame" value="robot4/odom"/>
       <rosparam param="odom_origin" subst_value="true">$(arg origin4)</rosparam>
     </node>

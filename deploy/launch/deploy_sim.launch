@@ -16,6 +16,8 @@
   <arg name="drop_robot" default="0"/>
   <arg name="drop_after" default="1000000"/>
   <arg name="output" default="log"/>
+  <arg name="controller" default="learned"/>
+  <arg name="analytic_gain" default="2.0"/>
 
   <node pkg="formation_deploy" type="p3dx_fleet_node" name="p3dx_fleet" output="$(arg output)" required="true">
     <rosparam param="initial_poses" subst_value="true">$(arg initial_poses)</rosparam>
@@ -33,5 +35,7 @@
     <arg name="accel_max" value="$(arg accel_max)"/>
     <arg name="alpha_max" value="$(arg alpha_max)"/>
     <arg name="output" value="$(arg output)"/>
+    <arg name="controller" value="$(arg controller)"/>
+    <arg name="analytic_gain" value="$(arg analytic_gain)"/>
   </include>
 </launch>

@@ -73,6 +73,13 @@ NodeConfig read_config(const ros::NodeHandle& pnh) {
   // RosAria's watchdog stops the robot after 0.6 s without cmd_vel: at least 2 Hz.
   c.rate_hz = rp::get_double(pnh, "rate", 0.0, 2.0, 100.0);
   c.odom_frame = rp::get_string(pnh, "odom_frame", "");
+  const std::string mode = rp::get_string(pnh, "controller", "learned");
+  if (mode == "analytic") {
+    c.controller.proportional_gain = rp::get_double(pnh, "analytic_gain", 2.0, 0.01, 20.0);
+  } else if (mode != "learned") {
+    throw std::invalid_argument("parameter ~controller = '" + mode +
+                                "' is not one of learned, analytic");
+  }
   c.peer_prefix = rp::get_string(pnh, "peer_prefix", c.peer_prefix);
   if (c.peer_prefix.empty()) throw std::invalid_argument("parameter ~peer_prefix is empty");
   const std::vector<double> origin = rp::get_double_list(pnh, "odom_origin", present);
@@ -145,7 +152,7 @@ int main(int argc, char** argv) {
       "rate=%.3f Hz v_max=%.3f m/s omega_max=%.3f rad/s accel_max=%.3f m/s^2 "
       "alpha_max=%.3f rad/s^2 pose_timeout=%.3f s peer_timeout=%.3f s odom_frame='%s' "
       "odom_origin=(%.3f, %.3f, %.3f) peer_prefix=%s obs_dim=%d model dt=%.3f d=%.3f "
-      "model v_max=%.3f omega_max=%.3f trained by '%s'",
+      "model v_max=%.3f omega_max=%.3f trained by '%s' controller=%s",
       ros::this_node::getName().c_str(), config.controller.checkpoint.c_str(), self + 1,
       info.robots, join(info.neighbours, 1).c_str(), join(info.default_neighbours, 1).c_str(),
       config.rate_hz, config.controller.limits.v_max, config.controller.limits.omega_max,
@@ -153,7 +160,10 @@ int main(int argc, char** argv) {
       config.controller.limits.pose_timeout_s, config.controller.peer_timeout_s,
       config.odom_frame.c_str(), config.odom_origin.x, config.odom_origin.y,
       config.odom_origin.theta, config.peer_prefix.c_str(), info.observation_dim, info.model_dt,
-      info.hand_offset, info.model_v_max, info.model_omega_max, info.build_fingerprint.c_str());
+      info.hand_offset, info.model_v_max, info.model_omega_max, info.build_fingerprint.c_str(),
+      config.controller.proportional_gain > 0.0
+          ? ("analytic (gain " + std::to_string(config.controller.proportional_gain) + ")").c_str()
+          : "learned");
 
   ros::Publisher cmd_pub = nh.advertise<geometry_msgs::Twist>("RosAria/cmd_vel", 1);
   ros::Publisher state_pub = nh.advertise<std_msgs::Float64MultiArray>("formation/state", 1);

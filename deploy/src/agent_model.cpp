@@ -76,7 +76,11 @@ void AgentModel::initialize_estimate() {
   steps_ = 0;
 }
 
-AgentStep AgentModel::act() {
+AgentStep AgentModel::act() { return step(false, 0.0F); }
+
+AgentStep AgentModel::act_proportional(float gain) { return step(true, gain); }
+
+AgentStep AgentModel::step(bool proportional, float gain) {
   const envs::FormationParams& p = model_.params;
   const envs::Pose& own = poses_[static_cast<std::size_t>(robot_)];
   const fastmath::SinCos heading = fastmath::sincos(own.theta);
@@ -86,7 +90,12 @@ AgentStep AgentModel::act() {
   envs::write_observation(robot_, model_.num_robots, desired, hand, heading.cos, heading.sin,
                           last_action_, positions_x_.data(), positions_y_.data(), 1,
                           p.sensing_radius, observation_.data(), 1);
-  policy_.act(observation_, raw_action_);
+  if (proportional) {
+    raw_action_[0] = gain * observation_[0];  // observation [0, 1] is p^d − h
+    raw_action_[1] = gain * observation_[1];
+  } else {
+    policy_.act(observation_, raw_action_);
+  }
   AgentStep step;
   step.applied = envs::applied_action(raw_action_[0], raw_action_[1], p.v_max);
   step.twist =

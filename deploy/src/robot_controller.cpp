@@ -76,6 +76,11 @@ struct RobotController::Impl {
         agent(actors, model, o.robot, neighbours_of(model, o)),
         gate(o.limits),
         self(o.robot) {
+    if (!std::isfinite(o.proportional_gain) || o.proportional_gain < 0.0 ||
+        o.proportional_gain > 20.0) {
+      throw std::invalid_argument("proportional_gain: " + std::to_string(o.proportional_gain) +
+                                  " 1/s is outside the valid range [0, 20] (0 = trained actor)");
+    }
     if (!std::isfinite(o.peer_timeout_s) || o.peer_timeout_s <= 0.0 || o.peer_timeout_s > 10.0) {
       throw std::invalid_argument("peer_timeout: " + std::to_string(o.peer_timeout_s) +
                                   " s is outside the valid range (0, 10]");
@@ -154,7 +159,10 @@ TickResult RobotController::tick(double now_s) {
   TickResult r;
   const bool peers = m.peers_ok(now_s);
   if (m.estimate_ready && peers && m.gate.pose_fresh(now_s)) {
-    const AgentStep step = m.agent.act();
+    const AgentStep step =
+        m.options.proportional_gain > 0.0
+            ? m.agent.act_proportional(static_cast<float>(m.options.proportional_gain))
+            : m.agent.act();
     r.action_x = step.applied.x;
     r.action_y = step.applied.y;
     r.v_model = step.twist.v;

@@ -279,3 +279,22 @@ TEST_F(ControllerTest, ConsensusMovesTheEstimateTowardsTheNeighbours) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(ControllerTest, ProportionalDemoModeIsTheHandPointLaw) {
+  fd::ControllerOptions o = options(0);
+  o.proportional_gain = 0.5;
+  fd::RobotController c(o);
+  feed_all(c, 0.0);
+  const fd::TickResult r = c.tick(0.0);
+  // a = gain (p^d − h) by robot 1's own initial estimate s(0) = p − f, so p^d = p and
+  // p^d − h = −d (cos θ, sin θ).
+  const double d = 0.6, theta = 0.3;
+  EXPECT_NEAR(r.action_x, -0.5 * d * std::cos(theta), 1e-6);
+  EXPECT_NEAR(r.action_y, -0.5 * d * std::sin(theta), 1e-6);
+  o.proportional_gain = -1.0;
+  EXPECT_NE(error_of(o).find("proportional_gain"), std::string::npos);
+}
+
+}  // namespace

@@ -22,6 +22,7 @@ extra=()
 # The gate's limits (the launch file's defaults unless overridden, for experiments).
 V_MAX=${V_MAX:-0.7} OMEGA_MAX=${OMEGA_MAX:-1.0} ACCEL_MAX=${ACCEL_MAX:-1.0} ALPHA_MAX=${ALPHA_MAX:-2.0}
 extra+=(v_max:=$V_MAX omega_max:=$OMEGA_MAX accel_max:=$ACCEL_MAX alpha_max:=$ALPHA_MAX)
+[ -n "${EXTRA_LAUNCH_ARGS:-}" ] && read -r -a more <<< "$EXTRA_LAUNCH_ARGS" && extra+=("${more[@]}")
 extra+=(noise_xy:=${NOISE_XY:-0.0} noise_theta:=${NOISE_THETA:-0.0} latency:=${LATENCY:-0.0})
 start_bg roslaunch roslaunch "$LAUNCH_DIR/deploy_sim.launch" checkpoint:="$ACTOR" "${extra[@]}" < /dev/null
 LAUNCH_PID=$LAST_PID

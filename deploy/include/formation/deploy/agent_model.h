@@ -58,6 +58,10 @@ class AgentModel {
   // Writes the observation, runs the actor, applies the model's limits. Remembers the applied
   // action as the next observation's last action. Allocation-free.
   AgentStep act();
+  // Demo mode without a trained actor: the same observation, limits and conversion, with the
+  // proportional hand-point law a = gain (p^d − h) in place of the actor (no avoidance, no
+  // feed-forward: for a static reference). Allocation-free.
+  AgentStep act_proportional(float gain);
   // The consensus update s_i ← ... from the neighbours' latest estimates, then t += Δt.
   void update_estimate();
 
@@ -65,6 +69,8 @@ class AgentModel {
   std::span<const float> raw_action() const { return raw_action_; }
 
  private:
+  AgentStep step(bool proportional, float gain);
+
   envs::FormationModel model_;
   ActorPolicy policy_;
   int robot_;

@@ -32,6 +32,9 @@ struct ControllerOptions {
   bool neighbours_from_checkpoint = true;  // false: use `neighbours` as given (may not be empty)
   GateLimits limits;                       // speed/accel limits, control period and pose timeout
   double peer_timeout_s = 0.5;             // a peer's broadcast older than this => zero
+  // > 0: demo mode, the proportional hand-point law a = gain (p^d − h) instead of the actor
+  // (same observation, consensus, limits and gate; no avoidance). 0: the trained actor.
+  double proportional_gain = 0.0;
 };
 
 // What the node logs once at start.

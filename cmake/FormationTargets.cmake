@@ -45,7 +45,10 @@ function(formation_test name)
     set(ARG_TIMEOUT 300)
   endif()
   add_test(NAME ${name} COMMAND ${name} --gtest_color=no)
-  set_tests_properties(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}")
+  # ctest runs tests side by side on 2 cores: OpenMP's default spin-waiting at barriers then
+  # burns the core the other thread needs (measured: a 2-thread env step 100x slower).
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}"
+                                          ENVIRONMENT "OMP_WAIT_POLICY=passive")
 endfunction()
 
 # formation_bench(<name> SOURCES ... LIBS ...): a Google Benchmark program; built always, run by hand.

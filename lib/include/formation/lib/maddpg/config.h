@@ -1,0 +1,65 @@
+// Hyperparameters of the MADDPG learner (paper Algorithm 1; defaults from design.md §2: the MADDPG
+// paper's and its reference code's values, standing in for the missing Table I).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace formation::maddpg {
+
+// How agent i gets the other agents' next actions a'_j in its critic target (eq. 12 vs eq. 13).
+enum class PolicyKnowledge : std::uint8_t {
+  known = 0,     // standard MADDPG: the other agents' target actors
+  inferred = 1,  // the paper's eq. 13: agent i's own Gaussian approximations mu_hat_j^i
+};
+// maddpg: centralized critics Q_i(o_1..o_N, a_1..a_N); ddpg: independent local critics Q_i(o_i,
+// a_i).
+enum class Algo : std::uint8_t { maddpg = 0, ddpg = 1 };
+
+std::string_view to_string(PolicyKnowledge mode);
+std::string_view to_string(Algo algo);
+// Throw std::invalid_argument naming the valid values.
+PolicyKnowledge policy_knowledge_from_string(std::string_view name);
+Algo algo_from_string(std::string_view name);
+
+struct MaddpgConfig {
+  int num_agents = 4;
+  int obs_dim = 12;
+  int act_dim = 2;
+  float action_scale = 1.0F;  // actions lie in [-action_scale, action_scale]^act_dim (= v_max)
+  std::vector<int> actor_hidden{64, 64};   // ReLU; tanh head scaled to action_scale
+  std::vector<int> critic_hidden{64, 64};  // ReLU; linear head
+  std::vector<int> approx_hidden{64, 64};  // inferred mode: ReLU; mean (tanh) and log-std heads
+  float lr_actor = 1e-2F;
+  float lr_critic = 1e-2F;
+  float lr_approx = 1e-2F;
+  float gamma = 0.95F;
+  float tau = 0.01F;
+  int batch_size = 1024;
+  // Rows per gradient block: gradients are sums over blocks of this many samples, reduced in a
+  // fixed tree. Part of the numerics (changing it changes the bits), never the thread count.
+  int block_size = 128;
+  float grad_clip = 0.5F;  // global gradient-norm clip per network; 0 turns it off
+  // Gaussian exploration noise std, linear from initial to final over decay_steps env steps.
+  float noise_std_initial = 0.3F;
+  float noise_std_final = 0.05F;
+  std::int64_t noise_decay_steps = 100000;
+  PolicyKnowledge policy_knowledge = PolicyKnowledge::known;
+  Algo algo = Algo::maddpg;
+  float entropy_lambda = 1e-3F;  // lambda of the approximations' entropy bonus
+  // log-std of the approximations is squashed into [approx_log_std_min, approx_log_std_max].
+  float approx_log_std_min = -5.0F;
+  float approx_log_std_max = 1.0F;
+  int max_act_batch = 1024;  // most formations act() is called with (workspaces are sized once)
+  std::uint64_t seed = 1;
+
+  // Throws std::invalid_argument: "maddpg.<key>: <value> is outside the valid range <range>".
+  void validate() const;
+};
+
+// The exploration std at env step `env_step`.
+float noise_std(const MaddpgConfig& config, std::int64_t env_step);
+
+}  // namespace formation::maddpg

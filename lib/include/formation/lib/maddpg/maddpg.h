@@ -1,0 +1,110 @@
+// The MADDPG learner (paper Algorithm 1, design.md §2) for N agents, in both policy-knowledge
+// modes, and the independent-DDPG baseline.
+//
+// Per agent i: actor mu_i(o_i) (tanh head scaled to action_scale), critic Q_i (centralized on all
+// observations and actions, or local for ddpg), target copies of both, Adam states, and in
+// inferred mode Gaussian approximations mu_hat_j^i of every other agent j with target copies.
+//
+// Everything is allocated at construction (make_learner); act() and update() do no heap
+// allocation. Parallel work is cut into tasks (agent, minibatch block), (agent, network) and
+// (network, parameter chunk); every task writes its own slots and all sums go through the fixed
+// tree, so the weights have the same bits for any thread count and both backends.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "formation/core/mlp_shape.h"
+#include "formation/lib/maddpg/config.h"
+#include "formation/lib/nn/adam.h"
+#include "formation/lib/nn/mlp.h"
+#include "formation/lib/parallel.h"
+
+namespace formation::maddpg {
+
+// A network with its target copy and optimizer state.
+struct TrainedNet {
+  MlpShape shape;
+  std::vector<float> params;
+  std::vector<float> target;
+  nn::AdamState adam;
+};
+
+struct AgentNets {
+  TrainedNet actor;
+  TrainedNet critic;
+  // Inferred mode: approx[j] is mu_hat_j^i (outputs act_dim means then act_dim log-std
+  // pre-activations); approx[i] and every entry in known mode have empty params.
+  std::vector<TrainedNet> approx;
+};
+
+// A minibatch in structure-of-arrays layout, `batch` rows; every array is column-major with
+// leading dimension `batch`:
+//   obs[(agent*obs_dim + f)*batch + k], act[(agent*act_dim + c)*batch + k],
+//   reward[agent*batch + k], next_obs like obs, terminal[k] (1 = no bootstrap, else 0).
+struct MinibatchView {
+  int batch = 0;
+  const float* obs = nullptr;
+  const float* act = nullptr;
+  const float* reward = nullptr;
+  const float* next_obs = nullptr;
+  const float* terminal = nullptr;
+};
+
+// Means over the minibatch and agents of one update.
+struct UpdateMetrics {
+  double critic_loss = 0.0;       // mean (Q_i - y_i)^2
+  double actor_loss = 0.0;        // mean -Q_i(x, mu_i(o_i), a_-i)
+  double approx_loss = 0.0;       // inferred: mean -log mu_hat(a_j|o_j) - lambda H
+  double approx_distance = 0.0;   // inferred: mean ||mean of mu_hat_j^i(o_j) - mu_j(o_j)||
+  double critic_grad_norm = 0.0;  // mean over agents, before clipping
+  double actor_grad_norm = 0.0;
+  std::vector<double> critic_loss_per_agent;
+  std::vector<double> actor_loss_per_agent;
+};
+
+struct Workspaces;  // preallocated buffers of act() and update(), defined in lib/src/maddpg
+
+struct MaddpgLearner {
+  MaddpgConfig config;
+  std::vector<AgentNets> agents;
+  std::int64_t update_count = 0;
+  std::unique_ptr<Workspaces> work;  // not part of the state: rebuilt from config
+
+  MaddpgLearner();
+  ~MaddpgLearner();
+  MaddpgLearner(MaddpgLearner&&) noexcept;
+  MaddpgLearner& operator=(MaddpgLearner&&) noexcept;
+};
+
+// Validates the config, builds and initializes every network (seeded, Stream::net_init) and
+// allocates every workspace.
+MaddpgLearner make_learner(const MaddpgConfig& config);
+
+// Deterministic actions for `num_formations` formations (<= config.max_act_batch) from the env's
+// SoA observations obs[(agent*obs_dim + f)*num_formations + k], written to
+// act[(agent*act_dim + c)*num_formations + k]. With explore, adds Gaussian noise of std
+// noise_std(config, env_step) keyed by (seed, Stream::exploration, formation k, counter =
+// ((env_step*num_agents + agent) << 8)) and clips to the action box.
+void act(MaddpgLearner& learner, const par::Executor& executor, const float* obs,
+         int num_formations, std::int64_t env_step, bool explore, float* actions);
+
+// One update of every agent from one minibatch (batch == config.batch_size): in inferred mode
+// the approximation step first, then critics (eq. 11-12 / 13), actors (eq. 10), Polyak targets.
+UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
+                     const MinibatchView& minibatch);
+
+// Actor parameters as the robots use them: shape and flat params of agent i's actor (the tanh
+// head's output is multiplied by config.action_scale).
+const MlpShape& actor_shape(const MaddpgLearner& learner, int agent);
+const std::vector<float>& actor_params(const MaddpgLearner& learner, int agent);
+
+// The learner's whole state (nets, targets, Adam, approximations, counters) as one section
+// payload, and back. deserialize checks the config and every size and throws
+// std::runtime_error naming what does not match.
+std::string serialize_state(const MaddpgLearner& learner);
+void deserialize_state(MaddpgLearner& learner, const std::string& bytes);
+
+}  // namespace formation::maddpg

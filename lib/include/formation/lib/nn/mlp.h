@@ -1,0 +1,111 @@
+// Batched multilayer perceptron math over the flat parameter layout of formation/core/mlp_shape.h.
+//
+// Samples are rows. A network is an MlpShape plus one flat parameter vector; layer l's weights
+// are the (in x out) column-major matrix at param_offset(shape, l) followed by its bias. The
+// functions here work on a block of rows [row, row + n) of a minibatch: the caller cuts the
+// minibatch into fixed-size blocks (the block size is a configuration value, never derived from
+// the thread count), runs one block per task, lets each block write its weight gradient into its
+// own row of a (num_blocks x num_params) buffer and sums the rows with par::tree_reduce_rows. So
+// gradients have the same bits on any thread count.
+//
+// Everything is templated on the scalar so the same code runs in double for the finite-difference
+// gradient checks; float and double are instantiated in lib/src/nn/mlp.cpp.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <vector>
+
+#include "formation/core/mlp_shape.h"
+
+namespace formation::nn {
+
+template <class T>
+using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;  // column-major
+// A (rows x cols) column-major view with any leading dimension: a block of rows of a batch
+// matrix, or one agent's slice of an environment's SoA observation array.
+template <class T>
+using ConstMatrixView = Eigen::Map<const Matrix<T>, 0, Eigen::OuterStride<>>;
+template <class T>
+using MatrixView = Eigen::Map<Matrix<T>, 0, Eigen::OuterStride<>>;
+
+// Rows [row, row + n) of a column-major matrix whose columns are `ld` apart.
+template <class T>
+ConstMatrixView<T> const_rows(const T* data, std::int64_t ld, std::int64_t row, std::int64_t n,
+                              std::int64_t cols) {
+  return ConstMatrixView<T>(data + row, n, cols, Eigen::OuterStride<>(ld));
+}
+template <class T>
+MatrixView<T> rows(T* data, std::int64_t ld, std::int64_t row, std::int64_t n, std::int64_t cols) {
+  return MatrixView<T>(data + row, n, cols, Eigen::OuterStride<>(ld));
+}
+template <class T>
+ConstMatrixView<T> const_rows(const Matrix<T>& m, std::int64_t row, std::int64_t n) {
+  return const_rows(m.data(), m.rows(), row, n, m.cols());
+}
+template <class T>
+MatrixView<T> rows(Matrix<T>& m, std::int64_t row, std::int64_t n) {
+  return rows(m.data(), m.rows(), row, n, m.cols());
+}
+
+// Activations (and, for training, their gradients) of every layer for up to max_rows samples.
+// Allocated once; blocks of rows are used by independent tasks.
+template <class T>
+struct MlpWorkspace {
+  int max_rows = 0;
+  std::vector<Matrix<T>> out;    // out[l]: max_rows x sizes[l+1], the output of layer l
+  std::vector<Matrix<T>> delta;  // delta[l]: max_rows x sizes[l+1]; empty if forward-only
+};
+
+template <class T>
+MlpWorkspace<T> make_workspace(const MlpShape& shape, int max_rows, bool with_backward);
+
+// The output of the network for rows [row, row + n) after mlp_forward.
+template <class T>
+ConstMatrixView<T> output_rows(const MlpWorkspace<T>& ws, std::int64_t row, std::int64_t n) {
+  return const_rows(ws.out.back(), row, n);
+}
+// Where the caller writes dLoss/dOutput for rows [row, row + n) before mlp_backward.
+template <class T>
+MatrixView<T> output_grad_rows(MlpWorkspace<T>& ws, std::int64_t row, std::int64_t n) {
+  return rows(ws.delta.back(), row, n);
+}
+
+// One layer: y = act(x * W + 1 b^T), the convention of the robots' inference.
+template <class T>
+void layer_forward(const MlpShape& shape, const T* params, int layer, const ConstMatrixView<T>& x,
+                   MatrixView<T> y);
+
+// Forward for the n rows of x (n x input_size), storing activations in rows [row, row + n) of ws.
+template <class T>
+void mlp_forward(const MlpShape& shape, const T* params, const ConstMatrixView<T>& x,
+                 MlpWorkspace<T>& ws, std::int64_t row);
+
+// Backward for the rows [row, row + n) after mlp_forward on the same rows and x, with
+// dLoss/dOutput in output_grad_rows(ws, row, n) (clobbered). Optional outputs:
+//  - param_grad: overwritten with this block's gradient in the flat parameter layout;
+//  - input_grad: overwritten with dLoss/dx for input columns [input_col, input_col +
+//    input_grad->cols()) only (the critic's action columns in the actor update).
+template <class T>
+void mlp_backward(const MlpShape& shape, const T* params, const ConstMatrixView<T>& x,
+                  MlpWorkspace<T>& ws, std::int64_t row, std::int64_t n, T* param_grad,
+                  MatrixView<T>* input_grad = nullptr, int input_col = 0);
+
+// FLOPs (2 per multiply-add) of the matrix products of one forward over `samples` rows, and of
+// one backward with weight gradients (X^T dZ) and input gradients of every layer but the first.
+std::int64_t forward_flops(const MlpShape& shape, std::int64_t samples);
+std::int64_t backward_flops(const MlpShape& shape, std::int64_t samples);
+
+// Seeded initialization from rng::Stream::net_init, index = net_id: every weight and bias
+// uniform in +-1/sqrt(fan_in) (PyTorch's default for a linear layer), except the last layer,
+// uniform in +-final_layer_range (small, so a fresh tanh actor is not saturated).
+void init_params(const MlpShape& shape, std::uint64_t seed, std::uint32_t net_id,
+                 float final_layer_range, float* params);
+
+// Shape helper: {in, hidden..., out} with `hidden_activation` on hidden layers and
+// `output_activation` on the last one.
+MlpShape make_shape(int in, const std::vector<int>& hidden, int out, Activation hidden_activation,
+                    Activation output_activation);
+
+}  // namespace formation::nn

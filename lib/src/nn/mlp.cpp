@@ -1,0 +1,179 @@
+#include "formation/lib/nn/mlp.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "formation/core/rng.h"
+
+namespace formation::nn {
+
+namespace {
+
+template <class T>
+Eigen::Map<const Matrix<T>> weight(const MlpShape& shape, const T* params, int layer) {
+  const int in = shape.sizes[static_cast<std::size_t>(layer)];
+  const int out = shape.sizes[static_cast<std::size_t>(layer) + 1];
+  return Eigen::Map<const Matrix<T>>(params + param_offset(shape, layer), in, out);
+}
+
+template <class T>
+Eigen::Map<const Eigen::Matrix<T, 1, Eigen::Dynamic>> bias(const MlpShape& shape, const T* params,
+                                                           int layer) {
+  const int in = shape.sizes[static_cast<std::size_t>(layer)];
+  const int out = shape.sizes[static_cast<std::size_t>(layer) + 1];
+  return Eigen::Map<const Eigen::Matrix<T, 1, Eigen::Dynamic>>(
+      params + param_offset(shape, layer) + static_cast<std::int64_t>(in) * out, out);
+}
+
+// dZ = dY * act'(Z), computed from the stored output Y = act(Z) in place.
+template <class T>
+void activation_backward(Activation activation, const ConstMatrixView<T>& y, MatrixView<T>& d) {
+  switch (activation) {
+    case Activation::linear:
+      break;
+    case Activation::relu:
+      d = (y.array() > T(0)).select(d, T(0));
+      break;
+    case Activation::tanh:
+      d.array() *= (T(1) - y.array().square());
+      break;
+  }
+}
+
+}  // namespace
+
+template <class T>
+MlpWorkspace<T> make_workspace(const MlpShape& shape, int max_rows, bool with_backward) {
+  validate(shape);
+  if (max_rows < 1) throw std::invalid_argument("mlp workspace: max_rows must be >= 1");
+  MlpWorkspace<T> ws;
+  ws.max_rows = max_rows;
+  for (int l = 0; l < shape.num_layers(); ++l) {
+    const int out = shape.sizes[static_cast<std::size_t>(l) + 1];
+    ws.out.emplace_back(Matrix<T>::Zero(max_rows, out));
+    if (with_backward) ws.delta.emplace_back(Matrix<T>::Zero(max_rows, out));
+  }
+  return ws;
+}
+
+template <class T>
+void layer_forward(const MlpShape& shape, const T* params, int layer, const ConstMatrixView<T>& x,
+                   MatrixView<T> y) {
+  y.noalias() = x * weight(shape, params, layer);
+  y.rowwise() += bias(shape, params, layer);
+  switch (shape.activations[static_cast<std::size_t>(layer)]) {
+    case Activation::linear:
+      break;
+    case Activation::relu:
+      y = y.cwiseMax(T(0));
+      break;
+    case Activation::tanh:
+      y = y.array().tanh();
+      break;
+  }
+}
+
+template <class T>
+void mlp_forward(const MlpShape& shape, const T* params, const ConstMatrixView<T>& x,
+                 MlpWorkspace<T>& ws, std::int64_t row) {
+  const std::int64_t n = x.rows();
+  for (int l = 0; l < shape.num_layers(); ++l) {
+    MatrixView<T> y = rows(ws.out[static_cast<std::size_t>(l)], row, n);
+    if (l == 0) {
+      layer_forward(shape, params, l, x, y);
+    } else {
+      layer_forward(shape, params, l, const_rows(ws.out[static_cast<std::size_t>(l) - 1], row, n),
+                    y);
+    }
+  }
+}
+
+template <class T>
+void mlp_backward(const MlpShape& shape, const T* params, const ConstMatrixView<T>& x,
+                  MlpWorkspace<T>& ws, std::int64_t row, std::int64_t n, T* param_grad,
+                  MatrixView<T>* input_grad, int input_col) {
+  for (int l = shape.num_layers() - 1; l >= 0; --l) {
+    const auto li = static_cast<std::size_t>(l);
+    MatrixView<T> d = rows(ws.delta[li], row, n);
+    activation_backward(shape.activations[li], const_rows(ws.out[li], row, n), d);
+    const ConstMatrixView<T> dz = const_rows(ws.delta[li], row, n);
+    const ConstMatrixView<T> in =
+        l == 0 ? ConstMatrixView<T>(x.data(), n, x.cols(), Eigen::OuterStride<>(x.outerStride()))
+               : const_rows(ws.out[li - 1], row, n);
+    if (param_grad != nullptr) {
+      const int in_size = shape.sizes[li];
+      const int out_size = shape.sizes[li + 1];
+      T* g = param_grad + param_offset(shape, l);
+      Eigen::Map<Matrix<T>>(g, in_size, out_size).noalias() = in.transpose() * dz;
+      Eigen::Map<Eigen::Matrix<T, 1, Eigen::Dynamic>>(
+          g + static_cast<std::int64_t>(in_size) * out_size, out_size) = dz.colwise().sum();
+    }
+    const auto w = weight(shape, params, l);
+    if (l > 0) {
+      rows(ws.delta[li - 1], row, n).noalias() = dz * w.transpose();
+    } else if (input_grad != nullptr) {
+      input_grad->noalias() = dz * w.middleRows(input_col, input_grad->cols()).transpose();
+    }
+  }
+}
+
+std::int64_t forward_flops(const MlpShape& shape, std::int64_t samples) {
+  std::int64_t macs = 0;
+  for (int l = 0; l < shape.num_layers(); ++l) {
+    macs += static_cast<std::int64_t>(shape.sizes[static_cast<std::size_t>(l)]) *
+            shape.sizes[static_cast<std::size_t>(l) + 1];
+  }
+  return 2 * macs * samples;
+}
+
+std::int64_t backward_flops(const MlpShape& shape, std::int64_t samples) {
+  std::int64_t macs = 0;
+  for (int l = 0; l < shape.num_layers(); ++l) {
+    const std::int64_t w = static_cast<std::int64_t>(shape.sizes[static_cast<std::size_t>(l)]) *
+                           shape.sizes[static_cast<std::size_t>(l) + 1];
+    macs += l == 0 ? w : 2 * w;
+  }
+  return 2 * macs * samples;
+}
+
+void init_params(const MlpShape& shape, std::uint64_t seed, std::uint32_t net_id,
+                 float final_layer_range, float* params) {
+  rng::Lane lane(seed, rng::Stream::net_init, net_id);
+  for (int l = 0; l < shape.num_layers(); ++l) {
+    const int in = shape.sizes[static_cast<std::size_t>(l)];
+    const float range =
+        l + 1 == shape.num_layers() ? final_layer_range : 1.0F / std::sqrt(static_cast<float>(in));
+    float* p = params + param_offset(shape, l);
+    const std::int64_t count = layer_param_count(shape, l);
+    for (std::int64_t k = 0; k < count; ++k) p[k] = lane.next_uniform(-range, range);
+  }
+}
+
+MlpShape make_shape(int in, const std::vector<int>& hidden, int out, Activation hidden_activation,
+                    Activation output_activation) {
+  MlpShape shape;
+  shape.sizes.push_back(in);
+  for (int h : hidden) {
+    shape.sizes.push_back(h);
+    shape.activations.push_back(hidden_activation);
+  }
+  shape.sizes.push_back(out);
+  shape.activations.push_back(output_activation);
+  validate(shape);
+  return shape;
+}
+
+#define FORMATION_NN_INSTANTIATE(T)                                                               \
+  template MlpWorkspace<T> make_workspace<T>(const MlpShape&, int, bool);                         \
+  template void layer_forward<T>(const MlpShape&, const T*, int, const ConstMatrixView<T>&,       \
+                                 MatrixView<T>);                                                  \
+  template void mlp_forward<T>(const MlpShape&, const T*, const ConstMatrixView<T>&,              \
+                               MlpWorkspace<T>&, std::int64_t);                                   \
+  template void mlp_backward<T>(const MlpShape&, const T*, const ConstMatrixView<T>&,             \
+                                MlpWorkspace<T>&, std::int64_t, std::int64_t, T*, MatrixView<T>*, \
+                                int);
+FORMATION_NN_INSTANTIATE(float)
+FORMATION_NN_INSTANTIATE(double)
+#undef FORMATION_NN_INSTANTIATE
+
+}  // namespace formation::nn

@@ -68,7 +68,8 @@ void check_gradients(const MlpShape& shape, std::uint32_t seed_index) {
       MatD minus = x;
       plus(i, f) += h;
       minus(i, f) -= h;
-      const double fd = (loss_of(shape, params, plus, c) - loss_of(shape, params, minus, c)) / (2 * h);
+      const double fd =
+          (loss_of(shape, params, plus, c) - loss_of(shape, params, minus, c)) / (2 * h);
       ASSERT_NEAR(input_grad(i, f), fd, 1e-6 * (1.0 + std::abs(fd))) << "input " << i << "," << f;
     }
   }

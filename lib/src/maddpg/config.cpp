@@ -69,9 +69,9 @@ void MaddpgConfig::validate() const {
   check_range<std::int64_t>("noise_decay_steps", noise_decay_steps, 0, std::int64_t{1} << 48,
                             "0..2^48");
   check_range("entropy_lambda", entropy_lambda, 0.0F, 1e3F, "0..1e3");
-  check_range("approx_log_std_min", approx_log_std_min, -20.0F, 10.0F, "-20..10");
-  check_range("approx_log_std_max", approx_log_std_max, approx_log_std_min + 1e-3F, 10.0F,
-              "(approx_log_std_min, 10]");
+  check_range("approx_std_min", approx_std_min, 1e-6F, 1e3F, "1e-6..1e3");
+  check_range("approx_std_max", approx_std_max, approx_std_min * 1.001F, 1e3F,
+              "(approx_std_min, 1e3]");
   check_range("max_act_batch", max_act_batch, 1, 1 << 24, "1..16777216");
   if (policy_knowledge == PolicyKnowledge::inferred && algo == Algo::ddpg) {
     throw std::invalid_argument(

@@ -2,7 +2,9 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <type_traits>
 
+#include "formation/core/mlp_layer.h"
 #include "formation/core/rng.h"
 
 namespace formation::nn {
@@ -59,17 +61,23 @@ MlpWorkspace<T> make_workspace(const MlpShape& shape, int max_rows, bool with_ba
 template <class T>
 void layer_forward(const MlpShape& shape, const T* params, int layer, const ConstMatrixView<T>& x,
                    MatrixView<T> y) {
-  y.noalias() = x * weight(shape, params, layer);
-  y.rowwise() += bias(shape, params, layer);
-  switch (shape.activations[static_cast<std::size_t>(layer)]) {
-    case Activation::linear:
-      break;
-    case Activation::relu:
-      y = y.cwiseMax(T(0));
-      break;
-    case Activation::tanh:
-      y = y.array().tanh();
-      break;
+  if constexpr (std::is_same_v<T, float>) {
+    // The robots' definition (formation/core/mlp_layer.h): training and inference share bits.
+    mlp_forward_layer(shape, params, layer, x, y);
+  } else {
+    // The same sequence of operations in double, for the gradient checks.
+    y.noalias() = x * weight(shape, params, layer);
+    y.rowwise() += bias(shape, params, layer);
+    switch (shape.activations[static_cast<std::size_t>(layer)]) {
+      case Activation::linear:
+        break;
+      case Activation::relu:
+        y = y.cwiseMax(T(0));
+        break;
+      case Activation::tanh:
+        y = y.array().tanh();
+        break;
+    }
   }
 }
 

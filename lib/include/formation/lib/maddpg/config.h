@@ -49,9 +49,10 @@ struct MaddpgConfig {
   PolicyKnowledge policy_knowledge = PolicyKnowledge::known;
   Algo algo = Algo::maddpg;
   float entropy_lambda = 1e-3F;  // lambda of the approximations' entropy bonus
-  // log-std of the approximations is squashed into [approx_log_std_min, approx_log_std_max].
-  float approx_log_std_min = -5.0F;
-  float approx_log_std_max = 1.0F;
+  // The approximations' std is squashed into [approx_std_min, approx_std_max] (a tanh of the
+  // network's std output), so no exp() is needed: libm's exp differs between CPUs.
+  float approx_std_min = 1e-3F;
+  float approx_std_max = 1.0F;
   int max_act_batch = 1024;  // most formations act() is called with (workspaces are sized once)
   std::uint64_t seed = 1;
 

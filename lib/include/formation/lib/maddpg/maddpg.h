@@ -16,11 +16,14 @@
 #include <string>
 #include <vector>
 
+#include "formation/core/actor_export.h"
+#include "formation/core/checkpoint_file.h"
 #include "formation/core/mlp_shape.h"
 #include "formation/lib/maddpg/config.h"
 #include "formation/lib/nn/adam.h"
 #include "formation/lib/nn/mlp.h"
 #include "formation/lib/parallel.h"
+#include "formation/lib/replay.h"
 
 namespace formation::maddpg {
 
@@ -40,12 +43,13 @@ struct AgentNets {
   std::vector<TrainedNet> approx;
 };
 
-// A minibatch in structure-of-arrays layout, `batch` rows; every array is column-major with
-// leading dimension `batch`:
-//   obs[(agent*obs_dim + f)*batch + k], act[(agent*act_dim + c)*batch + k],
-//   reward[agent*batch + k], next_obs like obs, terminal[k] (1 = no bootstrap, else 0).
+// A minibatch, `batch` rows, every array column-major with leading dimension `ld` (>= batch):
+//   obs[(agent*obs_dim + f)*ld + k], act[(agent*act_dim + c)*ld + k],
+//   reward[agent*ld + k], next_obs like obs, terminal[k] (1 = no bootstrap, else 0).
+// This is the layout replay::Minibatch gathers into (minibatch_view below).
 struct MinibatchView {
   int batch = 0;
+  std::int64_t ld = 0;
   const float* obs = nullptr;
   const float* act = nullptr;
   const float* reward = nullptr;
@@ -53,16 +57,26 @@ struct MinibatchView {
   const float* terminal = nullptr;
 };
 
+// A view of io's owning minibatch (formation/lib/replay.h); throws std::invalid_argument if its
+// arrays do not all have the same row count.
+MinibatchView minibatch_view(const replay::Minibatch& minibatch);
+
 // Means over the minibatch and agents of one update.
 struct UpdateMetrics {
   double critic_loss = 0.0;       // mean (Q_i - y_i)^2
-  double actor_loss = 0.0;        // mean -Q_i(x, mu_i(o_i), a_-i)
-  double approx_loss = 0.0;       // inferred: mean -log mu_hat(a_j|o_j) - lambda H
+  double actor_loss = 0.0;        // mean -Q_i(x, a_-i, mu_i(o_i))
+  double approx_loss = 0.0;       // inferred: mean -log mu_hat(a_j|o_j) - lambda H, per (i, j)
   double approx_distance = 0.0;   // inferred: mean ||mean of mu_hat_j^i(o_j) - mu_j(o_j)||
   double critic_grad_norm = 0.0;  // mean over agents, before clipping
   double actor_grad_norm = 0.0;
-  std::vector<double> critic_loss_per_agent;
-  std::vector<double> actor_loss_per_agent;
+};
+
+// Per-agent figures of the last update (learner.agent_metrics, sized at construction).
+struct AgentMetrics {
+  double critic_loss = 0.0;
+  double actor_loss = 0.0;
+  double critic_grad_norm = 0.0;
+  double actor_grad_norm = 0.0;
 };
 
 struct Workspaces;  // preallocated buffers of act() and update(), defined in lib/src/maddpg
@@ -71,7 +85,8 @@ struct MaddpgLearner {
   MaddpgConfig config;
   std::vector<AgentNets> agents;
   std::int64_t update_count = 0;
-  std::unique_ptr<Workspaces> work;  // not part of the state: rebuilt from config
+  std::vector<AgentMetrics> agent_metrics;  // of the last update
+  std::unique_ptr<Workspaces> work;         // not part of the state: rebuilt from config
 
   MaddpgLearner();
   ~MaddpgLearner();
@@ -101,10 +116,18 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
 const MlpShape& actor_shape(const MaddpgLearner& learner, int agent);
 const std::vector<float>& actor_params(const MaddpgLearner& learner, int agent);
 
-// The learner's whole state (nets, targets, Adam, approximations, counters) as one section
-// payload, and back. deserialize checks the config and every size and throws
-// std::runtime_error naming what does not match.
-std::string serialize_state(const MaddpgLearner& learner);
-void deserialize_state(MaddpgLearner& learner, const std::string& bytes);
+// The actors as an ActorExport (formation/core/actor_export.h): num_robots, observation_dim,
+// shapes, params and action_scale are filled; the caller adds observation_layout, env_params,
+// build_fingerprint, seed and iteration.
+ActorExport export_actors(const MaddpgLearner& learner);
+
+// The learner's whole state (every net, target, Adam moments and step counts, approximations,
+// update_count) as sections "learner.meta" and "learner.agent.<i>" of a learner_state
+// checkpoint. The replay buffer is saved by replay::ReplayBuffer::save into the same writer.
+void save_learner(const MaddpgLearner& learner, CheckpointWriter& writer);
+// Restores into a learner made from the same config (the stored config must match in every key
+// that shapes the state; CheckpointError names the key otherwise). Reads into the existing
+// memory: sizes are checked before anything is read.
+void load_learner(MaddpgLearner& learner, const CheckpointReader& reader);
 
 }  // namespace formation::maddpg

@@ -1,0 +1,120 @@
+// The learner's state in a learner_state checkpoint (formation/core/checkpoint_file.h).
+#include <span>
+#include <string>
+
+#include "formation/lib/maddpg/maddpg.h"
+
+namespace formation::maddpg {
+
+namespace {
+
+constexpr std::uint32_t learner_section_version = 1;
+
+void write_ints(SectionWriter& out, const std::vector<int>& v) {
+  std::vector<std::int32_t> copy(v.begin(), v.end());
+  out.values<std::int32_t>(copy);
+}
+
+void write_net(SectionWriter& out, const TrainedNet& net) {
+  out.floats(net.params);
+  out.floats(net.target);
+  out.floats(net.adam.m);
+  out.floats(net.adam.v);
+  out.value(net.adam.step);
+  out.value(net.adam.beta1_power);
+  out.value(net.adam.beta2_power);
+}
+
+void read_net(SectionReader& in, TrainedNet& net, const std::string& name) {
+  in.values_exact<float>(std::span<float>(net.params), name + ".params");
+  in.values_exact<float>(std::span<float>(net.target), name + ".target");
+  in.values_exact<float>(std::span<float>(net.adam.m), name + ".adam.m");
+  in.values_exact<float>(std::span<float>(net.adam.v), name + ".adam.v");
+  in.value(net.adam.step);
+  in.value(net.adam.beta1_power);
+  in.value(net.adam.beta2_power);
+  if (net.adam.step < 0) in.fail(name + ".adam.step " + std::to_string(net.adam.step), ">= 0");
+}
+
+template <class T>
+void expect_equal(SectionReader& in, const char* key, T stored, T ours) {
+  if (stored != ours) {
+    in.fail(std::string("learner config ") + key + " is " + std::to_string(stored),
+            "this learner's " + std::to_string(ours));
+  }
+}
+
+void expect_ints(SectionReader& in, const char* key, const std::vector<int>& ours) {
+  std::vector<std::int32_t> stored;
+  in.values<std::int32_t>(stored, 64, key);
+  if (stored.size() != ours.size() || !std::equal(stored.begin(), stored.end(), ours.begin())) {
+    in.fail(std::string("learner config ") + key + " differs", "this learner's layer sizes");
+  }
+}
+
+std::string agent_section(int i) { return "learner.agent." + std::to_string(i); }
+
+}  // namespace
+
+void save_learner(const MaddpgLearner& learner, CheckpointWriter& writer) {
+  const MaddpgConfig& c = learner.config;
+  writer.add_section("learner.meta", [&](SectionWriter& out) {
+    out.value(learner_section_version);
+    out.value(static_cast<std::int32_t>(c.num_agents));
+    out.value(static_cast<std::int32_t>(c.obs_dim));
+    out.value(static_cast<std::int32_t>(c.act_dim));
+    out.value(c.algo);
+    out.value(c.policy_knowledge);
+    write_ints(out, c.actor_hidden);
+    write_ints(out, c.critic_hidden);
+    write_ints(out, c.approx_hidden);
+    out.value(learner.update_count);
+  });
+  for (int i = 0; i < c.num_agents; ++i) {
+    const AgentNets& nets = learner.agents[static_cast<std::size_t>(i)];
+    writer.add_section(agent_section(i), [&](SectionWriter& out) {
+      write_net(out, nets.actor);
+      write_net(out, nets.critic);
+      for (const TrainedNet& approx : nets.approx) {
+        if (!approx.params.empty()) write_net(out, approx);
+      }
+    });
+  }
+}
+
+void load_learner(MaddpgLearner& learner, const CheckpointReader& reader) {
+  const MaddpgConfig& c = learner.config;
+  std::int64_t update_count = 0;
+  reader.read_section("learner.meta", [&](SectionReader& in) {
+    const auto version = in.value<std::uint32_t>();
+    if (version != learner_section_version) {
+      in.fail("learner section version " + std::to_string(version),
+              std::to_string(learner_section_version));
+    }
+    expect_equal<std::int32_t>(in, "num_agents", in.value<std::int32_t>(), c.num_agents);
+    expect_equal<std::int32_t>(in, "obs_dim", in.value<std::int32_t>(), c.obs_dim);
+    expect_equal<std::int32_t>(in, "act_dim", in.value<std::int32_t>(), c.act_dim);
+    expect_equal<int>(in, "algo", static_cast<int>(in.value<Algo>()), static_cast<int>(c.algo));
+    expect_equal<int>(in, "policy_knowledge", static_cast<int>(in.value<PolicyKnowledge>()),
+                      static_cast<int>(c.policy_knowledge));
+    expect_ints(in, "actor_hidden", c.actor_hidden);
+    expect_ints(in, "critic_hidden", c.critic_hidden);
+    expect_ints(in, "approx_hidden", c.approx_hidden);
+    in.value(update_count);
+    if (update_count < 0) in.fail("update_count " + std::to_string(update_count), ">= 0");
+  });
+  for (int i = 0; i < c.num_agents; ++i) {
+    AgentNets& nets = learner.agents[static_cast<std::size_t>(i)];
+    reader.read_section(agent_section(i), [&](SectionReader& in) {
+      read_net(in, nets.actor, "actor");
+      read_net(in, nets.critic, "critic");
+      for (std::size_t j = 0; j < nets.approx.size(); ++j) {
+        if (!nets.approx[j].params.empty())
+          read_net(in, nets.approx[j], "approx." + std::to_string(j));
+      }
+    });
+  }
+  learner.update_count = update_count;
+}
+
+}  // namespace formation::maddpg

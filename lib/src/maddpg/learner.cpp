@@ -1,0 +1,174 @@
+// Construction of the learner: shapes, seeded initialization, every workspace.
+#include <stdexcept>
+#include <string>
+
+#include "formation/lib/maddpg/maddpg.h"
+#include "workspaces.h"
+
+namespace formation::maddpg {
+
+MaddpgLearner::MaddpgLearner() = default;
+MaddpgLearner::~MaddpgLearner() = default;
+MaddpgLearner::MaddpgLearner(MaddpgLearner&&) noexcept = default;
+MaddpgLearner& MaddpgLearner::operator=(MaddpgLearner&&) noexcept = default;
+
+CriticLayout critic_layout(const MaddpgConfig& config) {
+  return {config.num_agents, config.obs_dim, config.act_dim, config.algo == Algo::maddpg};
+}
+
+namespace {
+
+// Final layers start small (DDPG's +-3e-3) so fresh actors are not saturated and fresh critics
+// are near zero.
+constexpr float final_layer_range = 3e-3F;
+
+TrainedNet make_net(const MlpShape& shape, std::uint64_t seed, std::uint32_t net_id) {
+  TrainedNet net;
+  net.shape = shape;
+  const std::int64_t n = param_count(shape);
+  net.params.assign(static_cast<std::size_t>(n), 0.0F);
+  nn::init_params(shape, seed, net_id, final_layer_range, net.params.data());
+  net.target = net.params;
+  net.adam = nn::make_adam_state(n);
+  return net;
+}
+
+void add_chunks(std::vector<ReduceChunk>& chunks, std::vector<float>& partials,
+                std::int64_t num_params) {
+  // Fixed chunks of 1024 parameters: the same split as par::tree_reduce_rows.
+  constexpr std::int64_t chunk = 1024;
+  for (std::int64_t first = 0; first < num_params; first += chunk) {
+    chunks.push_back({partials.data(), num_params, first, std::min(chunk, num_params - first)});
+  }
+}
+
+}  // namespace
+
+MaddpgLearner make_learner(const MaddpgConfig& config) {
+  config.validate();
+  MaddpgLearner learner;
+  learner.config = config;
+  const int n_agents = config.num_agents;
+  const CriticLayout layout = critic_layout(config);
+  const bool inferred = config.policy_knowledge == PolicyKnowledge::inferred;
+  const MlpShape actor = nn::make_shape(config.obs_dim, config.actor_hidden, config.act_dim,
+                                        Activation::relu, Activation::tanh);
+  const MlpShape critic = nn::make_shape(layout.input_size(), config.critic_hidden, 1,
+                                         Activation::relu, Activation::linear);
+  const MlpShape approx = nn::make_shape(config.obs_dim, config.approx_hidden, 2 * config.act_dim,
+                                         Activation::relu, Activation::linear);
+  // Network ids for Stream::net_init: agent i owns ids i*(N+2) .. i*(N+2)+N+1.
+  for (int i = 0; i < n_agents; ++i) {
+    const auto base = static_cast<std::uint32_t>(i * (n_agents + 2));
+    AgentNets nets;
+    nets.actor = make_net(actor, config.seed, base);
+    nets.critic = make_net(critic, config.seed, base + 1);
+    nets.approx.resize(static_cast<std::size_t>(n_agents));
+    if (inferred) {
+      for (int j = 0; j < n_agents; ++j) {
+        if (j == i) continue;
+        nets.approx[static_cast<std::size_t>(j)] =
+            make_net(approx, config.seed, base + 2 + static_cast<std::uint32_t>(j));
+      }
+    }
+    learner.agents.push_back(std::move(nets));
+  }
+
+  auto work = std::make_unique<Workspaces>();
+  const int batch = config.batch_size;
+  work->batch = batch;
+  work->block = config.block_size;
+  work->num_blocks = par::num_blocks_for(batch, config.block_size);
+  work->layout = layout;
+  const auto blocks = static_cast<std::size_t>(work->num_blocks);
+  work->agents.resize(static_cast<std::size_t>(n_agents));
+  for (int i = 0; i < n_agents; ++i) {
+    AgentWork& w = work->agents[static_cast<std::size_t>(i)];
+    w.critic_in = nn::Matrix<float>::Zero(batch, layout.input_size());
+    w.critic_next_in = nn::Matrix<float>::Zero(batch, layout.input_size());
+    w.actor_critic_in = nn::Matrix<float>::Zero(batch, layout.input_size());
+    w.target_action = nn::Matrix<float>::Zero(batch, config.act_dim);
+    w.action_grad = nn::Matrix<float>::Zero(batch, config.act_dim);
+    w.critic = nn::make_workspace<float>(critic, batch, true);
+    w.target_critic = nn::make_workspace<float>(critic, batch, false);
+    w.actor = nn::make_workspace<float>(actor, batch, true);
+    w.critic_of_actor = nn::make_workspace<float>(critic, batch, true);
+    w.target_actor = nn::make_workspace<float>(actor, batch, false);
+    w.act = nn::make_workspace<float>(actor, config.max_act_batch, false);
+    w.critic_grad.assign(blocks * static_cast<std::size_t>(param_count(critic)), 0.0F);
+    w.actor_grad.assign(blocks * static_cast<std::size_t>(param_count(actor)), 0.0F);
+    w.critic_loss.assign(blocks, 0.0);
+    w.actor_loss.assign(blocks, 0.0);
+    w.distance.assign(blocks, 0.0);
+    if (inferred) {
+      w.approx.resize(static_cast<std::size_t>(n_agents));
+      w.target_approx.resize(static_cast<std::size_t>(n_agents));
+      w.approx_head.resize(static_cast<std::size_t>(n_agents));
+      w.approx_grad.resize(static_cast<std::size_t>(n_agents));
+      w.approx_loss.resize(static_cast<std::size_t>(n_agents));
+      for (int j = 0; j < n_agents; ++j) {
+        if (j == i) continue;
+        const auto sj = static_cast<std::size_t>(j);
+        w.approx[sj] = nn::make_workspace<float>(approx, batch, true);
+        w.target_approx[sj] = nn::make_workspace<float>(approx, batch, false);
+        w.approx_head[sj] = nn::Matrix<float>::Zero(batch, 2 * config.act_dim);
+        w.approx_grad[sj].assign(blocks * static_cast<std::size_t>(param_count(approx)), 0.0F);
+        w.approx_loss[sj].assign(blocks, 0.0);
+        work->approx_pairs.emplace_back(i, j);
+      }
+    }
+  }
+  for (int i = 0; i < n_agents; ++i) {
+    AgentWork& w = work->agents[static_cast<std::size_t>(i)];
+    add_chunks(work->critic_chunks, w.critic_grad, param_count(critic));
+    add_chunks(work->actor_chunks, w.actor_grad, param_count(actor));
+  }
+  for (const auto& [i, j] : work->approx_pairs) {
+    add_chunks(work->approx_chunks,
+               work->agents[static_cast<std::size_t>(i)].approx_grad[static_cast<std::size_t>(j)],
+               param_count(approx));
+  }
+  learner.agent_metrics.assign(static_cast<std::size_t>(n_agents), AgentMetrics{});
+  learner.work = std::move(work);
+  return learner;
+}
+
+const MlpShape& actor_shape(const MaddpgLearner& learner, int agent) {
+  return learner.agents.at(static_cast<std::size_t>(agent)).actor.shape;
+}
+
+const std::vector<float>& actor_params(const MaddpgLearner& learner, int agent) {
+  return learner.agents.at(static_cast<std::size_t>(agent)).actor.params;
+}
+
+ActorExport export_actors(const MaddpgLearner& learner) {
+  ActorExport out;
+  out.num_robots = learner.config.num_agents;
+  out.observation_dim = learner.config.obs_dim;
+  for (const AgentNets& nets : learner.agents) {
+    out.shapes.push_back(nets.actor.shape);
+    out.params.push_back(nets.actor.params);
+    out.action_scale.push_back(learner.config.action_scale);
+  }
+  out.seed = learner.config.seed;
+  return out;
+}
+
+MinibatchView minibatch_view(const replay::Minibatch& m) {
+  const auto rows = m.obs.rows();
+  if (m.act.rows() != rows || m.rew.rows() != rows || m.next_obs.rows() != rows ||
+      m.terminal.rows() != rows) {
+    throw std::invalid_argument("minibatch: arrays have different row counts");
+  }
+  MinibatchView v;
+  v.batch = static_cast<int>(rows);
+  v.ld = rows;
+  v.obs = m.obs.data();
+  v.act = m.act.data();
+  v.reward = m.rew.data();
+  v.next_obs = m.next_obs.data();
+  v.terminal = m.terminal.data();
+  return v;
+}
+
+}  // namespace formation::maddpg

@@ -154,6 +154,27 @@ ActorExport export_actors(const MaddpgLearner& learner) {
   return out;
 }
 
+std::span<const float> last_gradient(const MaddpgLearner& learner, int agent, NetRole role,
+                                     int other) {
+  const AgentNets& nets = learner.agents.at(static_cast<std::size_t>(agent));
+  const AgentWork& w = learner.work->agents.at(static_cast<std::size_t>(agent));
+  switch (role) {
+    case NetRole::actor:
+      return {w.actor_grad.data(), nets.actor.params.size()};
+    case NetRole::critic:
+      return {w.critic_grad.data(), nets.critic.params.size()};
+    case NetRole::approx:
+      if (other < 0 || other >= learner.config.num_agents || other == agent ||
+          learner.config.policy_knowledge != PolicyKnowledge::inferred) {
+        throw std::invalid_argument("last_gradient: agent " + std::to_string(agent) +
+                                    " has no approximation of agent " + std::to_string(other));
+      }
+      return {w.approx_grad[static_cast<std::size_t>(other)].data(),
+              nets.approx[static_cast<std::size_t>(other)].params.size()};
+  }
+  throw std::invalid_argument("last_gradient: unknown role");
+}
+
 MinibatchView minibatch_view(const replay::Minibatch& m) {
   const auto rows = m.obs.rows();
   if (m.act.rows() != rows || m.rew.rows() != rows || m.next_obs.rows() != rows ||

@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -110,6 +111,13 @@ void act(MaddpgLearner& learner, const par::Executor& executor, const float* obs
 // the approximation step first, then critics (eq. 11-12 / 13), actors (eq. 10), Polyak targets.
 UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
                      const MinibatchView& minibatch);
+
+// Which of agent i's trained networks.
+enum class NetRole : std::uint8_t { actor = 0, critic = 1, approx = 2 };
+// The minibatch gradient of the last update (after clipping) of agent i's actor, critic or, in
+// inferred mode, approximation of agent `other`. For diagnostics and tests.
+std::span<const float> last_gradient(const MaddpgLearner& learner, int agent, NetRole role,
+                                     int other = -1);
 
 // Actor parameters as the robots use them: shape and flat params of agent i's actor (the tanh
 // head's output is multiplied by config.action_scale).

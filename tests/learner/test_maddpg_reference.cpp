@@ -1,0 +1,264 @@
+// One MADDPG update against an independent naive double re-implementation: the critic loss
+// (eq. 11-12, eq. 13 in inferred mode, local critics for ddpg), the actor loss (eq. 10) through
+// the updated critic, the approximation loss, their gradients by finite differences in double,
+// the Adam step computed by hand, and Polyak targets.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <vector>
+
+#include "formation/lib/maddpg/maddpg.h"
+#include "maddpg_test_util.h"
+
+namespace formation::maddpg {
+namespace {
+
+using testing::naive_forward;
+using testing::to_double;
+
+MaddpgConfig tiny_config(Algo algo, PolicyKnowledge mode) {
+  MaddpgConfig c;
+  c.num_agents = 3;
+  c.obs_dim = 3;
+  c.act_dim = 2;
+  c.action_scale = 0.7F;
+  c.actor_hidden = {5};
+  c.critic_hidden = {6, 4};
+  c.approx_hidden = {4};
+  c.lr_actor = 0.01F;
+  c.lr_critic = 0.02F;
+  c.lr_approx = 0.03F;
+  c.gamma = 0.9F;
+  c.tau = 0.1F;
+  c.batch_size = 10;
+  c.block_size = 4;    // blocks of 4, 4, 2 rows
+  c.grad_clip = 0.0F;  // clipping off so last_gradient is the raw gradient
+  c.algo = algo;
+  c.policy_knowledge = mode;
+  c.entropy_lambda = 0.01F;
+  c.approx_std_min = 0.05F;
+  c.approx_std_max = 1.5F;
+  c.seed = 3;
+  return c;
+}
+
+// Central finite differences in double of f at p.
+std::vector<double> finite_difference(const std::function<double(const std::vector<double>&)>& f,
+                                      std::vector<double> p) {
+  std::vector<double> g(p.size());
+  const double h = 1e-6;
+  for (std::size_t k = 0; k < p.size(); ++k) {
+    const double keep = p[k];
+    p[k] = keep + h;
+    const double up = f(p);
+    p[k] = keep - h;
+    const double down = f(p);
+    p[k] = keep;
+    g[k] = (up - down) / (2 * h);
+  }
+  return g;
+}
+
+void expect_gradient_near(std::span<const float> got, const std::vector<double>& want,
+                          const char* what) {
+  ASSERT_EQ(got.size(), want.size()) << what;
+  for (std::size_t k = 0; k < want.size(); ++k) {
+    ASSERT_NEAR(static_cast<double>(got[k]), want[k], 1e-5 + 1e-3 * std::abs(want[k]))
+        << what << " parameter " << k;
+  }
+}
+
+// Adam's first step from zero moments: p - lr * g / (|g| + eps) (bias correction cancels).
+void expect_first_adam_step(const std::vector<double>& before, const std::vector<double>& grad,
+                            const std::vector<float>& after, double lr, const char* what) {
+  double largest = 0.0;
+  for (double g : grad) largest = std::max(largest, std::abs(g));
+  std::size_t compared = 0;
+  for (std::size_t k = 0; k < before.size(); ++k) {
+    // The step is lr*sign(g): undefined to compare where float and double may disagree on
+    // the sign of a gradient that is zero up to rounding.
+    if (std::abs(grad[k]) < 1e-4 * largest) continue;
+    const double want = before[k] - lr * grad[k] / (std::abs(grad[k]) + 1e-8);
+    ASSERT_NEAR(static_cast<double>(after[k]), want, 1e-6) << what << " parameter " << k;
+    ++compared;
+  }
+  EXPECT_GE(3 * compared, before.size()) << what << ": too few well-conditioned parameters";
+}
+
+struct Sample {
+  std::vector<double> obs_all, act_all, next_obs_all;  // per agent blocks
+};
+
+class ReferenceUpdate : public ::testing::TestWithParam<std::pair<Algo, PolicyKnowledge>> {};
+
+TEST_P(ReferenceUpdate, MatchesNaiveDoubleReimplementation) {
+  const auto [algo, mode] = GetParam();
+  const MaddpgConfig c = tiny_config(algo, mode);
+  MaddpgLearner learner = make_learner(c);
+  const MaddpgLearner before = make_learner(c);  // the same seed: the same initial weights
+  const testing::OwnedMinibatch mb = testing::random_minibatch(c, 1);
+  par::Executor ex({2, par::Backend::openmp});
+  const UpdateMetrics metrics = update(learner, ex, mb.view());
+
+  const int na = c.num_agents, od = c.obs_dim, ad = c.act_dim, nbatch = c.batch_size;
+  const double scale = c.action_scale;
+  const double std_min = c.approx_std_min, std_max = c.approx_std_max;
+  const double lambda = c.entropy_lambda, gamma = c.gamma;
+  const auto at = [](const std::vector<float>& v, int k) {
+    return static_cast<double>(v[static_cast<std::size_t>(k)]);
+  };
+  const bool inferred = mode == PolicyKnowledge::inferred;
+  const bool central = algo == Algo::maddpg;
+  const auto obs = [&](const std::vector<float>& src, int j, int k) {
+    std::vector<double> o(static_cast<std::size_t>(od));
+    for (int f = 0; f < od; ++f) o[f] = src[static_cast<std::size_t>((j * od + f) * nbatch + k)];
+    return o;
+  };
+  const auto stored_act = [&](int j, int k) {
+    std::vector<double> a(static_cast<std::size_t>(ad));
+    for (int e = 0; e < ad; ++e) a[e] = mb.act[static_cast<std::size_t>((j * ad + e) * nbatch + k)];
+    return a;
+  };
+  // Critic input of agent i from per-agent observations and actions.
+  const auto critic_input = [&](int i, const std::vector<std::vector<double>>& o,
+                                const std::vector<std::vector<double>>& a) {
+    std::vector<double> x;
+    if (central) {
+      for (int j = 0; j < na; ++j) x.insert(x.end(), o[j].begin(), o[j].end());
+      for (int j = 0; j < na; ++j) x.insert(x.end(), a[j].begin(), a[j].end());
+    } else {
+      x = o[i];
+      x.insert(x.end(), a[i].begin(), a[i].end());
+    }
+    return x;
+  };
+  const auto squash = [&](std::vector<double> z, int count) {
+    z.resize(static_cast<std::size_t>(count));
+    for (double& v : z) v = scale * std::tanh(v);
+    return z;
+  };
+
+  double critic_loss_sum = 0.0;
+  double actor_loss_sum = 0.0;
+  for (int i = 0; i < na; ++i) {
+    const AgentNets& old_nets = before.agents[i];
+    const AgentNets& new_nets = learner.agents[i];
+
+    // ---- approximation step (inferred) ----
+    if (inferred) {
+      for (int j = 0; j < na; ++j) {
+        if (j == i) continue;
+        const TrainedNet& ap = old_nets.approx[j];
+        const auto loss = [&](const std::vector<double>& p) {
+          double l = 0.0;
+          for (int k = 0; k < nbatch; ++k) {
+            const std::vector<double> z = naive_forward(ap.shape, p, obs(mb.obs, j, k));
+            const std::vector<double> a = stored_act(j, k);
+            for (int e = 0; e < ad; ++e) {
+              const double mean = scale * std::tanh(z[e]);
+              const double sigma =
+                  std_min + 0.5 * (std_max - std_min) * (std::tanh(z[ad + e]) + 1.0);
+              const double u = (a[e] - mean) / sigma;
+              l += 0.5 * u * u + (1.0 - lambda) * std::log(sigma);
+            }
+          }
+          return l / nbatch;
+        };
+        const std::vector<double> g = finite_difference(loss, to_double(ap.params));
+        expect_gradient_near(last_gradient(learner, i, NetRole::approx, j), g, "approx");
+        expect_first_adam_step(to_double(ap.params), g, new_nets.approx[j].params,
+                               static_cast<double>(c.lr_approx), "approx params");
+      }
+    }
+
+    // ---- critic ----
+    std::vector<double> y(static_cast<std::size_t>(nbatch));
+    for (int k = 0; k < nbatch; ++k) {
+      std::vector<std::vector<double>> o_next(na), a_next(na);
+      for (int j = 0; j < na; ++j) {
+        o_next[j] = obs(mb.next_obs, j, k);
+        if (inferred && j != i) {
+          a_next[j] = squash(naive_forward(old_nets.approx[j].shape,
+                                           to_double(old_nets.approx[j].target), o_next[j]),
+                             ad);
+        } else {
+          const TrainedNet& actor = before.agents[j].actor;
+          a_next[j] = squash(naive_forward(actor.shape, to_double(actor.target), o_next[j]), ad);
+        }
+      }
+      const double q_next = naive_forward(old_nets.critic.shape, to_double(old_nets.critic.target),
+                                          critic_input(i, o_next, a_next))[0];
+      y[k] = at(mb.reward, i * nbatch + k) + gamma * (1.0 - at(mb.terminal, k)) * q_next;
+    }
+    const auto critic_loss = [&](const std::vector<double>& p) {
+      double l = 0.0;
+      for (int k = 0; k < nbatch; ++k) {
+        std::vector<std::vector<double>> o(na), a(na);
+        for (int j = 0; j < na; ++j) {
+          o[j] = obs(mb.obs, j, k);
+          a[j] = stored_act(j, k);
+        }
+        const double d = naive_forward(old_nets.critic.shape, p, critic_input(i, o, a))[0] - y[k];
+        l += d * d;
+      }
+      return l / nbatch;
+    };
+    critic_loss_sum += critic_loss(to_double(old_nets.critic.params));
+    const std::vector<double> gc =
+        finite_difference(critic_loss, to_double(old_nets.critic.params));
+    expect_gradient_near(last_gradient(learner, i, NetRole::critic), gc, "critic");
+    expect_first_adam_step(to_double(old_nets.critic.params), gc, new_nets.critic.params,
+                           static_cast<double>(c.lr_critic), "critic params");
+
+    // ---- actor, through the updated critic ----
+    const std::vector<double> critic_now = to_double(new_nets.critic.params);
+    const auto actor_loss = [&](const std::vector<double>& p) {
+      double l = 0.0;
+      for (int k = 0; k < nbatch; ++k) {
+        std::vector<std::vector<double>> o(na), a(na);
+        for (int j = 0; j < na; ++j) {
+          o[j] = obs(mb.obs, j, k);
+          a[j] = stored_act(j, k);
+        }
+        a[i] = squash(naive_forward(old_nets.actor.shape, p, o[i]), ad);
+        l -= naive_forward(old_nets.critic.shape, critic_now, critic_input(i, o, a))[0];
+      }
+      return l / nbatch;
+    };
+    actor_loss_sum += actor_loss(to_double(old_nets.actor.params));
+    const std::vector<double> ga = finite_difference(actor_loss, to_double(old_nets.actor.params));
+    expect_gradient_near(last_gradient(learner, i, NetRole::actor), ga, "actor");
+    expect_first_adam_step(to_double(old_nets.actor.params), ga, new_nets.actor.params,
+                           static_cast<double>(c.lr_actor), "actor params");
+
+    // ---- Polyak ----
+    for (std::size_t k = 0; k < new_nets.critic.target.size(); ++k) {
+      ASSERT_NEAR(at(new_nets.critic.target, static_cast<int>(k)),
+                  0.9 * at(old_nets.critic.target, static_cast<int>(k)) +
+                      0.1 * at(new_nets.critic.params, static_cast<int>(k)),
+                  1e-7);
+    }
+    for (std::size_t k = 0; k < new_nets.actor.target.size(); ++k) {
+      ASSERT_NEAR(at(new_nets.actor.target, static_cast<int>(k)),
+                  0.9 * at(old_nets.actor.target, static_cast<int>(k)) +
+                      0.1 * at(new_nets.actor.params, static_cast<int>(k)),
+                  1e-7);
+    }
+  }
+  EXPECT_NEAR(metrics.critic_loss, critic_loss_sum / na, 1e-5 * (1.0 + critic_loss_sum / na));
+  EXPECT_NEAR(metrics.actor_loss, actor_loss_sum / na, 1e-5 * (1.0 + std::abs(actor_loss_sum)));
+  EXPECT_EQ(learner.update_count, 1);
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, ReferenceUpdate,
+                         ::testing::Values(std::pair{Algo::maddpg, PolicyKnowledge::known},
+                                           std::pair{Algo::maddpg, PolicyKnowledge::inferred},
+                                           std::pair{Algo::ddpg, PolicyKnowledge::known}),
+                         [](const auto& param_info) {
+                           return std::string(to_string(param_info.param.first)) + "_" +
+                                  std::string(to_string(param_info.param.second));
+                         });
+
+}  // namespace
+}  // namespace formation::maddpg

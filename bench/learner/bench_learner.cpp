@@ -1,0 +1,161 @@
+// Learner benchmarks (Google Benchmark; run with --benchmark_format=json). Arg = threads.
+//   BM_GemmReference      the matrix-multiply peak on a batch-1024 64x64 layer's shape
+//                         (Y = X W, 1024x64 * 64x64, Eigen), one independent product per thread
+//   BM_MlpForwardBackward forward + backward (weight gradients, block sums, fixed-tree reduce) of
+//                         the 4-agent critic {56, 64, 64, 1} over a batch of 1024 in blocks of 128
+//   BM_MaddpgUpdate/<mode> one full update of 4 agents, obs_dim 12, batch 1024, 64x64 networks
+// items_per_second = products, passes or updates per second; `flops` = FLOPs of the matrix
+// products (2 per multiply-add) per second.
+#include <benchmark/benchmark.h>
+
+#include <vector>
+
+#include "formation/core/rng.h"
+#include "formation/lib/maddpg/maddpg.h"
+#include "formation/lib/nn/mlp.h"
+#include "formation/lib/parallel.h"
+
+namespace formation {
+namespace {
+
+nn::Matrix<float> random_matrix(int rows, int cols, std::uint32_t index) {
+  rng::Lane lane(1, rng::Stream::test, index);
+  nn::Matrix<float> m(rows, cols);
+  for (int j = 0; j < cols; ++j)
+    for (int i = 0; i < rows; ++i) m(i, j) = lane.next_normal();
+  return m;
+}
+
+void set_counters(benchmark::State& state, double flops_per_iteration) {
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
+  state.counters["flops"] =
+      benchmark::Counter(flops_per_iteration, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+void BM_GemmReference(benchmark::State& state) {
+  const auto threads = static_cast<int>(state.range(0));
+  par::Executor ex({threads, par::Backend::openmp});
+  std::vector<nn::Matrix<float>> x, w, y;
+  for (int t = 0; t < threads; ++t) {
+    x.push_back(random_matrix(1024, 64, static_cast<std::uint32_t>(t)));
+    w.push_back(random_matrix(64, 64, static_cast<std::uint32_t>(100 + t)));
+    y.push_back(nn::Matrix<float>::Zero(1024, 64));
+  }
+  for (auto _ : state) {
+    ex.for_each_block(threads, [&](std::int64_t t) {
+      const auto k = static_cast<std::size_t>(t);
+      y[k].noalias() = x[k] * w[k];
+    });
+    benchmark::DoNotOptimize(y[0].data());
+    benchmark::ClobberMemory();
+  }
+  set_counters(state, 2.0 * 1024 * 64 * 64 * threads);
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * threads);
+}
+BENCHMARK(BM_GemmReference)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMicrosecond);
+
+void BM_MlpForwardBackward(benchmark::State& state) {
+  const auto threads = static_cast<int>(state.range(0));
+  par::Executor ex({threads, par::Backend::openmp});
+  const MlpShape shape = nn::make_shape(56, {64, 64}, 1, Activation::relu, Activation::linear);
+  const int batch = 1024;
+  const int block = 128;
+  const std::int64_t blocks = batch / block;
+  const std::int64_t np = param_count(shape);
+  std::vector<float> params(static_cast<std::size_t>(np));
+  nn::init_params(shape, 1, 0, 0.1F, params.data());
+  const nn::Matrix<float> x = random_matrix(batch, 56, 7);
+  nn::MlpWorkspace<float> ws = nn::make_workspace<float>(shape, batch, true);
+  std::vector<float> partials(static_cast<std::size_t>(blocks * np));
+  for (auto _ : state) {
+    ex.for_each_block(blocks, [&](std::int64_t b) {
+      const std::int64_t row = b * block;
+      nn::mlp_forward<float>(shape, params.data(), nn::const_rows(x, row, block), ws, row);
+      nn::output_grad_rows(ws, row, block).setConstant(1.0F / batch);
+      nn::mlp_backward<float>(shape, params.data(), nn::const_rows(x, row, block), ws, row, block,
+                              partials.data() + b * np);
+    });
+    par::tree_reduce_rows(ex, partials.data(), blocks, np, np);
+    benchmark::DoNotOptimize(partials.data());
+  }
+  set_counters(state, static_cast<double>(nn::forward_flops(shape, batch) +
+                                          nn::backward_flops(shape, batch)));
+}
+BENCHMARK(BM_MlpForwardBackward)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMicrosecond);
+
+// FLOPs of the matrix products of one update (see lib/src/maddpg/update.cpp for the phases).
+double update_flops(const maddpg::MaddpgLearner& learner) {
+  const maddpg::MaddpgConfig& c = learner.config;
+  const std::int64_t b = c.batch_size;
+  double flops = 0.0;
+  for (const maddpg::AgentNets& nets : learner.agents) {
+    const MlpShape& actor = nets.actor.shape;
+    const MlpShape& critic = nets.critic.shape;
+    flops += static_cast<double>(nn::forward_flops(actor, b));   // target actor
+    flops += static_cast<double>(nn::forward_flops(critic, b));  // target critic
+    flops += static_cast<double>(nn::forward_flops(critic, b) + nn::backward_flops(critic, b));
+    flops += static_cast<double>(nn::forward_flops(actor, b) + nn::forward_flops(critic, b));
+    // Critic backward to the own action columns only, without weight gradients.
+    double macs = static_cast<double>(c.act_dim) * critic.sizes[1];
+    for (int l = 1; l < critic.num_layers(); ++l) {
+      macs += static_cast<double>(critic.sizes[static_cast<std::size_t>(l)]) *
+              critic.sizes[static_cast<std::size_t>(l) + 1];
+    }
+    flops += 2.0 * macs * static_cast<double>(b);
+    flops += static_cast<double>(nn::backward_flops(actor, b));
+    for (const maddpg::TrainedNet& approx : nets.approx) {
+      if (approx.params.empty()) continue;
+      flops += static_cast<double>(2 * nn::forward_flops(approx.shape, b) +
+                                   nn::backward_flops(approx.shape, b));
+    }
+  }
+  return flops;
+}
+
+void BM_MaddpgUpdate(benchmark::State& state, maddpg::Algo algo, maddpg::PolicyKnowledge mode) {
+  const auto threads = static_cast<int>(state.range(0));
+  par::Executor ex({threads, par::Backend::openmp});
+  maddpg::MaddpgConfig c;
+  c.num_agents = 4;
+  c.obs_dim = 12;
+  c.batch_size = 1024;
+  c.block_size = 128;
+  c.algo = algo;
+  c.policy_knowledge = mode;
+  maddpg::MaddpgLearner learner = maddpg::make_learner(c);
+  const int b = c.batch_size;
+  const nn::Matrix<float> obs = random_matrix(b, c.num_agents * c.obs_dim, 1);
+  const nn::Matrix<float> next = random_matrix(b, c.num_agents * c.obs_dim, 2);
+  const nn::Matrix<float> act = random_matrix(b, c.num_agents * c.act_dim, 3).array().tanh();
+  const nn::Matrix<float> rew = random_matrix(b, c.num_agents, 4);
+  const nn::Matrix<float> terminal = nn::Matrix<float>::Zero(b, 1);
+  const maddpg::MinibatchView mb{b,          b,           obs.data(),     act.data(),
+                                 rew.data(), next.data(), terminal.data()};
+  maddpg::update(learner, ex, mb);  // warm-up
+  for (auto _ : state) {
+    const maddpg::UpdateMetrics m = maddpg::update(learner, ex, mb);
+    benchmark::DoNotOptimize(m.critic_loss);
+  }
+  set_counters(state, update_flops(learner));
+}
+BENCHMARK_CAPTURE(BM_MaddpgUpdate, known, maddpg::Algo::maddpg, maddpg::PolicyKnowledge::known)
+    ->Arg(1)
+    ->Arg(2)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_MaddpgUpdate, inferred, maddpg::Algo::maddpg,
+                  maddpg::PolicyKnowledge::inferred)
+    ->Arg(1)
+    ->Arg(2)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_MaddpgUpdate, ddpg, maddpg::Algo::ddpg, maddpg::PolicyKnowledge::known)
+    ->Arg(1)
+    ->Arg(2)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace formation
+
+BENCHMARK_MAIN();

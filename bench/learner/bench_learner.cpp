@@ -3,7 +3,8 @@
 //                         (Y = X W, 1024x64 * 64x64, Eigen), one independent product per thread
 //   BM_MlpForwardBackward forward + backward (weight gradients, block sums, fixed-tree reduce) of
 //                         the 4-agent critic {56, 64, 64, 1} over a batch of 1024 in blocks of 128
-//   BM_MaddpgUpdate/<mode> one full update of 4 agents, obs_dim 12, batch 1024, 64x64 networks
+//   BM_MaddpgUpdate/<mode> one full update (args: threads, gradient block size) of 4 agents,
+//   obs_dim 12, batch 1024, 64x64 networks
 // items_per_second = products, passes or updates per second; `flops` = FLOPs of the matrix
 // products (2 per multiply-add) per second.
 #include <benchmark/benchmark.h>
@@ -119,7 +120,7 @@ void BM_MaddpgUpdate(benchmark::State& state, maddpg::Algo algo, maddpg::PolicyK
   c.num_agents = 4;
   c.obs_dim = 12;
   c.batch_size = 1024;
-  c.block_size = 128;
+  c.block_size = static_cast<int>(state.range(1));
   c.algo = algo;
   c.policy_knowledge = mode;
   maddpg::MaddpgLearner learner = maddpg::make_learner(c);
@@ -139,19 +140,26 @@ void BM_MaddpgUpdate(benchmark::State& state, maddpg::Algo algo, maddpg::PolicyK
   set_counters(state, update_flops(learner));
 }
 BENCHMARK_CAPTURE(BM_MaddpgUpdate, known, maddpg::Algo::maddpg, maddpg::PolicyKnowledge::known)
-    ->Arg(1)
-    ->Arg(2)
+    ->ArgsProduct({{1, 2}, {128}})
+    ->ArgNames({"threads", "block"})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_MaddpgUpdate, inferred, maddpg::Algo::maddpg,
                   maddpg::PolicyKnowledge::inferred)
-    ->Arg(1)
-    ->Arg(2)
+    ->ArgsProduct({{1, 2}, {128}})
+    ->ArgNames({"threads", "block"})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+// The gradient block size is part of the numerics (config.block_size); these show its cost.
+BENCHMARK_CAPTURE(BM_MaddpgUpdate, known_blocks, maddpg::Algo::maddpg,
+                  maddpg::PolicyKnowledge::known)
+    ->ArgsProduct({{1, 2}, {64, 256}})
+    ->ArgNames({"threads", "block"})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_MaddpgUpdate, ddpg, maddpg::Algo::ddpg, maddpg::PolicyKnowledge::known)
-    ->Arg(1)
-    ->Arg(2)
+    ->ArgsProduct({{1, 2}, {128}})
+    ->ArgNames({"threads", "block"})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 

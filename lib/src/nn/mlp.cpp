@@ -34,7 +34,14 @@ void activation_backward(Activation activation, const ConstMatrixView<T>& y, Mat
     case Activation::linear:
       break;
     case Activation::relu:
-      d = (y.array() > T(0)).select(d, T(0));
+      // A plain loop with a conditional select: GCC turns it into a compare-and-mask vector
+      // loop. Eigen's select() compiled to a scalar branch here (a random sign pattern
+      // mispredicts, which made it a fifth of the update's time).
+      for (Eigen::Index c = 0; c < d.cols(); ++c) {
+        const T* yc = y.data() + c * y.outerStride();
+        T* dc = d.data() + c * d.outerStride();
+        for (Eigen::Index k = 0; k < d.rows(); ++k) dc[k] = yc[k] > T(0) ? dc[k] : T(0);
+      }
       break;
     case Activation::tanh:
       d.array() *= (T(1) - y.array().square());

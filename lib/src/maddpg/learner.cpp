@@ -33,15 +33,6 @@ TrainedNet make_net(const MlpShape& shape, std::uint64_t seed, std::uint32_t net
   return net;
 }
 
-void add_chunks(std::vector<ReduceChunk>& chunks, std::vector<float>& partials,
-                std::int64_t num_params) {
-  // Fixed chunks of 1024 parameters: the same split as par::tree_reduce_rows.
-  constexpr std::int64_t chunk = 1024;
-  for (std::int64_t first = 0; first < num_params; first += chunk) {
-    chunks.push_back({partials.data(), num_params, first, std::min(chunk, num_params - first)});
-  }
-}
-
 }  // namespace
 
 MaddpgLearner make_learner(const MaddpgConfig& config) {
@@ -117,16 +108,6 @@ MaddpgLearner make_learner(const MaddpgConfig& config) {
         work->approx_pairs.emplace_back(i, j);
       }
     }
-  }
-  for (int i = 0; i < n_agents; ++i) {
-    AgentWork& w = work->agents[static_cast<std::size_t>(i)];
-    add_chunks(work->critic_chunks, w.critic_grad, param_count(critic));
-    add_chunks(work->actor_chunks, w.actor_grad, param_count(actor));
-  }
-  for (const auto& [i, j] : work->approx_pairs) {
-    add_chunks(work->approx_chunks,
-               work->agents[static_cast<std::size_t>(i)].approx_grad[static_cast<std::size_t>(j)],
-               param_count(approx));
   }
   learner.agent_metrics.assign(static_cast<std::size_t>(n_agents), AgentMetrics{});
   learner.work = std::move(work);

@@ -3,12 +3,15 @@
 // Phases, each one parallel region over independent tasks that write only their own slots:
 //   1. target actions a'_j for every (agent, block); in inferred mode also the approximation
 //      step of every (i, j != i, block) and its target means, written into agent i's x'.
-//   2. reduce + Adam of the approximations.
-//   3. critic loss eq. 11-12 and its gradient per (agent, block); reduce; clip + Adam.
-//   4. actor loss eq. 10 (through the updated critic) per (agent, block); reduce; clip + Adam.
-//   5. Polyak averaging per (agent, network).
-// Gradients are block sums reduced in the fixed tree (par::tree_reduce_range on fixed chunks of
-// parameters), so the result does not depend on the thread count or backend.
+//   2. critic loss eq. 11-12 (eq. 13) and its block gradients per (agent, block), plus one
+//      optimizer task per approximation; then one optimizer task per critic.
+//   3. actor loss eq. 10 (through the updated critic) per (agent, block); one optimizer task per
+//      actor.
+// An optimizer task sums its network's block gradients in the fixed tree
+// (par::tree_reduce_range: the same order of additions as par::tree_reduce_rows), clips, takes
+// the Adam step and Polyak-averages the target. So the result does not depend on the thread
+// count or backend, and an update has five parallel regions in every mode.
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -37,21 +40,17 @@ double tree_sum(const std::vector<double>& v) {
       [&](std::int64_t b) { return v[static_cast<std::size_t>(b)]; });
 }
 
-void reduce_chunks(const par::Executor& executor, const std::vector<ReduceChunk>& chunks,
-                   std::int64_t num_blocks) {
-  executor.for_each_block(static_cast<std::int64_t>(chunks.size()), [&](std::int64_t t) {
-    const ReduceChunk& ch = chunks[static_cast<std::size_t>(t)];
-    par::tree_reduce_range(ch.partials + ch.first, ch.stride, ch.count, 0, num_blocks);
-  });
-}
-
-// Clip + Adam on the reduced gradient (row 0 of the block buffer). Returns the gradient norm.
-double optimize(TrainedNet& net, float* grad, float lr, float clip) {
+// The minibatch gradient (tree sum of the block rows into row 0), clip, Adam, then Polyak of the
+// target: one task per network, so the whole optimizer step costs no extra parallel region.
+double reduce_and_step(TrainedNet& net, float* block_grads, std::int64_t num_blocks, float lr,
+                       float clip, float tau) {
   const auto n = static_cast<std::int64_t>(net.params.size());
-  const double norm = nn::clip_grad_norm(grad, n, static_cast<double>(clip));
+  par::tree_reduce_range(block_grads, n, n, 0, num_blocks);
+  const double norm = nn::clip_grad_norm(block_grads, n, static_cast<double>(clip));
   nn::AdamConfig adam;
   adam.lr = lr;
-  nn::adam_step(adam, net.adam, net.params.data(), grad, n);
+  nn::adam_step(adam, net.adam, net.params.data(), block_grads, n);
+  nn::polyak_update(net.target.data(), net.params.data(), n, tau);
   return norm;
 }
 
@@ -145,14 +144,6 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
   });
   double approx_loss = 0.0;
   if (inferred && num_pairs > 0) {
-    reduce_chunks(executor, work.approx_chunks, nb);
-    executor.for_each_block(num_pairs, [&](std::int64_t p) {
-      const auto [i, j] = work.approx_pairs[static_cast<std::size_t>(p)];
-      optimize(
-          learner.agents[static_cast<std::size_t>(i)].approx[static_cast<std::size_t>(j)],
-          work.agents[static_cast<std::size_t>(i)].approx_grad[static_cast<std::size_t>(j)].data(),
-          config.lr_approx, config.grad_clip);
-    });
     for (const auto& [i, j] : work.approx_pairs) {
       approx_loss += tree_sum(
           work.agents[static_cast<std::size_t>(i)].approx_loss[static_cast<std::size_t>(j)]);
@@ -165,7 +156,17 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
   // ---- 2. critics (eq. 11, 12; eq. 13 in inferred mode)
   // ------------------------------------------
   const float gamma = config.gamma;
-  executor.for_each_block(n_agents * nb, [&](std::int64_t task) {
+  // The approximations' optimizer steps run as extra tasks of this region: the critics only
+  // need their target means, written in phase 1.
+  executor.for_each_block(n_agents * nb + num_pairs, [&](std::int64_t task) {
+    if (task >= n_agents * nb) {
+      const auto [i, j] = work.approx_pairs[static_cast<std::size_t>(task - n_agents * nb)];
+      reduce_and_step(
+          learner.agents[static_cast<std::size_t>(i)].approx[static_cast<std::size_t>(j)],
+          work.agents[static_cast<std::size_t>(i)].approx_grad[static_cast<std::size_t>(j)].data(),
+          nb, config.lr_approx, config.grad_clip, config.tau);
+      return;
+    }
     const auto i = static_cast<int>(task / nb);
     const std::int64_t b = task % nb;
     const auto [row, n] = block_rows(b);
@@ -206,11 +207,11 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
         critic.shape, critic.params.data(), x, w.critic, row, n,
         w.critic_grad.data() + b * static_cast<std::int64_t>(critic.params.size()));
   });
-  reduce_chunks(executor, work.critic_chunks, nb);
   executor.for_each_block(n_agents, [&](std::int64_t i) {
     AgentWork& w = work.agents[static_cast<std::size_t>(i)];
-    w.critic_norm = optimize(learner.agents[static_cast<std::size_t>(i)].critic,
-                             w.critic_grad.data(), config.lr_critic, config.grad_clip);
+    w.critic_norm =
+        reduce_and_step(learner.agents[static_cast<std::size_t>(i)].critic, w.critic_grad.data(),
+                        nb, config.lr_critic, config.grad_clip, config.tau);
   });
 
   // ---- 3. actors (eq. 10) through the updated critics
@@ -262,24 +263,11 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
         actor.shape, actor.params.data(), x, w.actor, row, n,
         w.actor_grad.data() + b * static_cast<std::int64_t>(actor.params.size()));
   });
-  reduce_chunks(executor, work.actor_chunks, nb);
   executor.for_each_block(n_agents, [&](std::int64_t i) {
     AgentWork& w = work.agents[static_cast<std::size_t>(i)];
-    w.actor_norm = optimize(learner.agents[static_cast<std::size_t>(i)].actor, w.actor_grad.data(),
-                            config.lr_actor, config.grad_clip);
-  });
-
-  // ---- 4. Polyak averaging of every target ------------------------------------------------------
-  const std::int64_t nets_per_agent = 2 + n_agents;
-  executor.for_each_block(n_agents * nets_per_agent, [&](std::int64_t task) {
-    AgentNets& nets = learner.agents[static_cast<std::size_t>(task / nets_per_agent)];
-    const std::int64_t which = task % nets_per_agent;
-    TrainedNet& net = which == 0   ? nets.actor
-                      : which == 1 ? nets.critic
-                                   : nets.approx[static_cast<std::size_t>(which - 2)];
-    if (net.params.empty()) return;
-    nn::polyak_update(net.target.data(), net.params.data(),
-                      static_cast<std::int64_t>(net.params.size()), config.tau);
+    w.actor_norm =
+        reduce_and_step(learner.agents[static_cast<std::size_t>(i)].actor, w.actor_grad.data(), nb,
+                        config.lr_actor, config.grad_clip, config.tau);
   });
 
   // ---- metrics ----------------------------------------------------------------------------------

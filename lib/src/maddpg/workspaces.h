@@ -34,14 +34,6 @@ struct CriticLayout {
 
 CriticLayout critic_layout(const MaddpgConfig& config);
 
-// One reduction job: sum the block rows of one chunk of one network's gradient buffer.
-struct ReduceChunk {
-  float* partials;
-  std::int64_t stride;  // the network's parameter count
-  std::int64_t first;   // first parameter of the chunk
-  std::int64_t count;
-};
-
 struct AgentWork {
   nn::Matrix<float> critic_in;              // batch x critic input: o, stored a
   nn::Matrix<float> critic_next_in;         // batch x critic input: o', target a'
@@ -75,9 +67,6 @@ struct Workspaces {
   std::int64_t num_blocks = 0;
   CriticLayout layout{};
   std::vector<AgentWork> agents;
-  std::vector<ReduceChunk> approx_chunks;
-  std::vector<ReduceChunk> critic_chunks;
-  std::vector<ReduceChunk> actor_chunks;
   std::vector<std::pair<int, int>> approx_pairs;  // (i, j), j != i, inferred mode
 };
 

@@ -5,6 +5,7 @@
 //                         the 4-agent critic {56, 64, 64, 1} over a batch of 1024 in blocks of 128
 //   BM_MaddpgUpdate/<mode> one full update (args: threads, gradient block size) of 4 agents,
 //   obs_dim 12, batch 1024, 64x64 networks
+// Arg tbb: 0 = OpenMP backend, 1 = TBB.
 // items_per_second = products, passes or updates per second; `flops` = FLOPs of the matrix
 // products (2 per multiply-add) per second.
 #include <benchmark/benchmark.h>
@@ -33,9 +34,13 @@ void set_counters(benchmark::State& state, double flops_per_iteration) {
       benchmark::Counter(flops_per_iteration, benchmark::Counter::kIsIterationInvariantRate);
 }
 
+par::Backend backend_arg(const benchmark::State& state, int index) {
+  return state.range(index) == 0 ? par::Backend::openmp : par::Backend::tbb;
+}
+
 void BM_GemmReference(benchmark::State& state) {
   const auto threads = static_cast<int>(state.range(0));
-  par::Executor ex({threads, par::Backend::openmp});
+  par::Executor ex({threads, backend_arg(state, 1)});
   std::vector<nn::Matrix<float>> x, w, y;
   for (int t = 0; t < threads; ++t) {
     x.push_back(random_matrix(1024, 64, static_cast<std::uint32_t>(t)));
@@ -53,11 +58,15 @@ void BM_GemmReference(benchmark::State& state) {
   set_counters(state, 2.0 * 1024 * 64 * 64 * threads);
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * threads);
 }
-BENCHMARK(BM_GemmReference)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_GemmReference)
+    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->ArgNames({"threads", "tbb"})
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
 
 void BM_MlpForwardBackward(benchmark::State& state) {
   const auto threads = static_cast<int>(state.range(0));
-  par::Executor ex({threads, par::Backend::openmp});
+  par::Executor ex({threads, backend_arg(state, 1)});
   const MlpShape shape = nn::make_shape(56, {64, 64}, 1, Activation::relu, Activation::linear);
   const int batch = 1024;
   const int block = 128;
@@ -82,7 +91,11 @@ void BM_MlpForwardBackward(benchmark::State& state) {
   set_counters(state, static_cast<double>(nn::forward_flops(shape, batch) +
                                           nn::backward_flops(shape, batch)));
 }
-BENCHMARK(BM_MlpForwardBackward)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_MlpForwardBackward)
+    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->ArgNames({"threads", "tbb"})
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
 
 // FLOPs of the matrix products of one update (see lib/src/maddpg/update.cpp for the phases).
 double update_flops(const maddpg::MaddpgLearner& learner) {
@@ -115,7 +128,7 @@ double update_flops(const maddpg::MaddpgLearner& learner) {
 
 void BM_MaddpgUpdate(benchmark::State& state, maddpg::Algo algo, maddpg::PolicyKnowledge mode) {
   const auto threads = static_cast<int>(state.range(0));
-  par::Executor ex({threads, par::Backend::openmp});
+  par::Executor ex({threads, backend_arg(state, 2)});
   maddpg::MaddpgConfig c;
   c.num_agents = 4;
   c.obs_dim = 12;
@@ -140,26 +153,26 @@ void BM_MaddpgUpdate(benchmark::State& state, maddpg::Algo algo, maddpg::PolicyK
   set_counters(state, update_flops(learner));
 }
 BENCHMARK_CAPTURE(BM_MaddpgUpdate, known, maddpg::Algo::maddpg, maddpg::PolicyKnowledge::known)
-    ->ArgsProduct({{1, 2}, {128}})
-    ->ArgNames({"threads", "block"})
+    ->ArgsProduct({{1, 2}, {128}, {0, 1}})
+    ->ArgNames({"threads", "block", "tbb"})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_MaddpgUpdate, inferred, maddpg::Algo::maddpg,
                   maddpg::PolicyKnowledge::inferred)
-    ->ArgsProduct({{1, 2}, {128}})
-    ->ArgNames({"threads", "block"})
+    ->ArgsProduct({{1, 2}, {128}, {0, 1}})
+    ->ArgNames({"threads", "block", "tbb"})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 // The gradient block size is part of the numerics (config.block_size); these show its cost.
 BENCHMARK_CAPTURE(BM_MaddpgUpdate, known_blocks, maddpg::Algo::maddpg,
                   maddpg::PolicyKnowledge::known)
-    ->ArgsProduct({{1, 2}, {64, 256}})
-    ->ArgNames({"threads", "block"})
+    ->ArgsProduct({{1, 2}, {64, 256}, {0}})
+    ->ArgNames({"threads", "block", "tbb"})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_MaddpgUpdate, ddpg, maddpg::Algo::ddpg, maddpg::PolicyKnowledge::known)
-    ->ArgsProduct({{1, 2}, {128}})
-    ->ArgNames({"threads", "block"})
+    ->ArgsProduct({{1, 2}, {128}, {0, 1}})
+    ->ArgNames({"threads", "block", "tbb"})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 

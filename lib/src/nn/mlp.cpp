@@ -3,6 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <type_traits>
+#include <utility>
 
 #include "formation/core/mlp_layer.h"
 #include "formation/core/rng.h"
@@ -93,11 +94,12 @@ void mlp_forward(const MlpShape& shape, const T* params, const ConstMatrixView<T
                  MlpWorkspace<T>& ws, std::int64_t row) {
   const std::int64_t n = x.rows();
   for (int l = 0; l < shape.num_layers(); ++l) {
-    MatrixView<T> y = rows(ws.out[static_cast<std::size_t>(l)], row, n);
+    MatrixView<T> y = workspace_rows(ws.out[static_cast<std::size_t>(l)], row, n);
     if (l == 0) {
       layer_forward(shape, params, l, x, y);
     } else {
-      layer_forward(shape, params, l, const_rows(ws.out[static_cast<std::size_t>(l) - 1], row, n),
+      layer_forward(shape, params, l,
+                    workspace_rows(std::as_const(ws.out[static_cast<std::size_t>(l) - 1]), row, n),
                     y);
     }
   }
@@ -109,12 +111,13 @@ void mlp_backward(const MlpShape& shape, const T* params, const ConstMatrixView<
                   MatrixView<T>* input_grad, int input_col) {
   for (int l = shape.num_layers() - 1; l >= 0; --l) {
     const auto li = static_cast<std::size_t>(l);
-    MatrixView<T> d = rows(ws.delta[li], row, n);
-    activation_backward(shape.activations[li], const_rows(ws.out[li], row, n), d);
-    const ConstMatrixView<T> dz = const_rows(ws.delta[li], row, n);
+    MatrixView<T> d = workspace_rows(ws.delta[li], row, n);
+    activation_backward(shape.activations[li], workspace_rows(std::as_const(ws.out[li]), row, n),
+                        d);
+    const ConstMatrixView<T> dz = workspace_rows(std::as_const(ws.delta[li]), row, n);
     const ConstMatrixView<T> in =
         l == 0 ? ConstMatrixView<T>(x.data(), n, x.cols(), Eigen::OuterStride<>(x.outerStride()))
-               : const_rows(ws.out[li - 1], row, n);
+               : workspace_rows(std::as_const(ws.out[li - 1]), row, n);
     if (param_grad != nullptr) {
       const int in_size = shape.sizes[li];
       const int out_size = shape.sizes[li + 1];
@@ -125,7 +128,7 @@ void mlp_backward(const MlpShape& shape, const T* params, const ConstMatrixView<
     }
     const auto w = weight(shape, params, l);
     if (l > 0) {
-      rows(ws.delta[li - 1], row, n).noalias() = dz * w.transpose();
+      workspace_rows(ws.delta[li - 1], row, n).noalias() = dz * w.transpose();
     } else if (input_grad != nullptr) {
       input_grad->noalias() = dz * w.middleRows(input_col, input_grad->cols()).transpose();
     }

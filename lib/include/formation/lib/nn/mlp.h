@@ -50,13 +50,27 @@ MatrixView<T> rows(Matrix<T>& m, std::int64_t row, std::int64_t n) {
 }
 
 // Activations (and, for training, their gradients) of every layer for up to max_rows samples.
-// Allocated once; blocks of rows are used by independent tasks.
+// Allocated once; blocks of rows are used by independent tasks. Storage is block-major: rows
+// [row, row + n) of a layer are one contiguous (n x width) column-major matrix at offset
+// row * width, so a block's products and zero-fills touch one dense piece of memory (Eigen
+// zero-fills every product's destination; per-column fills of short strided columns cost ~5% of
+// an update). Read a block back with the same (row, n) it was written with.
 template <class T>
 struct MlpWorkspace {
   int max_rows = 0;
-  std::vector<Matrix<T>> out;    // out[l]: max_rows x sizes[l+1], the output of layer l
-  std::vector<Matrix<T>> delta;  // delta[l]: max_rows x sizes[l+1]; empty if forward-only
+  std::vector<Matrix<T>> out;    // out[l]: storage for max_rows x sizes[l+1], output of layer l
+  std::vector<Matrix<T>> delta;  // delta[l]: like out[l]; empty if forward-only
 };
+
+// The block of rows [row, row + n) of one workspace matrix (see MlpWorkspace).
+template <class T>
+ConstMatrixView<T> workspace_rows(const Matrix<T>& m, std::int64_t row, std::int64_t n) {
+  return ConstMatrixView<T>(m.data() + row * m.cols(), n, m.cols(), Eigen::OuterStride<>(n));
+}
+template <class T>
+MatrixView<T> workspace_rows(Matrix<T>& m, std::int64_t row, std::int64_t n) {
+  return MatrixView<T>(m.data() + row * m.cols(), n, m.cols(), Eigen::OuterStride<>(n));
+}
 
 template <class T>
 MlpWorkspace<T> make_workspace(const MlpShape& shape, int max_rows, bool with_backward);
@@ -64,12 +78,12 @@ MlpWorkspace<T> make_workspace(const MlpShape& shape, int max_rows, bool with_ba
 // The output of the network for rows [row, row + n) after mlp_forward.
 template <class T>
 ConstMatrixView<T> output_rows(const MlpWorkspace<T>& ws, std::int64_t row, std::int64_t n) {
-  return const_rows(ws.out.back(), row, n);
+  return workspace_rows(ws.out.back(), row, n);
 }
 // Where the caller writes dLoss/dOutput for rows [row, row + n) before mlp_backward.
 template <class T>
 MatrixView<T> output_grad_rows(MlpWorkspace<T>& ws, std::int64_t row, std::int64_t n) {
-  return rows(ws.delta.back(), row, n);
+  return workspace_rows(ws.delta.back(), row, n);
 }
 
 // One layer: y = act(x * W + 1 b^T), the convention of the robots' inference.

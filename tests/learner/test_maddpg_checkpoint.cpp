@@ -125,6 +125,22 @@ INSTANTIATE_TEST_SUITE_P(Modes, Resume,
                            return std::string(to_string(param_info.param));
                          });
 
+TEST(LearnerCheckpoint, WholeFileHelpersRoundTripLearnerAndReplay) {
+  const MaddpgConfig c = small_config(PolicyKnowledge::inferred);
+  Trainer a(c);
+  for (int k = 0; k < 3; ++k) a.iterate();
+  const std::filesystem::path path = temp_path("whole");
+  save_checkpoint(path, a.learner, a.buffer);
+  Trainer b(c);
+  load_checkpoint(path, b.learner, b.buffer);
+  std::filesystem::remove(path);
+  EXPECT_TRUE(testing::same_bits(testing::all_weights(a.learner), testing::all_weights(b.learner)));
+  EXPECT_EQ(b.learner.update_count, 3);
+  EXPECT_EQ(b.buffer.size(), a.buffer.size());
+  EXPECT_EQ(b.buffer.cursor(), a.buffer.cursor());
+  EXPECT_THROW(load_checkpoint(path, b.learner, b.buffer), CheckpointError);  // gone
+}
+
 TEST(LearnerCheckpoint, RejectsAMismatchedConfigNamingTheKey) {
   const MaddpgConfig c = small_config(PolicyKnowledge::known);
   const MaddpgLearner learner = make_learner(c);

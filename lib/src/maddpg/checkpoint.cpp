@@ -117,4 +117,19 @@ void load_learner(MaddpgLearner& learner, const CheckpointReader& reader) {
   learner.update_count = update_count;
 }
 
+void save_checkpoint(const std::filesystem::path& path, const MaddpgLearner& learner,
+                     const replay::ReplayBuffer& buffer) {
+  CheckpointWriter writer(CheckpointKind::learner_state);
+  save_learner(learner, writer);
+  buffer.save(writer);
+  writer.write(path);
+}
+
+void load_checkpoint(const std::filesystem::path& path, MaddpgLearner& learner,
+                     replay::ReplayBuffer& buffer) {
+  const CheckpointReader reader(path, CheckpointKind::learner_state);
+  load_learner(learner, reader);
+  buffer.load(reader);
+}
+
 }  // namespace formation::maddpg

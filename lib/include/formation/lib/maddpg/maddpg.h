@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <memory>
 #include <span>
 #include <string>
@@ -137,5 +138,12 @@ void save_learner(const MaddpgLearner& learner, CheckpointWriter& writer);
 // that shapes the state; CheckpointError names the key otherwise). Reads into the existing
 // memory: sizes are checked before anything is read.
 void load_learner(MaddpgLearner& learner, const CheckpointReader& reader);
+
+// A whole learner_state file of the learner plus its replay buffer (sections "learner.*" and
+// "replay.*"), written atomically; and back. Errors throw CheckpointError naming the file.
+void save_checkpoint(const std::filesystem::path& path, const MaddpgLearner& learner,
+                     const replay::ReplayBuffer& buffer);
+void load_checkpoint(const std::filesystem::path& path, MaddpgLearner& learner,
+                     replay::ReplayBuffer& buffer);
 
 }  // namespace formation::maddpg

@@ -3,8 +3,8 @@
 // Phases, each one parallel region over independent tasks that write only their own slots:
 //   1. target actions a'_j for every (agent, block); in inferred mode also the approximation
 //      step of every (i, j != i, block) and its target means, written into agent i's x'.
-//   2. critic loss eq. 11-12 (eq. 13) and its block gradients per (agent, block), plus one
-//      optimizer task per approximation; then one optimizer task per critic.
+//   2. critic loss eq. 11-12 (eq. 13) and its block gradients per (agent, block); then one
+//      optimizer task per critic and per approximation.
 //   3. actor loss eq. 10 (through the updated critic) per (agent, block); one optimizer task per
 //      actor.
 // An optimizer task sums its network's block gradients in the fixed tree
@@ -86,14 +86,19 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     return nn::const_rows(base + static_cast<std::int64_t>(agent) * od * ld, ld, row, n, od);
   };
 
-  // ---- 1. target actions and the approximation step -------------------------------------------
+  // ---- 1. target actions and the approximation step
   const float std_min = config.approx_std_min;
   const float std_half_range = 0.5F * (config.approx_std_max - config.approx_std_min);
   const float lambda = config.entropy_lambda;
-  executor.for_each_block(n_agents * nb + num_pairs * nb, [&](std::int64_t task) {
-    if (task < n_agents * nb) {
-      const auto j = static_cast<int>(task / nb);
-      const auto [row, n] = block_rows(task % nb);
+  // Tasks are ordered block-major (every block's target actions, then its approximation
+  // steps) so that OpenMP's static split gives each thread the same mix of work.
+  const std::int64_t tasks_per_block = n_agents + num_pairs;
+  executor.for_each_block(tasks_per_block * nb, [&](std::int64_t task) {
+    const std::int64_t b = task / tasks_per_block;
+    const std::int64_t r = task % tasks_per_block;
+    if (r < n_agents) {
+      const auto j = static_cast<int>(r);
+      const auto [row, n] = block_rows(b);
       const TrainedNet& actor = learner.agents[static_cast<std::size_t>(j)].actor;
       AgentWork& w = work.agents[static_cast<std::size_t>(j)];
       nn::mlp_forward<float>(actor.shape, actor.target.data(), obs_of(mb.next_obs, j, row, n),
@@ -101,9 +106,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
       nn::rows(w.target_action, row, n) = scale * nn::output_rows(w.target_actor, row, n);
       return;
     }
-    const std::int64_t t = task - n_agents * nb;
-    const auto [i, j] = work.approx_pairs[static_cast<std::size_t>(t / nb)];
-    const std::int64_t b = t % nb;
+    const auto [i, j] = work.approx_pairs[static_cast<std::size_t>(r - n_agents)];
     const auto [row, n] = block_rows(b);
     const auto si = static_cast<std::size_t>(i);
     const auto sj = static_cast<std::size_t>(j);
@@ -156,17 +159,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
   // ---- 2. critics (eq. 11, 12; eq. 13 in inferred mode)
   // ------------------------------------------
   const float gamma = config.gamma;
-  // The approximations' optimizer steps run as extra tasks of this region: the critics only
-  // need their target means, written in phase 1.
-  executor.for_each_block(n_agents * nb + num_pairs, [&](std::int64_t task) {
-    if (task >= n_agents * nb) {
-      const auto [i, j] = work.approx_pairs[static_cast<std::size_t>(task - n_agents * nb)];
-      reduce_and_step(
-          learner.agents[static_cast<std::size_t>(i)].approx[static_cast<std::size_t>(j)],
-          work.agents[static_cast<std::size_t>(i)].approx_grad[static_cast<std::size_t>(j)].data(),
-          nb, config.lr_approx, config.grad_clip, config.tau);
-      return;
-    }
+  executor.for_each_block(n_agents * nb, [&](std::int64_t task) {
     const auto i = static_cast<int>(task / nb);
     const std::int64_t b = task % nb;
     const auto [row, n] = block_rows(b);
@@ -207,7 +200,17 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
         critic.shape, critic.params.data(), x, w.critic, row, n,
         w.critic_grad.data() + b * static_cast<std::int64_t>(critic.params.size()));
   });
-  executor.for_each_block(n_agents, [&](std::int64_t i) {
+  // Optimizer steps of the critics and of the approximations (their target means were used in
+  // phase 1): tasks of similar size.
+  executor.for_each_block(n_agents + num_pairs, [&](std::int64_t i) {
+    if (i >= n_agents) {
+      const auto [a, j] = work.approx_pairs[static_cast<std::size_t>(i - n_agents)];
+      reduce_and_step(
+          learner.agents[static_cast<std::size_t>(a)].approx[static_cast<std::size_t>(j)],
+          work.agents[static_cast<std::size_t>(a)].approx_grad[static_cast<std::size_t>(j)].data(),
+          nb, config.lr_approx, config.grad_clip, config.tau);
+      return;
+    }
     AgentWork& w = work.agents[static_cast<std::size_t>(i)];
     w.critic_norm =
         reduce_and_step(learner.agents[static_cast<std::size_t>(i)].critic, w.critic_grad.data(),
@@ -270,7 +273,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
                         config.lr_actor, config.grad_clip, config.tau);
   });
 
-  // ---- metrics ----------------------------------------------------------------------------------
+  // ---- metrics
   UpdateMetrics metrics;
   double distance = 0.0;
   for (int i = 0; i < n_agents; ++i) {

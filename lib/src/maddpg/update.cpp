@@ -157,7 +157,6 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
   }
 
   // ---- 2. critics (eq. 11, 12; eq. 13 in inferred mode)
-  // ------------------------------------------
   const float gamma = config.gamma;
   executor.for_each_block(n_agents * nb, [&](std::int64_t task) {
     const auto i = static_cast<int>(task / nb);
@@ -218,7 +217,6 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
   });
 
   // ---- 3. actors (eq. 10) through the updated critics
-  // --------------------------------------------
   executor.for_each_block(n_agents * nb, [&](std::int64_t task) {
     const auto i = static_cast<int>(task / nb);
     const std::int64_t b = task % nb;

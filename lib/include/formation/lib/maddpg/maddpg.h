@@ -6,9 +6,10 @@
 // inferred mode Gaussian approximations mu_hat_j^i of every other agent j with target copies.
 //
 // Everything is allocated at construction (make_learner); act() and update() do no heap
-// allocation. Parallel work is cut into tasks (agent, minibatch block), (agent, network) and
-// (network, parameter chunk); every task writes its own slots and all sums go through the fixed
-// tree, so the weights have the same bits for any thread count and both backends.
+// allocation. Parallel work is cut into tasks (agent, minibatch block), (agent, other agent,
+// block) and one optimizer task per network; every task writes its own slots and all sums go
+// through the fixed tree, so the weights have the same bits for any thread count and both
+// backends. A learner is not thread-safe: call act() and update() from one thread at a time.
 #pragma once
 
 #include <cstdint>
@@ -40,8 +41,10 @@ struct TrainedNet {
 struct AgentNets {
   TrainedNet actor;
   TrainedNet critic;
-  // Inferred mode: approx[j] is mu_hat_j^i (outputs act_dim means then act_dim log-std
-  // pre-activations); approx[i] and every entry in known mode have empty params.
+  // Inferred mode: approx[j] is mu_hat_j^i, a linear-output MLP on o_j whose first act_dim
+  // outputs z give the mean action_scale*tanh(z) and the next act_dim give the std
+  // approx_std_min + (approx_std_max - approx_std_min) * (tanh(z) + 1) / 2. approx[i], and every
+  // entry in known mode, have empty params.
   std::vector<TrainedNet> approx;
 };
 

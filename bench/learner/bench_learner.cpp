@@ -38,29 +38,42 @@ par::Backend backend_arg(const benchmark::State& state, int index) {
   return state.range(index) == 0 ? par::Backend::openmp : par::Backend::tbb;
 }
 
+// Args: threads, tbb, kind. kind 0: Y = X W (1024x64 * 64x64), 1: dW = X^T dY, 2: dX = dY W^T
+// (io's BM_Gemm kinds at rows 1024). With 2 threads each thread runs its own product.
 void BM_GemmReference(benchmark::State& state) {
   const auto threads = static_cast<int>(state.range(0));
+  const auto kind = state.range(2);
   par::Executor ex({threads, backend_arg(state, 1)});
-  std::vector<nn::Matrix<float>> x, w, y;
+  std::vector<nn::Matrix<float>> x, w, dy, y, dw;
   for (int t = 0; t < threads; ++t) {
     x.push_back(random_matrix(1024, 64, static_cast<std::uint32_t>(t)));
     w.push_back(random_matrix(64, 64, static_cast<std::uint32_t>(100 + t)));
+    dy.push_back(random_matrix(1024, 64, static_cast<std::uint32_t>(200 + t)));
     y.push_back(nn::Matrix<float>::Zero(1024, 64));
+    dw.push_back(nn::Matrix<float>::Zero(64, 64));
   }
   for (auto _ : state) {
     ex.for_each_block(threads, [&](std::int64_t t) {
       const auto k = static_cast<std::size_t>(t);
-      y[k].noalias() = x[k] * w[k];
+      if (kind == 0) {
+        y[k].noalias() = x[k] * w[k];
+      } else if (kind == 1) {
+        dw[k].noalias() = x[k].transpose() * dy[k];
+      } else {
+        y[k].noalias() = dy[k] * w[k].transpose();
+      }
     });
     benchmark::DoNotOptimize(y[0].data());
+    benchmark::DoNotOptimize(dw[0].data());
     benchmark::ClobberMemory();
   }
   set_counters(state, 2.0 * 1024 * 64 * 64 * threads);
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * threads);
 }
 BENCHMARK(BM_GemmReference)
-    ->ArgsProduct({{1, 2}, {0, 1}})
-    ->ArgNames({"threads", "tbb"})
+    ->ArgsProduct({{1, 2}, {0, 1}, {0}})
+    ->ArgsProduct({{1}, {0}, {1, 2}})
+    ->ArgNames({"threads", "tbb", "kind"})
     ->UseRealTime()
     ->Unit(benchmark::kMicrosecond);
 

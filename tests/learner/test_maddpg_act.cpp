@@ -111,6 +111,21 @@ TEST(Act, RejectsTooManyFormations) {
   EXPECT_THROW(act(learner, ex, buf.data(), 4001, 0, false, out.data()), std::invalid_argument);
 }
 
+TEST(Update, RejectsAMinibatchOfTheWrongSize) {
+  MaddpgConfig c = act_config();
+  MaddpgLearner learner = make_learner(c);
+  par::Executor ex({1, par::Backend::openmp});
+  c.batch_size = 32;
+  const testing::OwnedMinibatch small = testing::random_minibatch(c, 0);
+  try {
+    update(learner, ex, small.view());
+    FAIL() << "accepted 32 rows for batch_size 64";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("batch_size 64"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(learner.update_count, 0);
+}
+
 TEST(NoiseSchedule, DecaysLinearlyThenStays) {
   const MaddpgConfig c = act_config();
   EXPECT_FLOAT_EQ(noise_std(c, 0), 0.3F);

@@ -15,6 +15,7 @@
 #include "checkpoint_bytes.h"
 #include "formation/core/build_info.h"
 #include "formation/core/checkpoint_file.h"
+#include "formation/core/mlp_shape_io.h"
 #include "formation/core/rng.h"
 #include "formation/core/sha256.h"
 
@@ -316,6 +317,41 @@ TEST(ActorExportCorrupt, MissingActorSection) {
             "6 sections for 5 robots (expected meta, env and one actor.<i> per robot: 7)");
 }
 
+// Random byte changes inside sections, with the checksums recomputed so that every change
+// reaches the section parser: each load either succeeds with a valid export or throws
+// CheckpointError, never anything else, and never allocates more than the file could justify.
+TEST(ActorExportCorrupt, RechecksummedRandomMutationsOnlyGiveCheckpointErrors) {
+  const std::vector<std::byte> good = actor_export_bytes(sample_export());
+  const std::size_t sections = test::get_u32(good, 16);
+  rng::Lane lane(99, rng::Stream::test, 0);
+  int rejected = 0, loaded = 0;
+  std::int64_t largest = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    std::vector<std::byte> b = good;
+    const std::size_t s = lane.next_below(static_cast<std::uint32_t>(sections));
+    const std::uint64_t size = test::section_size(b, s);
+    // Bias towards the first bytes of a section, where its sizes and counts live.
+    const std::uint64_t span = lane.next_below(2) == 0 ? std::min<std::uint64_t>(size, 64) : size;
+    const std::size_t at = static_cast<std::size_t>(test::section_offset(b, s)) +
+                           lane.next_below(static_cast<std::uint32_t>(span));
+    b[at] ^= static_cast<std::byte>(1 + lane.next_below(255));
+    test::rehash_section(b, s);
+    test::AllocCounter counter;
+    try {
+      const ActorExport a = actor_export_from_bytes(std::move(b), "fuzz.bin");
+      EXPECT_EQ(invalid_message(a), "valid");
+      ++loaded;
+    } catch (const CheckpointError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind("fuzz.bin: ", 0), 0U) << e.what();
+      ++rejected;
+    }
+    largest = std::max(largest, counter.stats().largest);
+  }
+  EXPECT_GT(rejected, 1000);
+  EXPECT_GT(loaded, 100);  // most changed weights are still valid weights
+  EXPECT_LT(largest, 1 << 20);
+}
+
 TEST(ActorPolicy, ScalesTheTanhHead) {
   const ActorExport a = sample_export();
   ActorPolicy policy(a, 2);
@@ -331,11 +367,51 @@ TEST(ActorPolicy, ScalesTheTanhHead) {
     EXPECT_EQ(action[1], 0.5F * raw[1]);
     EXPECT_LE(std::abs(action[0]), 0.5F);
   }
+  try {
+    ActorPolicy bad(a, 4);
+    ADD_FAILURE();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "actor export: robot 4 is outside the valid range 0..3");
+  }
   std::vector<float> obs(12, 0.1F);
   float action[2];
   test::AllocCounter counter;
   policy.act(obs, action);
   EXPECT_EQ(counter.stats().calls, 0);
+}
+
+TEST(MlpShapeIo, RoundTripAndBounds) {
+  const MlpShape shape{{5, 7, 3}, {Activation::tanh, Activation::linear}};
+  MlpShape deep;
+  deep.sizes.assign(70, 4);
+  deep.activations.assign(69, Activation::relu);
+  CheckpointWriter w(CheckpointKind::learner_state);
+  w.add_section("shape", [&](SectionWriter& s) { write_mlp_shape(s, shape); });
+  w.add_section("deep", [&](SectionWriter& s) { write_mlp_shape(s, deep); });
+  w.add_section("badcode", [&](SectionWriter& s) {
+    s.values<int>(std::vector<int>{3, 2});
+    s.value(std::uint64_t{1});
+    s.value(std::uint8_t{7});
+  });
+  const CheckpointReader r(w.bytes(), "shape.ckpt", CheckpointKind::learner_state);
+  r.read_section("shape", [&](SectionReader& s) {
+    const MlpShape back = read_mlp_shape(s);
+    EXPECT_EQ(back.sizes, shape.sizes);
+    EXPECT_EQ(back.activations, shape.activations);
+  });
+  try {
+    r.read_section("deep", [&](SectionReader& s) { (void)read_mlp_shape(s); });
+    ADD_FAILURE();
+  } catch (const CheckpointError& e) {
+    EXPECT_STREQ(e.what(), "shape.ckpt: section 'deep': layer sizes has length 70 (at most 64)");
+  }
+  try {
+    r.read_section("badcode", [&](SectionReader& s) { (void)read_mlp_shape(s); });
+    ADD_FAILURE();
+  } catch (const CheckpointError& e) {
+    EXPECT_STREQ(e.what(),
+                 "shape.ckpt: section 'badcode': activation code 7 (0 linear, 1 relu, 2 tanh)");
+  }
 }
 
 TEST(ActorExport, EnvParamLookup) {

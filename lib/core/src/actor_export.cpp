@@ -1,34 +1,17 @@
 #include "formation/core/actor_export.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
 
 #include "formation/core/checkpoint_file.h"
+#include "formation/core/mlp_shape_io.h"
 
 namespace formation {
 namespace {
 
 std::string robot_text(std::size_t i) { return "actor export: robot " + std::to_string(i) + ": "; }
-
-void write_shape(SectionWriter& w, const MlpShape& shape) {
-  w.values<int>(shape.sizes);
-  w.value(static_cast<std::uint64_t>(shape.activations.size()));
-  for (Activation a : shape.activations) w.value(a);
-}
-
-MlpShape read_shape(SectionReader& r) {
-  MlpShape shape;
-  r.values<int>(shape.sizes, 64, "layer sizes");
-  const std::uint64_t n = r.length(1, 64, "activations");
-  shape.activations.resize(static_cast<std::size_t>(n));
-  for (Activation& a : shape.activations) {
-    const auto code = r.value<std::uint8_t>();
-    if (code > 2) r.fail("activation code " + std::to_string(code), "0 linear, 1 relu, 2 tanh");
-    a = static_cast<Activation>(code);
-  }
-  return shape;
-}
 
 }  // namespace
 
@@ -131,7 +114,7 @@ std::vector<std::byte> actor_export_bytes(const ActorExport& actors) {
   });
   for (std::size_t i = 0; i < actors.shapes.size(); ++i) {
     writer.add_section("actor." + std::to_string(i), [&](SectionWriter& w) {
-      write_shape(w, actors.shapes[i]);
+      write_mlp_shape(w, actors.shapes[i]);
       w.value(actors.action_scale[i]);
       w.floats(actors.params[i]);
     });
@@ -143,8 +126,8 @@ void save_actor_export(const std::filesystem::path& path, const ActorExport& act
   write_file_atomically(path, actor_export_bytes(actors));
 }
 
-ActorExport load_actor_export(const std::filesystem::path& path) {
-  const CheckpointReader reader(path, CheckpointKind::actor_export);
+namespace {
+ActorExport parse_actor_export(const CheckpointReader& reader) {
   ActorExport a;
   reader.read_section("meta", [&](SectionReader& r) {
     a.num_robots = r.value<std::int32_t>();
@@ -186,7 +169,7 @@ ActorExport load_actor_export(const std::filesystem::path& path) {
   a.action_scale.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     reader.read_section("actor." + std::to_string(i), [&](SectionReader& r) {
-      a.shapes[i] = read_shape(r);
+      a.shapes[i] = read_mlp_shape(r);
       try {
         validate(a.shapes[i]);
       } catch (const std::invalid_argument& e) {
@@ -211,6 +194,17 @@ ActorExport load_actor_export(const std::filesystem::path& path) {
   return a;
 }
 
+}  // namespace
+
+ActorExport load_actor_export(const std::filesystem::path& path) {
+  return parse_actor_export(CheckpointReader(path, CheckpointKind::actor_export));
+}
+
+ActorExport actor_export_from_bytes(std::vector<std::byte> bytes, std::string name) {
+  return parse_actor_export(
+      CheckpointReader(std::move(bytes), std::move(name), CheckpointKind::actor_export));
+}
+
 const std::string& env_param(const ActorExport& actors, std::string_view key) {
   const auto it = actors.env_params.find(std::string(key));
   if (it == actors.env_params.end()) {
@@ -220,10 +214,25 @@ const std::string& env_param(const ActorExport& actors, std::string_view key) {
   return it->second;
 }
 
+namespace {
+std::size_t checked_robot(const ActorExport& actors, int robot) {
+  const std::size_t n =
+      std::min({actors.shapes.size(), actors.params.size(), actors.action_scale.size()});
+  if (robot < 0 || static_cast<std::size_t>(robot) >= n) {
+    throw std::invalid_argument("actor export: robot " + std::to_string(robot) +
+                                " is outside the valid range 0.." +
+                                std::to_string(static_cast<long long>(n) - 1));
+  }
+  return static_cast<std::size_t>(robot);
+}
+}  // namespace
+
 ActorPolicy::ActorPolicy(const ActorExport& actors, int robot)
-    : net_(actors.shapes.at(static_cast<std::size_t>(robot)),
-           actors.params.at(static_cast<std::size_t>(robot)), 1),
-      scale_(actors.action_scale.at(static_cast<std::size_t>(robot))) {}
+    : net_([&] {
+        const std::size_t i = checked_robot(actors, robot);
+        return MlpInference(actors.shapes[i], actors.params[i], 1);
+      }()),
+      scale_(actors.action_scale[static_cast<std::size_t>(robot)]) {}
 
 void ActorPolicy::act(std::span<const float> observation, std::span<float> action) {
   net_.forward_one(observation, action);

@@ -1,0 +1,152 @@
+// The MADDPG learner (paper Algorithm 1, design.md §2) for N agents, in both policy-knowledge
+// modes, and the independent-DDPG baseline.
+//
+// Per agent i: actor mu_i(o_i) (tanh head scaled to action_scale), critic Q_i (centralized on all
+// observations and actions, or local for ddpg), target copies of both, Adam states, and in
+// inferred mode Gaussian approximations mu_hat_j^i of every other agent j with target copies.
+//
+// Everything is allocated at construction (make_learner); act() and update() do no heap
+// allocation. Parallel work is cut into tasks (agent, minibatch block), (agent, other agent,
+// block) and one optimizer task per network; every task writes its own slots and all sums go
+// through the fixed tree, so the weights have the same bits for any thread count and both
+// backends. A learner is not thread-safe: call act() and update() from one thread at a time.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "formation/core/actor_export.h"
+#include "formation/core/checkpoint_file.h"
+#include "formation/core/mlp_shape.h"
+#include "formation/lib/maddpg/config.h"
+#include "formation/lib/nn/adam.h"
+#include "formation/lib/nn/mlp.h"
+#include "formation/lib/parallel.h"
+#include "formation/lib/replay.h"
+
+namespace formation::maddpg {
+
+// A network with its target copy and optimizer state.
+struct TrainedNet {
+  MlpShape shape;
+  std::vector<float> params;
+  std::vector<float> target;
+  nn::AdamState adam;
+};
+
+struct AgentNets {
+  TrainedNet actor;
+  TrainedNet critic;
+  // Inferred mode: approx[j] is mu_hat_j^i, a linear-output MLP on o_j whose first act_dim
+  // outputs z give the mean action_scale*tanh(z) and the next act_dim give the std
+  // approx_std_min + (approx_std_max - approx_std_min) * (tanh(z) + 1) / 2. approx[i], and every
+  // entry in known mode, have empty params.
+  std::vector<TrainedNet> approx;
+};
+
+// A minibatch, `batch` rows, every array column-major with leading dimension `ld` (>= batch):
+//   obs[(agent*obs_dim + f)*ld + k], act[(agent*act_dim + c)*ld + k],
+//   reward[agent*ld + k], next_obs like obs, terminal[k] (1 = no bootstrap, else 0).
+// This is the layout replay::Minibatch gathers into (minibatch_view below).
+struct MinibatchView {
+  int batch = 0;
+  std::int64_t ld = 0;
+  const float* obs = nullptr;
+  const float* act = nullptr;
+  const float* reward = nullptr;
+  const float* next_obs = nullptr;
+  const float* terminal = nullptr;
+};
+
+// A view of io's owning minibatch (formation/lib/replay.h); throws std::invalid_argument if its
+// arrays do not all have the same row count.
+MinibatchView minibatch_view(const replay::Minibatch& minibatch);
+
+// Means over the minibatch and agents of one update.
+struct UpdateMetrics {
+  double critic_loss = 0.0;       // mean (Q_i - y_i)^2
+  double actor_loss = 0.0;        // mean -Q_i(x, a_-i, mu_i(o_i))
+  double approx_loss = 0.0;       // inferred: mean -log mu_hat(a_j|o_j) - lambda H, per (i, j)
+  double approx_distance = 0.0;   // inferred: mean ||mean of mu_hat_j^i(o_j) - mu_j(o_j)||
+  double critic_grad_norm = 0.0;  // mean over agents, before clipping
+  double actor_grad_norm = 0.0;
+};
+
+// Per-agent figures of the last update (learner.agent_metrics, sized at construction).
+struct AgentMetrics {
+  double critic_loss = 0.0;
+  double actor_loss = 0.0;
+  double critic_grad_norm = 0.0;
+  double actor_grad_norm = 0.0;
+};
+
+struct Workspaces;  // preallocated buffers of act() and update(), defined in lib/src/maddpg
+
+struct MaddpgLearner {
+  MaddpgConfig config;
+  std::vector<AgentNets> agents;
+  std::int64_t update_count = 0;
+  std::vector<AgentMetrics> agent_metrics;  // of the last update
+  std::unique_ptr<Workspaces> work;         // not part of the state: rebuilt from config
+
+  MaddpgLearner();
+  ~MaddpgLearner();
+  MaddpgLearner(MaddpgLearner&&) noexcept;
+  MaddpgLearner& operator=(MaddpgLearner&&) noexcept;
+};
+
+// Validates the config, builds and initializes every network (seeded, Stream::net_init) and
+// allocates every workspace.
+MaddpgLearner make_learner(const MaddpgConfig& config);
+
+// Deterministic actions for `num_formations` formations (<= config.max_act_batch) from the env's
+// SoA observations obs[(agent*obs_dim + f)*num_formations + k], written to
+// act[(agent*act_dim + c)*num_formations + k]. With explore, adds Gaussian noise of std
+// noise_std(config, env_step) keyed by (seed, Stream::exploration, formation k, counter =
+// ((env_step*num_agents + agent) << 8)) and clips to the action box.
+void act(MaddpgLearner& learner, const par::Executor& executor, const float* obs,
+         int num_formations, std::int64_t env_step, bool explore, float* actions);
+
+// One update of every agent from one minibatch (batch == config.batch_size): in inferred mode
+// the approximation step first, then critics (eq. 11-12 / 13), actors (eq. 10), Polyak targets.
+UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
+                     const MinibatchView& minibatch);
+
+// Which of agent i's trained networks.
+enum class NetRole : std::uint8_t { actor = 0, critic = 1, approx = 2 };
+// The minibatch gradient of the last update (after clipping) of agent i's actor, critic or, in
+// inferred mode, approximation of agent `other`. For diagnostics and tests.
+std::span<const float> last_gradient(const MaddpgLearner& learner, int agent, NetRole role,
+                                     int other = -1);
+
+// Actor parameters as the robots use them: shape and flat params of agent i's actor (the tanh
+// head's output is multiplied by config.action_scale).
+const MlpShape& actor_shape(const MaddpgLearner& learner, int agent);
+const std::vector<float>& actor_params(const MaddpgLearner& learner, int agent);
+
+// The actors as an ActorExport (formation/core/actor_export.h): num_robots, observation_dim,
+// shapes, params and action_scale are filled; the caller adds observation_layout, env_params,
+// build_fingerprint, seed and iteration.
+ActorExport export_actors(const MaddpgLearner& learner);
+
+// The learner's whole state (every net, target, Adam moments and step counts, approximations,
+// update_count) as sections "learner.meta" and "learner.agent.<i>" of a learner_state
+// checkpoint. The replay buffer is saved by replay::ReplayBuffer::save into the same writer.
+void save_learner(const MaddpgLearner& learner, CheckpointWriter& writer);
+// Restores into a learner made from the same config (the stored config must match in every key
+// that shapes the state; CheckpointError names the key otherwise). Reads into the existing
+// memory: sizes are checked before anything is read.
+void load_learner(MaddpgLearner& learner, const CheckpointReader& reader);
+
+// A whole learner_state file of the learner plus its replay buffer (sections "learner.*" and
+// "replay.*"), written atomically; and back. Errors throw CheckpointError naming the file.
+void save_checkpoint(const std::filesystem::path& path, const MaddpgLearner& learner,
+                     const replay::ReplayBuffer& buffer);
+void load_checkpoint(const std::filesystem::path& path, MaddpgLearner& learner,
+                     replay::ReplayBuffer& buffer);
+
+}  // namespace formation::maddpg

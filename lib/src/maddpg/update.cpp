@@ -1,0 +1,299 @@
+// One MADDPG update of every agent (paper Algorithm 1, design.md §2).
+//
+// Phases, each one parallel region over independent tasks that write only their own slots:
+//   1. target actions a'_j for every (agent, block); in inferred mode also the approximation
+//      step of every (i, j != i, block) and its target means, written into agent i's x'.
+//   2. critic loss eq. 11-12 (eq. 13) and its block gradients per (agent, block); then one
+//      optimizer task per critic and per approximation.
+//   3. actor loss eq. 10 (through the updated critic) per (agent, block); one optimizer task per
+//      actor.
+// An optimizer task sums its network's block gradients in the fixed tree
+// (par::tree_reduce_range: the same order of additions as par::tree_reduce_rows), clips, takes
+// the Adam step and Polyak-averages the target. So the result does not depend on the thread
+// count or backend, and an update has five parallel regions in every mode.
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "formation/core/fastmath.h"
+#include "formation/lib/maddpg/maddpg.h"
+#include "workspaces.h"
+
+namespace formation::maddpg {
+
+namespace {
+
+// Copies `cols` columns of `n` rows starting at `row`.
+void copy_cols(const float* src, std::int64_t src_ld, int src_col, float* dst, std::int64_t dst_ld,
+               int dst_col, int cols, std::int64_t row, std::int64_t n) {
+  for (int c = 0; c < cols; ++c) {
+    const float* s = src + (src_col + c) * src_ld + row;
+    float* d = dst + (dst_col + c) * dst_ld + row;
+    for (std::int64_t k = 0; k < n; ++k) d[k] = s[k];
+  }
+}
+
+double tree_sum(const std::vector<double>& v) {
+  return par::detail::bisection_sum<double>(
+      0, static_cast<std::int64_t>(v.size()),
+      [&](std::int64_t b) { return v[static_cast<std::size_t>(b)]; });
+}
+
+// The minibatch gradient (tree sum of the block rows into row 0), clip, Adam, then Polyak of the
+// target: one task per network, so the whole optimizer step costs no extra parallel region.
+double reduce_and_step(TrainedNet& net, float* block_grads, std::int64_t num_blocks, float lr,
+                       float clip, float tau) {
+  const auto n = static_cast<std::int64_t>(net.params.size());
+  par::tree_reduce_range(block_grads, n, n, 0, num_blocks);
+  const double norm = nn::clip_grad_norm(block_grads, n, static_cast<double>(clip));
+  nn::AdamConfig adam;
+  adam.lr = lr;
+  nn::adam_step(adam, net.adam, net.params.data(), block_grads, n);
+  nn::polyak_update(net.target.data(), net.params.data(), n, tau);
+  return norm;
+}
+
+}  // namespace
+
+UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
+                     const MinibatchView& mb) {
+  const MaddpgConfig& config = learner.config;
+  Workspaces& work = *learner.work;
+  if (mb.batch != config.batch_size || mb.ld < mb.batch || mb.obs == nullptr || mb.act == nullptr ||
+      mb.reward == nullptr || mb.next_obs == nullptr || mb.terminal == nullptr) {
+    throw std::invalid_argument("maddpg.update: minibatch of " + std::to_string(mb.batch) +
+                                " rows (ld " + std::to_string(mb.ld) +
+                                ") does not match batch_size " + std::to_string(config.batch_size) +
+                                " or has a null array");
+  }
+  const int n_agents = config.num_agents;
+  const int od = config.obs_dim;
+  const int ad = config.act_dim;
+  const std::int64_t ld = mb.ld;
+  const std::int64_t batch = mb.batch;
+  const std::int64_t block = work.block;
+  const std::int64_t nb = work.num_blocks;
+  const CriticLayout& layout = work.layout;
+  const bool inferred = config.policy_knowledge == PolicyKnowledge::inferred;
+  const float scale = config.action_scale;
+  const auto inv_batch = static_cast<float>(1.0 / static_cast<double>(batch));
+  const auto num_pairs = static_cast<std::int64_t>(work.approx_pairs.size());
+  const auto block_rows = [&](std::int64_t b) {
+    return std::pair<std::int64_t, std::int64_t>{b * block, std::min(block, batch - b * block)};
+  };
+  const auto obs_of = [&](const float* base, int agent, std::int64_t row, std::int64_t n) {
+    return nn::const_rows(base + static_cast<std::int64_t>(agent) * od * ld, ld, row, n, od);
+  };
+
+  // ---- 1. target actions and the approximation step
+  const float std_min = config.approx_std_min;
+  const float std_half_range = 0.5F * (config.approx_std_max - config.approx_std_min);
+  const float lambda = config.entropy_lambda;
+  // Tasks are ordered block-major (every block's target actions, then its approximation
+  // steps) so that OpenMP's static split gives each thread the same mix of work.
+  const std::int64_t tasks_per_block = n_agents + num_pairs;
+  executor.for_each_block(tasks_per_block * nb, [&](std::int64_t task) {
+    const std::int64_t b = task / tasks_per_block;
+    const std::int64_t r = task % tasks_per_block;
+    if (r < n_agents) {
+      const auto j = static_cast<int>(r);
+      const auto [row, n] = block_rows(b);
+      const TrainedNet& actor = learner.agents[static_cast<std::size_t>(j)].actor;
+      AgentWork& w = work.agents[static_cast<std::size_t>(j)];
+      nn::mlp_forward<float>(actor.shape, actor.target.data(), obs_of(mb.next_obs, j, row, n),
+                             w.target_actor, row);
+      nn::rows(w.target_action, row, n) = scale * nn::output_rows(w.target_actor, row, n);
+      return;
+    }
+    const auto [i, j] = work.approx_pairs[static_cast<std::size_t>(r - n_agents)];
+    const auto [row, n] = block_rows(b);
+    const auto si = static_cast<std::size_t>(i);
+    const auto sj = static_cast<std::size_t>(j);
+    const TrainedNet& net = learner.agents[si].approx[sj];
+    AgentWork& w = work.agents[si];
+    nn::MlpWorkspace<float>& ws = w.approx[sj];
+    const nn::ConstMatrixView<float> x = obs_of(mb.obs, j, row, n);
+    nn::mlp_forward<float>(net.shape, net.params.data(), x, ws, row);
+    nn::MatrixView<float> head = nn::rows(w.approx_head[sj], row, n);
+    head.array() = nn::output_rows(ws, row, n).array().tanh();
+    nn::MatrixView<float> delta = nn::output_grad_rows(ws, row, n);
+    double loss = 0.0;
+    for (int c = 0; c < ad; ++c) {
+      const float* a = mb.act + (static_cast<std::int64_t>(j) * ad + c) * ld + row;
+      for (std::int64_t k = 0; k < n; ++k) {
+        const float tm = head(k, c);
+        const float ts = head(k, ad + c);
+        const float mean = scale * tm;
+        const float sigma = std_min + std_half_range * (ts + 1.0F);
+        const float inv_sigma = 1.0F / sigma;
+        const float u = (a[k] - mean) * inv_sigma;
+        const float log_sigma = fastmath::log(sigma);
+        loss += static_cast<double>(0.5F * u * u + (1.0F - lambda) * log_sigma);
+        delta(k, c) = -(u * inv_sigma) * inv_batch * scale * (1.0F - tm * tm);
+        delta(k, ad + c) =
+            (1.0F - u * u - lambda) * inv_sigma * inv_batch * std_half_range * (1.0F - ts * ts);
+      }
+    }
+    w.approx_loss[sj][static_cast<std::size_t>(b)] = loss;
+    nn::mlp_backward<float>(
+        net.shape, net.params.data(), x, ws, row, n,
+        w.approx_grad[sj].data() + b * static_cast<std::int64_t>(net.params.size()));
+    // Target means for a'_j in agent i's critic target (eq. 13).
+    nn::mlp_forward<float>(net.shape, net.target.data(), obs_of(mb.next_obs, j, row, n),
+                           w.target_approx[sj], row);
+    nn::rows(w.critic_next_in, row, n).middleCols(layout.act_col(i, j), ad).array() =
+        scale * nn::output_rows(w.target_approx[sj], row, n).leftCols(ad).array().tanh();
+  });
+  double approx_loss = 0.0;
+  if (inferred && num_pairs > 0) {
+    for (const auto& [i, j] : work.approx_pairs) {
+      approx_loss += tree_sum(
+          work.agents[static_cast<std::size_t>(i)].approx_loss[static_cast<std::size_t>(j)]);
+    }
+    const double log_2pi = std::log(2.0 * 3.14159265358979323846);
+    approx_loss = approx_loss / static_cast<double>(batch * num_pairs) +
+                  ad * (0.5 * log_2pi - static_cast<double>(lambda) * 0.5 * (1.0 + log_2pi));
+  }
+
+  // ---- 2. critics (eq. 11, 12; eq. 13 in inferred mode)
+  const float gamma = config.gamma;
+  executor.for_each_block(n_agents * nb, [&](std::int64_t task) {
+    const auto i = static_cast<int>(task / nb);
+    const std::int64_t b = task % nb;
+    const auto [row, n] = block_rows(b);
+    const auto si = static_cast<std::size_t>(i);
+    AgentWork& w = work.agents[si];
+    const TrainedNet& critic = learner.agents[si].critic;
+    const std::int64_t cld = w.critic_in.rows();
+    for (int j = 0; j < n_agents; ++j) {
+      if (!layout.sees(i, j)) continue;
+      copy_cols(mb.obs, ld, j * od, w.critic_in.data(), cld, layout.obs_col(i, j), od, row, n);
+      copy_cols(mb.act, ld, j * ad, w.critic_in.data(), cld, layout.act_col(i, j), ad, row, n);
+      copy_cols(mb.next_obs, ld, j * od, w.critic_next_in.data(), cld, layout.obs_col(i, j), od,
+                row, n);
+      if (!inferred || j == i) {
+        const AgentWork& wj = work.agents[static_cast<std::size_t>(j)];
+        copy_cols(wj.target_action.data(), batch, 0, w.critic_next_in.data(), cld,
+                  layout.act_col(i, j), ad, row, n);
+      }
+    }
+    nn::mlp_forward<float>(critic.shape, critic.target.data(),
+                           nn::const_rows(w.critic_next_in, row, n), w.target_critic, row);
+    const nn::ConstMatrixView<float> x = nn::const_rows(w.critic_in, row, n);
+    nn::mlp_forward<float>(critic.shape, critic.params.data(), x, w.critic, row);
+    const nn::ConstMatrixView<float> q_next = nn::output_rows(w.target_critic, row, n);
+    const nn::ConstMatrixView<float> q = nn::output_rows(w.critic, row, n);
+    nn::MatrixView<float> delta = nn::output_grad_rows(w.critic, row, n);
+    const float* r = mb.reward + static_cast<std::int64_t>(i) * ld + row;
+    const float* terminal = mb.terminal + row;
+    double loss = 0.0;
+    for (std::int64_t k = 0; k < n; ++k) {
+      const float y = r[k] + gamma * (1.0F - terminal[k]) * q_next(k, 0);
+      const float diff = q(k, 0) - y;
+      loss += static_cast<double>(diff * diff);
+      delta(k, 0) = 2.0F * diff * inv_batch;
+    }
+    w.critic_loss[static_cast<std::size_t>(b)] = loss;
+    nn::mlp_backward<float>(
+        critic.shape, critic.params.data(), x, w.critic, row, n,
+        w.critic_grad.data() + b * static_cast<std::int64_t>(critic.params.size()));
+  });
+  // Optimizer steps of the critics and of the approximations (their target means were used in
+  // phase 1): tasks of similar size.
+  executor.for_each_block(n_agents + num_pairs, [&](std::int64_t i) {
+    if (i >= n_agents) {
+      const auto [a, j] = work.approx_pairs[static_cast<std::size_t>(i - n_agents)];
+      reduce_and_step(
+          learner.agents[static_cast<std::size_t>(a)].approx[static_cast<std::size_t>(j)],
+          work.agents[static_cast<std::size_t>(a)].approx_grad[static_cast<std::size_t>(j)].data(),
+          nb, config.lr_approx, config.grad_clip, config.tau);
+      return;
+    }
+    AgentWork& w = work.agents[static_cast<std::size_t>(i)];
+    w.critic_norm =
+        reduce_and_step(learner.agents[static_cast<std::size_t>(i)].critic, w.critic_grad.data(),
+                        nb, config.lr_critic, config.grad_clip, config.tau);
+  });
+
+  // ---- 3. actors (eq. 10) through the updated critics
+  executor.for_each_block(n_agents * nb, [&](std::int64_t task) {
+    const auto i = static_cast<int>(task / nb);
+    const std::int64_t b = task % nb;
+    const auto [row, n] = block_rows(b);
+    const auto si = static_cast<std::size_t>(i);
+    AgentWork& w = work.agents[si];
+    const TrainedNet& actor = learner.agents[si].actor;
+    const TrainedNet& critic = learner.agents[si].critic;
+    const nn::ConstMatrixView<float> x = obs_of(mb.obs, i, row, n);
+    nn::mlp_forward<float>(actor.shape, actor.params.data(), x, w.actor, row);
+    const nn::ConstMatrixView<float> mu = nn::output_rows(w.actor, row, n);
+    const int own_col = layout.act_col(i, i);
+    nn::MatrixView<float> xa = nn::rows(w.actor_critic_in, row, n);
+    xa = nn::const_rows(w.critic_in, row, n);
+    xa.middleCols(own_col, ad) = scale * mu;
+    const nn::ConstMatrixView<float> xa_const = nn::const_rows(w.actor_critic_in, row, n);
+    nn::mlp_forward<float>(critic.shape, critic.params.data(), xa_const, w.critic_of_actor, row);
+    const nn::ConstMatrixView<float> q = nn::output_rows(w.critic_of_actor, row, n);
+    double loss = 0.0;
+    for (std::int64_t k = 0; k < n; ++k) loss -= static_cast<double>(q(k, 0));
+    w.actor_loss[static_cast<std::size_t>(b)] = loss;
+    nn::output_grad_rows(w.critic_of_actor, row, n).setConstant(-inv_batch);
+    nn::MatrixView<float> action_grad = nn::rows(w.action_grad, row, n);
+    nn::mlp_backward<float>(critic.shape, critic.params.data(), xa_const, w.critic_of_actor, row, n,
+                            nullptr, &action_grad, own_col);
+    if (inferred) {
+      // How far the other agents' approximations of agent i are from mu_i, on this block.
+      double distance = 0.0;
+      for (int j = 0; j < n_agents; ++j) {
+        if (j == i) continue;
+        const nn::Matrix<float>& head = work.agents[static_cast<std::size_t>(j)].approx_head[si];
+        for (std::int64_t k = 0; k < n; ++k) {
+          float sq = 0.0F;
+          for (int c = 0; c < ad; ++c) {
+            const float diff = scale * (head(row + k, c) - mu(k, c));
+            sq += diff * diff;
+          }
+          distance += static_cast<double>(std::sqrt(sq));
+        }
+      }
+      w.distance[static_cast<std::size_t>(b)] = distance;
+    }
+    nn::output_grad_rows(w.actor, row, n) = scale * action_grad;
+    nn::mlp_backward<float>(
+        actor.shape, actor.params.data(), x, w.actor, row, n,
+        w.actor_grad.data() + b * static_cast<std::int64_t>(actor.params.size()));
+  });
+  executor.for_each_block(n_agents, [&](std::int64_t i) {
+    AgentWork& w = work.agents[static_cast<std::size_t>(i)];
+    w.actor_norm =
+        reduce_and_step(learner.agents[static_cast<std::size_t>(i)].actor, w.actor_grad.data(), nb,
+                        config.lr_actor, config.grad_clip, config.tau);
+  });
+
+  // ---- metrics
+  UpdateMetrics metrics;
+  double distance = 0.0;
+  for (int i = 0; i < n_agents; ++i) {
+    const auto si = static_cast<std::size_t>(i);
+    const AgentWork& w = work.agents[si];
+    AgentMetrics& am = learner.agent_metrics[si];
+    am.critic_loss = tree_sum(w.critic_loss) / static_cast<double>(batch);
+    am.actor_loss = tree_sum(w.actor_loss) / static_cast<double>(batch);
+    am.critic_grad_norm = w.critic_norm;
+    am.actor_grad_norm = w.actor_norm;
+    metrics.critic_loss += am.critic_loss / n_agents;
+    metrics.actor_loss += am.actor_loss / n_agents;
+    metrics.critic_grad_norm += am.critic_grad_norm / n_agents;
+    metrics.actor_grad_norm += am.actor_grad_norm / n_agents;
+    if (inferred) distance += tree_sum(w.distance);
+  }
+  if (inferred && num_pairs > 0) {
+    metrics.approx_loss = approx_loss;
+    metrics.approx_distance = distance / static_cast<double>(batch * num_pairs);
+  }
+  learner.update_count += 1;
+  return metrics;
+}
+
+}  // namespace formation::maddpg

@@ -4,8 +4,9 @@ formation_test(deploy_test_safety_gate SOURCES test_safety_gate.cpp LIBS formati
                LABELS deploy)
 formation_test(deploy_test_fleet_sim SOURCES test_fleet_sim.cpp LIBS formation::deploy
                LABELS deploy)
-formation_test(deploy_test_robot_controller SOURCES test_robot_controller.cpp alloc_counter.cpp
-               LIBS formation::deploy formation::envs_model formation::core LABELS deploy)
+formation_test(deploy_test_robot_controller SOURCES test_robot_controller.cpp
+               LIBS formation::deploy formation::envs_model formation::core formation_test_support
+               LABELS deploy)
 formation_test(deploy_test_equivalence SOURCES test_equivalence.cpp
                LIBS formation::deploy formation::envs LABELS deploy)
 formation_test(deploy_test_closed_loop SOURCES test_closed_loop.cpp LIBS formation::deploy

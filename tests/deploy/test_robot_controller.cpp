@@ -11,8 +11,8 @@
 #include <new>
 #include <string>
 
-#include "alloc_counter.h"
 #include "formation/deploy/robot_controller.h"
+#include "support/alloc_counter.h"
 #include "test_actor.h"
 
 namespace fd = formation::deploy;
@@ -251,12 +251,12 @@ TEST_F(ControllerTest, TickDoesNotAllocate) {
   fd::RobotController c(options());
   feed_all(c, 0.0);
   c.tick(0.0);
-  const long long before = fd::testing::allocation_count();
+  const std::int64_t before = formation::test::allocation_count();
   for (int k = 1; k < 200; ++k) {
     feed_all(c, 0.1 * k);
     c.tick(0.1 * k);
   }
-  EXPECT_EQ(fd::testing::allocation_count() - before, 0);
+  EXPECT_EQ(formation::test::allocation_count() - before, 0);
 }
 
 TEST_F(ControllerTest, ConsensusMovesTheEstimateTowardsTheNeighbours) {

@@ -1,46 +1,25 @@
-// Zero heap allocations per step: this binary replaces the global operator new/delete with
-// counting versions and counts what FormationBatch::step and analytic_actions allocate once
+// Zero heap allocations per step: this binary links the shared counting allocator
+// (tests/support) and counts what FormationBatch::step and analytic_actions allocate once
 // warmed up (thread pools started), for both backends.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
+#include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "formation/envs/analytic_controller.h"
 #include "formation/envs/formation_batch.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(size == 0 ? 1 : size);
-}
-void* operator new[](std::size_t size, const std::nothrow_t& tag) noexcept {
-  return operator new(size, tag);
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#include "support/alloc_counter.h"
 
 namespace formation::envs {
 namespace {
 
 TEST(Allocations, CounterWorks) {
-  const long before = g_allocations.load();
+  const std::int64_t before = test::allocation_count();
   auto* v = new std::vector<int>(10);
+  test::keep_allocation(v);
   delete v;
-  EXPECT_GE(g_allocations.load() - before, 2);
+  EXPECT_GE(test::allocation_count() - before, 2);
 }
 
 TEST(Allocations, NoneInStepOrController) {
@@ -57,13 +36,13 @@ TEST(Allocations, NoneInStepOrController) {
         analytic_actions(executor, batch, controller, actions);
         batch.step(executor, actions);
       }
-      const long before = g_allocations.load();
+      const std::int64_t before = test::allocation_count();
       for (int t = 0; t < 40; ++t) {
         analytic_actions(executor, batch, controller, actions);
         actions[5] = std::numeric_limits<float>::quiet_NaN();
         batch.step(executor, actions);
       }
-      const long after = g_allocations.load();
+      const std::int64_t after = test::allocation_count();
       EXPECT_EQ(after - before, 0) << par::to_string(backend) << " x" << threads;
       EXPECT_EQ(batch.state().episode_index[0], 4U);  // 43 steps, T = 10: four resets happened
       EXPECT_EQ(batch.nonfinite_actions(), 40U);

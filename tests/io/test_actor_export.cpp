@@ -11,13 +11,13 @@
 #include <string>
 #include <vector>
 
-#include "alloc_counter.h"
 #include "checkpoint_bytes.h"
 #include "formation/core/build_info.h"
 #include "formation/core/checkpoint_file.h"
 #include "formation/core/mlp_shape_io.h"
 #include "formation/core/rng.h"
 #include "formation/core/sha256.h"
+#include "support/alloc_counter.h"
 
 namespace formation {
 namespace {

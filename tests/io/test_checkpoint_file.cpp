@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "alloc_counter.h"
 #include "checkpoint_bytes.h"
+#include "support/alloc_counter.h"
 
 namespace formation {
 namespace {

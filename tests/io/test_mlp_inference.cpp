@@ -6,9 +6,9 @@
 #include <cstring>
 #include <vector>
 
-#include "alloc_counter.h"
 #include "formation/core/mlp_layer.h"
 #include "formation/core/rng.h"
+#include "support/alloc_counter.h"
 
 namespace formation {
 namespace {

@@ -5,10 +5,10 @@
 #include <cstring>
 #include <vector>
 
-#include "alloc_counter.h"
 #include "checkpoint_bytes.h"
 #include "formation/core/checkpoint_file.h"
 #include "formation/core/rng.h"
+#include "support/alloc_counter.h"
 
 namespace formation::replay {
 namespace {

@@ -7,4 +7,7 @@ foreach(src ${FORMATION_LEARNER_TEST_SOURCES})
   else()
     formation_test(learner_${name} SOURCES ${src} LIBS formation::lib LABELS learner)
   endif()
+  if(name STREQUAL "test_maddpg_alloc")  # counts heap allocations
+    target_link_libraries(learner_${name} PRIVATE formation_test_support)
+  endif()
 endforeach()

@@ -1,41 +1,12 @@
-// update() and act() do no heap allocation: global operator new is replaced by a counting one.
+// update() and act() do no heap allocation: the binary links the shared counting allocator
+// (tests/support).
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
+#include <cstdint>
 
 #include "formation/lib/maddpg/maddpg.h"
 #include "maddpg_test_util.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-// The replaced operators pair malloc with free on purpose; GCC's heuristic cannot see that.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void* operator new(std::size_t size, std::align_val_t align) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  const auto a = static_cast<std::size_t>(align);
-  if (void* p = std::aligned_alloc(a, (size + a - 1) / a * a)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size, std::align_val_t align) { return operator new(size, align); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+#include "support/alloc_counter.h"
 
 namespace formation::maddpg {
 namespace {
@@ -60,22 +31,23 @@ TEST_P(ZeroAllocation, UpdateAndActAllocateNothing) {
       par::Executor ex({threads, backend});
       update(learner, ex, mb.view());  // warm-up: thread pools start here
       act(learner, ex, obs.data(), 300, 0, true, actions.data());
-      const long start = g_allocations.load();
+      const std::int64_t start = formation::test::allocation_count();
       for (int k = 0; k < 3; ++k) {
         update(learner, ex, mb.view());
         act(learner, ex, obs.data(), 300, k, true, actions.data());
       }
-      EXPECT_EQ(g_allocations.load() - start, 0)
+      EXPECT_EQ(formation::test::allocation_count() - start, 0)
           << "threads " << threads << " backend " << par::to_string(backend);
     }
   }
 }
 
 TEST(ZeroAllocationCounter, CountsAllocations) {
-  const long start = g_allocations.load();
+  const std::int64_t start = formation::test::allocation_count();
   auto* p = new std::vector<int>(10);
+  formation::test::keep_allocation(p);
   delete p;
-  EXPECT_GE(g_allocations.load() - start, 2);
+  EXPECT_GE(formation::test::allocation_count() - start, 2);
 }
 
 INSTANTIATE_TEST_SUITE_P(Modes, ZeroAllocation,

@@ -1,4 +1,7 @@
-#include "alloc_counter.h"
+// The counting allocator of the test binaries (see alloc_counter.h). It lives in its own
+// translation unit so GCC does not see the replaced operators inlined next to new/delete
+// expressions and warn about mismatched pairs.
+#include "support/alloc_counter.h"
 
 #include <atomic>
 #include <cerrno>
@@ -18,16 +21,17 @@ void* __libc_realloc(void* p, std::size_t size);
 void* __libc_memalign(std::size_t alignment, std::size_t size);
 void __libc_free(void* p);
 }
-
 #endif
 
 namespace {
-std::atomic<bool> g_enabled{false};
+std::atomic<std::int64_t> g_total{0};  // always counting: allocation_count()
+std::atomic<bool> g_enabled{false};    // an AllocCounter scope is open
 std::atomic<std::int64_t> g_calls{0};
 std::atomic<std::int64_t> g_bytes{0};
 std::atomic<std::int64_t> g_largest{0};
 
 void record(std::size_t size) {
+  g_total.fetch_add(1, std::memory_order_relaxed);
   if (!g_enabled.load(std::memory_order_relaxed)) return;
   g_calls.fetch_add(1, std::memory_order_relaxed);
   const auto s = static_cast<std::int64_t>(size);
@@ -39,7 +43,8 @@ void record(std::size_t size) {
 }  // namespace
 
 #ifndef FORMATION_COUNT_OPERATOR_NEW_ONLY
-// Interposes the C allocator: every heap allocation of the process is seen.
+// Interposes the C allocator: every heap allocation of the process is seen, whatever calls it
+// (libstdc++'s operator new in all its forms ends in malloc or aligned_alloc).
 extern "C" {
 void* malloc(std::size_t size) {
   record(size);
@@ -72,33 +77,56 @@ int posix_memalign(void** out, std::size_t alignment, std::size_t size) {
 }
 
 #else
-// Sanitizers own malloc; count operator new instead (Eigen's aligned_malloc is then not seen).
+// Sanitizers own malloc; count every form of operator new instead.
 void* operator new(std::size_t size) {
   record(size);
   if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
   throw std::bad_alloc();
 }
 void* operator new[](std::size_t size) { return operator new(size); }
-void* operator new(std::size_t size, std::align_val_t al) {
+void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
+  record(size);
+  return std::malloc(size == 0 ? 1 : size);
+}
+void* operator new[](std::size_t size, const std::nothrow_t& tag) noexcept {
+  return operator new(size, tag);
+}
+void* operator new(std::size_t size, std::align_val_t al, const std::nothrow_t&) noexcept {
   record(size);
   void* p = nullptr;
-  if (posix_memalign(&p, static_cast<std::size_t>(al), size == 0 ? 1 : size) != 0) {
-    throw std::bad_alloc();
-  }
+  if (posix_memalign(&p, static_cast<std::size_t>(al), size == 0 ? 1 : size) != 0) return nullptr;
   return p;
+}
+void* operator new[](std::size_t size, std::align_val_t al, const std::nothrow_t& tag) noexcept {
+  return operator new(size, al, tag);
+}
+void* operator new(std::size_t size, std::align_val_t al) {
+  if (void* p = operator new(size, al, std::nothrow)) return p;
+  throw std::bad_alloc();
 }
 void* operator new[](std::size_t size, std::align_val_t al) { return operator new(size, al); }
 void operator delete(void* p) noexcept { std::free(p); }
 void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
+void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
 void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t, const std::nothrow_t&) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcept { std::free(p); }
 #endif
 
 namespace formation::test {
+
+std::int64_t allocation_count() { return g_total.load(); }
+
+void keep_allocation(const void* p) {
+  static std::atomic<const void*> sink{nullptr};
+  sink.store(p, std::memory_order_relaxed);
+}
 
 AllocCounter::AllocCounter() {
   g_calls = 0;

@@ -17,44 +17,17 @@
 #include "formation/core/mlp_shape_io.h"
 #include "formation/core/rng.h"
 #include "formation/core/sha256.h"
+#include "io_test_files.h"
 #include "support/alloc_counter.h"
 
 namespace formation {
 namespace {
 
 namespace fs = std::filesystem;
-
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() /
-            ("formation_io_actor_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  fs::path file(const std::string& name) const { return path_ / name; }
-
- private:
-  fs::path path_;
-};
-
-std::vector<std::byte> read_file(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::vector<char> c((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  std::vector<std::byte> b(c.size());
-  std::memcpy(b.data(), c.data(), c.size());
-  return b;
-}
-void write_raw(const fs::path& p, const std::vector<std::byte>& bytes) {
-  std::ofstream out(p, std::ios::binary | std::ios::trunc);
-  out.write(reinterpret_cast<const char*>(bytes.data()),
-            static_cast<std::streamsize>(bytes.size()));
-}
+using test::count_failed_load;
+using test::read_file;
+using test::TempDir;
+using test::write_raw;
 
 ActorExport sample_export() {
   ActorExport a;
@@ -250,21 +223,12 @@ TEST(ActorExportCorrupt, HugeSizesAreRejectedQuicklyWithoutAllocating) {
     test::put_u64(b, test::entry_at(s) + 40, size);
     test::rehash_header(b);
     write_raw(dir.file("huge.bin"), b);
-    test::AllocStats stats;
-    std::string what;
-    {
-      test::AllocCounter counter;
-      try {
-        (void)load_actor_export(dir.file("huge.bin"));
-      } catch (const CheckpointError& e) {
-        what = e.what();
-      }
-      stats = counter.stats();
-    }
-    EXPECT_NE(what.find("section 'actor.1' of " + std::to_string(size) + " bytes at offset"),
+    const auto load_huge = [&] { (void)load_actor_export(dir.file("huge.bin")); };
+    test::CountedLoad load = count_failed_load(load_huge);
+    EXPECT_NE(load.what.find("section 'actor.1' of " + std::to_string(size) + " bytes at offset"),
               std::string::npos)
-        << what;
-    EXPECT_LT(stats.bytes, 4 << 20);
+        << load.what;
+    EXPECT_LT(load.stats.bytes, 4 << 20);
 
     // The parameter vector's length prefix inside a correctly checksummed section:
     // endianness(1) sizes(8 + 4*4) activations(8 + 3) scale(4), then the length.
@@ -274,21 +238,12 @@ TEST(ActorExportCorrupt, HugeSizesAreRejectedQuicklyWithoutAllocating) {
     test::put_u64(b, at, size);
     test::rehash_section(b, s);
     write_raw(dir.file("huge.bin"), b);
-    {
-      test::AllocCounter counter;
-      try {
-        (void)load_actor_export(dir.file("huge.bin"));
-        what = "loaded";
-      } catch (const CheckpointError& e) {
-        what = e.what();
-      }
-      stats = counter.stats();
-    }
-    EXPECT_NE(what.find("section 'actor.1': parameters has length " + std::to_string(size) +
-                        " (at most 5122)"),
+    load = count_failed_load(load_huge);
+    EXPECT_NE(load.what.find("section 'actor.1': parameters has length " + std::to_string(size) +
+                             " (at most 5122)"),
               std::string::npos)
-        << what;
-    EXPECT_LT(stats.bytes, 4 << 20);
+        << load.what;
+    EXPECT_LT(load.stats.bytes, 4 << 20);
   }
 }
 

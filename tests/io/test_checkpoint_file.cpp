@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "checkpoint_bytes.h"
+#include "io_test_files.h"
 #include "support/alloc_counter.h"
 
 namespace formation {
@@ -20,48 +21,18 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// A scratch directory per test, removed afterwards.
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() /
-            ("formation_io_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::permissions(path_, fs::perms::owner_all, ec);
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
-
-std::vector<std::byte> read_file(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::vector<char> c((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  std::vector<std::byte> b(c.size());
-  std::memcpy(b.data(), c.data(), c.size());
-  return b;
-}
-void write_raw(const fs::path& p, const std::vector<std::byte>& bytes) {
-  std::ofstream out(p, std::ios::binary | std::ios::trunc);
-  out.write(reinterpret_cast<const char*>(bytes.data()),
-            static_cast<std::streamsize>(bytes.size()));
-}
-
+using test::count_failed_load;
 using test::entry_at;
 using test::get_u32;
 using test::get_u64;
 using test::head_bytes;
 using test::put_u32;
 using test::put_u64;
+using test::read_file;
 using test::rehash_header;
 using test::rehash_section;
+using test::TempDir;
+using test::write_raw;
 
 CheckpointWriter sample_writer(int variant = 0) {
   CheckpointWriter w(CheckpointKind::learner_state);
@@ -194,6 +165,12 @@ TEST(CheckpointFile, EveryHeaderAndTableBitFlipIsRejected) {
   }
 }
 
+// `bytes` with the little-endian word at `at` replaced by `x`.
+std::vector<std::byte> with_u32(std::vector<std::byte> bytes, std::size_t at, std::uint32_t x) {
+  put_u32(bytes, at, x);
+  return bytes;
+}
+
 TEST(CheckpointFile, HeaderFieldsGiveSpecificMessages) {
   const std::vector<std::byte> good = sample_writer().bytes();
   {
@@ -201,41 +178,15 @@ TEST(CheckpointFile, HeaderFieldsGiveSpecificMessages) {
     b[3] = std::byte{'X'};
     expect_rejected(b, "magic is \"FORXCKPT\" (expected \"FORMCKPT\")");
   }
-  {
-    std::vector<std::byte> b = good;
-    put_u32(b, 8, 2);
-    expect_rejected(b, "format version 2 is not supported (this build reads versions 1..1)");
-  }
-  {
-    std::vector<std::byte> b = good;
-    put_u32(b, 8, 0);
-    expect_rejected(b, "format version 0 is not supported");
-  }
-  {
-    std::vector<std::byte> b = good;
-    put_u32(b, 12, 1);
-    expect_rejected(b, "kind is actor_export (1) (expected learner_state (2))");
-  }
-  {
-    std::vector<std::byte> b = good;
-    put_u32(b, 12, 99);
-    expect_rejected(b, "unknown kind 99");
-  }
-  {
-    std::vector<std::byte> b = good;
-    put_u32(b, 16, 0x7FFFFFFF);
-    expect_rejected(b, "section count 2147483647 is too large (at most 65536)");
-  }
-  {
-    std::vector<std::byte> b = good;
-    put_u32(b, 16, 60000);
-    expect_rejected(b, "section table of 60000 entries needs");
-  }
-  {
-    std::vector<std::byte> b = good;
-    put_u32(b, 20, 5);
-    expect_rejected(b, "reserved header field is 5");
-  }
+  expect_rejected(with_u32(good, 8, 2),
+                  "format version 2 is not supported (this build reads versions 1..1)");
+  expect_rejected(with_u32(good, 8, 0), "format version 0 is not supported");
+  expect_rejected(with_u32(good, 12, 1), "kind is actor_export (1) (expected learner_state (2))");
+  expect_rejected(with_u32(good, 12, 99), "unknown kind 99");
+  expect_rejected(with_u32(good, 16, 0x7FFFFFFF),
+                  "section count 2147483647 is too large (at most 65536)");
+  expect_rejected(with_u32(good, 16, 60000), "section table of 60000 entries needs");
+  expect_rejected(with_u32(good, 20, 5), "reserved header field is 5");
   {
     std::vector<std::byte> b = good;
     b[entry_at(1)] ^= std::byte{1};
@@ -253,22 +204,13 @@ TEST(CheckpointFile, HugeSectionSizesAreRejectedWithoutAllocating) {
       if (rehash) rehash_header(b);
       const fs::path p = dir.path() / "huge.ckpt";
       write_raw(p, b);
-      test::AllocStats stats;
-      std::string what;
-      {
-        test::AllocCounter counter;
-        try {
-          CheckpointReader r(p, CheckpointKind::learner_state);
-        } catch (const CheckpointError& e) {
-          what = e.what();
-        }
-        stats = counter.stats();
-      }
-      EXPECT_NE(what.find(rehash ? "extends beyond the end" : "header checksum mismatch"),
+      const test::CountedLoad load =
+          count_failed_load([&] { CheckpointReader r(p, CheckpointKind::learner_state); });
+      EXPECT_NE(load.what.find(rehash ? "extends beyond the end" : "header checksum mismatch"),
                 std::string::npos)
-          << what;
-      EXPECT_LT(stats.largest, 1 << 20) << "size " << size;
-      EXPECT_LT(stats.bytes, 4 << 20) << "size " << size;
+          << load.what;
+      EXPECT_LT(load.stats.largest, 1 << 20) << "size " << size;
+      EXPECT_LT(load.stats.bytes, 4 << 20) << "size " << size;
     }
   }
 }
@@ -285,39 +227,32 @@ TEST(CheckpointFile, HugeLengthPrefixesInsideASectionAreRejectedWithoutAllocatin
     const std::vector<std::byte> bytes = w.bytes();
     const CheckpointReader r(bytes, "lie.ckpt", CheckpointKind::learner_state);
     for (int what = 0; what < 4; ++what) {
-      test::AllocStats stats;
-      std::string message;
-      {
-        test::AllocCounter counter;
-        try {
-          r.read_section("lie", [&](SectionReader& s) {
-            std::vector<float> f;
-            std::vector<std::uint8_t> u;
-            Eigen::VectorXf v;
-            switch (what) {
-              case 0:
-                s.floats(f, std::numeric_limits<std::size_t>::max(), "weights");
-                break;
-              case 1:
-                s.values<std::uint8_t>(u, std::numeric_limits<std::size_t>::max(), "bytes");
-                break;
-              case 2:
-                (void)s.string(std::numeric_limits<std::size_t>::max(), "name");
-                break;
-              default:
-                s.vector(v, std::numeric_limits<std::int64_t>::max(), "v");
-                break;
-            }
-          });
-        } catch (const CheckpointError& e) {
-          message = e.what();
-        }
-        stats = counter.stats();
-      }
+      const test::CountedLoad load = count_failed_load([&] {
+        r.read_section("lie", [&](SectionReader& s) {
+          std::vector<float> f;
+          std::vector<std::uint8_t> u;
+          Eigen::VectorXf v;
+          switch (what) {
+            case 0:
+              s.floats(f, std::numeric_limits<std::size_t>::max(), "weights");
+              break;
+            case 1:
+              s.values<std::uint8_t>(u, std::numeric_limits<std::size_t>::max(), "bytes");
+              break;
+            case 2:
+              (void)s.string(std::numeric_limits<std::size_t>::max(), "name");
+              break;
+            default:
+              s.vector(v, std::numeric_limits<std::int64_t>::max(), "v");
+              break;
+          }
+        });
+      });
+      const std::string& message = load.what;
       EXPECT_NE(message.find("lie.ckpt: section 'lie': "), std::string::npos) << message;
       EXPECT_NE(message.find("has length " + std::to_string(n)), std::string::npos) << message;
       EXPECT_NE(message.find("fit in the 4 bytes left"), std::string::npos) << message;
-      EXPECT_LT(stats.largest, 1 << 20);
+      EXPECT_LT(load.stats.largest, 1 << 20);
     }
   }
 }
@@ -337,19 +272,10 @@ TEST(CheckpointFile, LargeFilesAreJudgedByTheirHeaderBeforeBeingRead) {
   for (const auto& [path, fragment] :
        {std::pair{garbage, std::string("magic is \"not a ch\"")},
         std::pair{padded, std::string("trailing bytes after the last section")}}) {
-    test::AllocStats stats;
-    std::string what;
-    {
-      test::AllocCounter counter;
-      try {
-        CheckpointReader r(path, CheckpointKind::learner_state);
-      } catch (const CheckpointError& e) {
-        what = e.what();
-      }
-      stats = counter.stats();
-    }
-    EXPECT_NE(what.find(fragment), std::string::npos) << what;
-    EXPECT_LT(stats.bytes, 1 << 20);
+    const test::CountedLoad load =
+        count_failed_load([&] { CheckpointReader r(path, CheckpointKind::learner_state); });
+    EXPECT_NE(load.what.find(fragment), std::string::npos) << load.what;
+    EXPECT_LT(load.stats.bytes, 1 << 20);
   }
 }
 

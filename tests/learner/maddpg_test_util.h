@@ -1,10 +1,14 @@
-// Helpers shared by the learner tests: random minibatches and a naive double MLP that shares no
-// code with formation::nn.
+// Helpers shared by the learner tests: the learner modes to run, random minibatches and a naive
+// double MLP that shares no code with formation::nn.
 #pragma once
+
+#include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "formation/core/mlp_shape.h"
@@ -12,6 +16,21 @@
 #include "formation/lib/maddpg/maddpg.h"
 
 namespace formation::maddpg::testing {
+
+// One learner mode: the algorithm and how each agent knows the others' policies.
+using Mode = std::pair<Algo, PolicyKnowledge>;
+
+// The three modes the parameterised learner tests run (ddpg ignores the policy knowledge).
+inline auto all_modes() {
+  return ::testing::Values(Mode{Algo::maddpg, PolicyKnowledge::known},
+                           Mode{Algo::maddpg, PolicyKnowledge::inferred},
+                           Mode{Algo::ddpg, PolicyKnowledge::known});
+}
+
+// Test-name suffix of a mode, e.g. "maddpg_inferred".
+inline std::string mode_name(const ::testing::TestParamInfo<Mode>& info) {
+  return std::string(to_string(info.param.first)) + "_" + std::string(to_string(info.param.second));
+}
 
 // An owning SoA minibatch (ld = batch).
 struct OwnedMinibatch {

@@ -11,7 +11,7 @@
 namespace formation::maddpg {
 namespace {
 
-class ZeroAllocation : public ::testing::TestWithParam<std::pair<Algo, PolicyKnowledge>> {};
+class ZeroAllocation : public ::testing::TestWithParam<testing::Mode> {};
 
 TEST_P(ZeroAllocation, UpdateAndActAllocateNothing) {
   MaddpgConfig c;
@@ -50,14 +50,7 @@ TEST(ZeroAllocationCounter, CountsAllocations) {
   EXPECT_GE(formation::test::allocation_count() - start, 2);
 }
 
-INSTANTIATE_TEST_SUITE_P(Modes, ZeroAllocation,
-                         ::testing::Values(std::pair{Algo::maddpg, PolicyKnowledge::known},
-                                           std::pair{Algo::maddpg, PolicyKnowledge::inferred},
-                                           std::pair{Algo::ddpg, PolicyKnowledge::known}),
-                         [](const auto& param_info) {
-                           return std::string(to_string(param_info.param.first)) + "_" +
-                                  std::string(to_string(param_info.param.second));
-                         });
+INSTANTIATE_TEST_SUITE_P(Modes, ZeroAllocation, testing::all_modes(), testing::mode_name);
 
 }  // namespace
 }  // namespace formation::maddpg

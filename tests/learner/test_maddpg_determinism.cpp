@@ -54,7 +54,7 @@ RunResult run(const MaddpgConfig& c, const par::ExecutorConfig& ec) {
   return r;
 }
 
-class Determinism : public ::testing::TestWithParam<std::pair<Algo, PolicyKnowledge>> {};
+class Determinism : public ::testing::TestWithParam<testing::Mode> {};
 
 TEST_P(Determinism, SameBitsForEveryThreadCountAndBackend) {
   const MaddpgConfig c = small_config(GetParam().first, GetParam().second);
@@ -81,14 +81,7 @@ TEST_P(Determinism, DifferentSeedsGiveDifferentWeights) {
   EXPECT_FALSE(testing::same_bits(a.weights, b.weights));
 }
 
-INSTANTIATE_TEST_SUITE_P(Modes, Determinism,
-                         ::testing::Values(std::pair{Algo::maddpg, PolicyKnowledge::known},
-                                           std::pair{Algo::maddpg, PolicyKnowledge::inferred},
-                                           std::pair{Algo::ddpg, PolicyKnowledge::known}),
-                         [](const auto& param_info) {
-                           return std::string(to_string(param_info.param.first)) + "_" +
-                                  std::string(to_string(param_info.param.second));
-                         });
+INSTANTIATE_TEST_SUITE_P(Modes, Determinism, testing::all_modes(), testing::mode_name);
 
 }  // namespace
 }  // namespace formation::maddpg

@@ -90,7 +90,7 @@ struct Sample {
   std::vector<double> obs_all, act_all, next_obs_all;  // per agent blocks
 };
 
-class ReferenceUpdate : public ::testing::TestWithParam<std::pair<Algo, PolicyKnowledge>> {};
+class ReferenceUpdate : public ::testing::TestWithParam<testing::Mode> {};
 
 TEST_P(ReferenceUpdate, MatchesNaiveDoubleReimplementation) {
   const auto [algo, mode] = GetParam();
@@ -251,14 +251,7 @@ TEST_P(ReferenceUpdate, MatchesNaiveDoubleReimplementation) {
   EXPECT_EQ(learner.update_count, 1);
 }
 
-INSTANTIATE_TEST_SUITE_P(Modes, ReferenceUpdate,
-                         ::testing::Values(std::pair{Algo::maddpg, PolicyKnowledge::known},
-                                           std::pair{Algo::maddpg, PolicyKnowledge::inferred},
-                                           std::pair{Algo::ddpg, PolicyKnowledge::known}),
-                         [](const auto& param_info) {
-                           return std::string(to_string(param_info.param.first)) + "_" +
-                                  std::string(to_string(param_info.param.second));
-                         });
+INSTANTIATE_TEST_SUITE_P(Modes, ReferenceUpdate, testing::all_modes(), testing::mode_name);
 
 }  // namespace
 }  // namespace formation::maddpg

@@ -98,17 +98,29 @@ void BM_ActorForward(benchmark::State& state) {
 }
 BENCHMARK(BM_ActorForward)->Arg(1)->Arg(1024)->Unit(benchmark::kMicrosecond);
 
+// The paper's replay layout: 4 agents, 12 observations, 2 actions, 10^6 slots.
+formation::replay::ReplayLayout paper_replay_layout() { return {4, 12, 2, 1'000'000}; }
+
+// Adds `batches` batches of `batch` identical transitions (their content does not matter here).
+void add_constant_transitions(formation::replay::ReplayBuffer& buf,
+                              const formation::replay::ReplayLayout& layout, std::int64_t batch,
+                              int batches) {
+  const auto per_agent = [&](std::int64_t n) {
+    return static_cast<std::size_t>(layout.num_agents * n * batch);
+  };
+  std::vector<float> obs(per_agent(layout.obs_dim), 0.5F), act(per_agent(layout.act_dim), 0.1F),
+      rew(per_agent(1), -1.0F);
+  std::vector<std::uint8_t> term(static_cast<std::size_t>(batch), 0);
+  for (int i = 0; i < batches; ++i) buf.add_batch({obs, act, rew, obs, term, batch});
+}
+
 // Replay: sample and gather a 1024 minibatch of the paper's 4-agent layout (10^6 slots).
 // Args: threads, backend (0 OpenMP, 1 TBB).
 void BM_ReplaySampleGather(benchmark::State& state) {
   using namespace formation::replay;
-  const ReplayLayout layout{4, 12, 2, 1'000'000};
+  const ReplayLayout layout = paper_replay_layout();
   ReplayBuffer buf(layout);
-  const std::int64_t b = 1000;
-  std::vector<float> obs(static_cast<std::size_t>(4 * 12 * b), 0.5F), act(8 * b, 0.1F),
-      rew(4 * b, -1.0F);
-  std::vector<std::uint8_t> term(b, 0);
-  for (int i = 0; i < 1000; ++i) buf.add_batch({obs, act, rew, obs, term, b});
+  add_constant_transitions(buf, layout, 1000, 1000);
   std::vector<std::int64_t> idx(1024);
   Minibatch mb(layout, 1024);
   const auto backend =
@@ -133,13 +145,9 @@ BENCHMARK(BM_ReplaySampleGather)
 // 436 MB), in memory: save = sections + file bytes; load = validation, checksums and parse.
 void BM_ReplayCheckpoint(benchmark::State& state) {
   using namespace formation::replay;
-  const ReplayLayout layout{4, 12, 2, 1'000'000};
+  const ReplayLayout layout = paper_replay_layout();
   ReplayBuffer buf(layout);
-  const std::int64_t b = 10000;
-  std::vector<float> obs(static_cast<std::size_t>(4 * 12 * b), 0.5F), act(8 * b, 0.1F),
-      rew(4 * b, -1.0F);
-  std::vector<std::uint8_t> term(b, 0);
-  for (int i = 0; i < 100; ++i) buf.add_batch({obs, act, rew, obs, term, b});
+  add_constant_transitions(buf, layout, 10000, 100);
   const bool load = state.range(0) == 1;
   std::vector<std::byte> bytes;
   {

@@ -9,6 +9,7 @@
 #include <limits>
 #include <vector>
 
+#include "envs_test_util.h"
 #include "formation/envs/reference_step.h"
 
 namespace formation::envs {
@@ -487,15 +488,7 @@ TEST(FormationBatch, FormationKIsTheSameForEveryBatchSize) {
   }
 }
 
-template <class F>
-std::string message_of_call(const F& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
+using testing::message_of_call;
 
 TEST(FormationBatch, RestoreChecksTheState) {
   FormationBatch batch(FormationParams{}, 3, 1);

@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "envs_test_util.h"
 #include "formation/envs/analytic_controller.h"
 #include "formation/envs/formation_batch.h"
 
@@ -258,15 +259,7 @@ TEST(FormationParams, BatchConstructionValidates) {
   }
 }
 
-template <class F>
-std::string message_of_call(const F& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
+using testing::message_of_call;
 
 TEST(FormationParams, KindNames) {
   for (GraphKind kind : {GraphKind::ring, GraphKind::complete, GraphKind::line, GraphKind::star,

@@ -120,6 +120,16 @@ TEST_P(ReferenceUpdate, MatchesNaiveDoubleReimplementation) {
     for (int e = 0; e < ad; ++e) a[e] = mb.act[static_cast<std::size_t>((j * ad + e) * nbatch + k)];
     return a;
   };
+  // Every agent's stored observation and action of sample k.
+  const auto stored_sample = [&](int k, std::vector<std::vector<double>>& o,
+                                 std::vector<std::vector<double>>& a) {
+    o.assign(static_cast<std::size_t>(na), {});
+    a.assign(static_cast<std::size_t>(na), {});
+    for (int j = 0; j < na; ++j) {
+      o[j] = obs(mb.obs, j, k);
+      a[j] = stored_act(j, k);
+    }
+  };
   // Critic input of agent i from per-agent observations and actions.
   const auto critic_input = [&](int i, const std::vector<std::vector<double>>& o,
                                 const std::vector<std::vector<double>>& a) {
@@ -194,11 +204,8 @@ TEST_P(ReferenceUpdate, MatchesNaiveDoubleReimplementation) {
     const auto critic_loss = [&](const std::vector<double>& p) {
       double l = 0.0;
       for (int k = 0; k < nbatch; ++k) {
-        std::vector<std::vector<double>> o(na), a(na);
-        for (int j = 0; j < na; ++j) {
-          o[j] = obs(mb.obs, j, k);
-          a[j] = stored_act(j, k);
-        }
+        std::vector<std::vector<double>> o, a;
+        stored_sample(k, o, a);
         const double d = naive_forward(old_nets.critic.shape, p, critic_input(i, o, a))[0] - y[k];
         l += d * d;
       }
@@ -216,11 +223,8 @@ TEST_P(ReferenceUpdate, MatchesNaiveDoubleReimplementation) {
     const auto actor_loss = [&](const std::vector<double>& p) {
       double l = 0.0;
       for (int k = 0; k < nbatch; ++k) {
-        std::vector<std::vector<double>> o(na), a(na);
-        for (int j = 0; j < na; ++j) {
-          o[j] = obs(mb.obs, j, k);
-          a[j] = stored_act(j, k);
-        }
+        std::vector<std::vector<double>> o, a;
+        stored_sample(k, o, a);
         a[i] = squash(naive_forward(old_nets.actor.shape, p, o[i]), ad);
         l -= naive_forward(old_nets.critic.shape, critic_now, critic_input(i, o, a))[0];
       }

@@ -109,13 +109,14 @@ inline XmlRpc::XmlRpcValue list_from_string(const std::string& key, const std::s
   return out;
 }
 
-// A list of numbers; `present` tells whether the parameter was set.
-inline std::vector<double> get_double_list(const ros::NodeHandle& nh, const std::string& key,
-                                           bool& present) {
+// The list parameter `key` as an XmlRpc array (invalid when unset: check `present` first): a string
+// "[1, 2]" or a single number is accepted as a list too. Throws naming `what` the elements
+// should be when it is anything else.
+inline XmlRpc::XmlRpcValue get_list(const ros::NodeHandle& nh, const std::string& key,
+                                    bool& present, const char* what) {
   XmlRpc::XmlRpcValue v;
   present = nh.getParam(key, v);
-  std::vector<double> out;
-  if (!present) return out;
+  if (!present) return XmlRpc::XmlRpcValue();
   if (v.getType() == XmlRpc::XmlRpcValue::TypeString) v = list_from_string(key, v);
   if (v.getType() == XmlRpc::XmlRpcValue::TypeInt ||
       v.getType() == XmlRpc::XmlRpcValue::TypeDouble) {
@@ -124,9 +125,18 @@ inline std::vector<double> get_double_list(const ros::NodeHandle& nh, const std:
     v = one;
   }
   if (v.getType() != XmlRpc::XmlRpcValue::TypeArray) {
-    throw std::invalid_argument("parameter ~" + key + " = " + describe(v) +
-                                " is not a list of numbers");
+    throw std::invalid_argument("parameter ~" + key + " = " + describe(v) + " is not a list of " +
+                                what);
   }
+  return v;
+}
+
+// A list of numbers; `present` tells whether the parameter was set.
+inline std::vector<double> get_double_list(const ros::NodeHandle& nh, const std::string& key,
+                                           bool& present) {
+  std::vector<double> out;
+  XmlRpc::XmlRpcValue v = get_list(nh, key, present, "numbers");
+  if (!present) return out;
   for (int k = 0; k < v.size(); ++k) {
     const double x = to_double(v[k], key + "[" + std::to_string(k) + "]");
     if (!std::isfinite(x)) {
@@ -140,21 +150,9 @@ inline std::vector<double> get_double_list(const ros::NodeHandle& nh, const std:
 
 inline std::vector<int> get_int_list(const ros::NodeHandle& nh, const std::string& key,
                                      bool& present) {
-  XmlRpc::XmlRpcValue v;
-  present = nh.getParam(key, v);
   std::vector<int> out;
+  XmlRpc::XmlRpcValue v = get_list(nh, key, present, "integers");
   if (!present) return out;
-  if (v.getType() == XmlRpc::XmlRpcValue::TypeString) v = list_from_string(key, v);
-  if (v.getType() == XmlRpc::XmlRpcValue::TypeInt ||
-      v.getType() == XmlRpc::XmlRpcValue::TypeDouble) {
-    XmlRpc::XmlRpcValue one;
-    one[0] = v;  // `_name:=2` arrives as a number: a list of one
-    v = one;
-  }
-  if (v.getType() != XmlRpc::XmlRpcValue::TypeArray) {
-    throw std::invalid_argument("parameter ~" + key + " = " + describe(v) +
-                                " is not a list of integers");
-  }
   for (int k = 0; k < v.size(); ++k) {
     if (v[k].getType() != XmlRpc::XmlRpcValue::TypeInt) {
       throw std::invalid_argument("parameter ~" + key + "[" + std::to_string(k) +

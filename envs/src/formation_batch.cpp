@@ -124,8 +124,8 @@ bool FormationBatch::start_episode(int k) {
   rng::Lane lane(seed_, stream_, static_cast<std::uint32_t>(k), episode << kEpisodeCounterShift);
   const ReferencePoint& start = model_.reference_table[0];
   const float w = p.initial_half_width;
-  const float r_safe2 = p.r_safe * p.r_safe;
-  // Draw all N poses, accept when every pair of axle centres is at least r_safe apart.
+  const float min_distance2 = p.initial_min_distance * p.initial_min_distance;
+  // Draw all N poses, accept when every pair of axle centres is at least initial_min_distance apart.
   bool accepted = false;
   float min_d2 = 0.0F;
   for (int attempt = 0; attempt < p.max_initial_attempts && !accepted; ++attempt) {
@@ -146,7 +146,7 @@ bool FormationBatch::start_episode(int k) {
         min_d2 = std::min(min_d2, dx * dx + dy * dy);
       }
     }
-    accepted = min_d2 >= r_safe2;
+    accepted = min_d2 >= min_distance2;
   }
   for (int i = 0; i < n; ++i) {
     const auto at = static_cast<std::size_t>(i * b + k);

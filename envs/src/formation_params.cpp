@@ -363,14 +363,15 @@ void validate(const FormationParams& p) {
          std::to_string(kMaxHorizon));
   }
   require_positive("initial_half_width", p.initial_half_width);
-  // A start with every pair >= r_safe must exist: a square grid of ceil(sqrt(N))^2 points with
-  // spacing r_safe fits in the box.
+  require_positive("initial_min_distance", p.initial_min_distance);
+  // A start with every pair >= initial_min_distance must exist: a square grid of
+  // ceil(sqrt(N))^2 points with that spacing fits in the box.
   const int per_side = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(n))));
-  const double needed = 0.5 * static_cast<double>(p.r_safe) * (per_side - 1);
+  const double needed = 0.5 * static_cast<double>(p.initial_min_distance) * (per_side - 1);
   if (static_cast<double>(p.initial_half_width) < needed) {
     fail("initial_half_width: " + num(p.initial_half_width) + " is outside the valid range [" +
          num(needed) + ", inf) for num_robots = " + std::to_string(n) +
-         " and r_safe = " + num(p.r_safe));
+         " and initial_min_distance = " + num(p.initial_min_distance));
   }
   // Every attempt draws 3N words from the episode's lane, which owns 2^20 Philox blocks
   // (4 words each, see kEpisodeCounterShift): the attempts must fit, or episodes would overlap.

@@ -31,7 +31,9 @@ bool reference_initial_state(const FormationModel& model, std::uint64_t seed, rn
                          out.robots[static_cast<std::size_t>(i)].pose.x;
         const float dy = out.robots[static_cast<std::size_t>(j)].pose.y -
                          out.robots[static_cast<std::size_t>(i)].pose.y;
-        if (dx * dx + dy * dy < p.r_safe * p.r_safe) accepted = false;
+        if (dx * dx + dy * dy < p.initial_min_distance * p.initial_min_distance) {
+          accepted = false;
+        }
       }
     }
   }

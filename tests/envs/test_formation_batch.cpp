@@ -576,5 +576,29 @@ TEST(FormationBatch, InitialStatesRespectTheBoxAndRSafe) {
   EXPECT_EQ(s.initial_state_fallbacks, 0U);
 }
 
+TEST(FormationBatch, InitialMinDistanceIsIndependentOfTheRewardZone) {
+  // A trainer may widen the reward's zone; the starts must stay those of initial_min_distance.
+  FormationParams params;
+  params.r_safe = 1.5F;
+  params.initial_min_distance = 0.6F;
+  FormationBatch batch(params, 500, 9);
+  const FormationState& s = batch.state();
+  int closer_than_zone = 0;
+  for (int k = 0; k < 500; ++k) {
+    for (int i = 0; i < 4; ++i) {
+      for (int j = i + 1; j < 4; ++j) {
+        const float d = std::hypot(s.robot_x[j * 500 + k] - s.robot_x[i * 500 + k],
+                                   s.robot_y[j * 500 + k] - s.robot_y[i * 500 + k]);
+        ASSERT_GE(d, 0.6F * (1 - 1e-6F));
+        closer_than_zone += d < 1.5F ? 1 : 0;
+      }
+    }
+  }
+  EXPECT_GT(closer_than_zone, 50);
+  // The same seed gives the same starts as the default batch: only the rejection threshold moved.
+  FormationBatch same_starts(FormationParams{}, 500, 9);
+  EXPECT_EQ(same_starts.state().robot_x, s.robot_x);
+}
+
 }  // namespace
 }  // namespace formation::envs

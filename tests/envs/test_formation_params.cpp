@@ -50,6 +50,7 @@ TEST(FormationParams, DefaultsAreValidAndMatchTheDesignCard) {
   EXPECT_EQ(p.r_col, 0.4F);
   EXPECT_EQ(p.horizon, 100);
   EXPECT_EQ(p.initial_half_width, 3.0F);
+  EXPECT_EQ(p.initial_min_distance, 0.6F);
 }
 
 TEST(FormationParams, EveryBuiltInGraphIsValidForFourRobots) {
@@ -210,7 +211,9 @@ TEST(FormationParams, EveryValidationMessage) {
        "initial_half_width: 0 is outside the valid range (0, inf)"},
       {"box too small", [](FormationParams& p) { p.initial_half_width = 0.1F; },
        "initial_half_width: 0.1 is outside the valid range [0.3, inf) for num_robots = 4 and "
-       "r_safe = 0.6"},
+       "initial_min_distance = 0.6"},
+      {"initial_min_distance", [](FormationParams& p) { p.initial_min_distance = -1.0F; },
+       "initial_min_distance: -1 is outside the valid range (0, inf)"},
       {"attempts", [](FormationParams& p) { p.max_initial_attempts = 0; },
        "max_initial_attempts: 0 is outside the valid range 1..100000"},
       {"attempts for N = 64",

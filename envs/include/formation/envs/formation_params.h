@@ -113,7 +113,10 @@ struct FormationParams {
 
   int horizon = 100;                 // T, steps per episode [assumed]
   float initial_half_width = 3.0F;   // m: initial axle positions uniform in a square of side 2*this
-  int max_initial_attempts = 1000;   // rejection rounds for a start with all pairs >= r_safe
+  // m: initial axle centres at least this far apart (design.md: r_safe = 0.6). Its own key, so a
+  // trainer may widen the reward's zone without making the starts easier.
+  float initial_min_distance = 0.6F;
+  int max_initial_attempts = 1000;   // rejection rounds for a start with all pairs >= that
   float sensing_radius = 0.0F;       // m: 0 = unlimited; robots farther away read as (0, 0)
   float formation_threshold = 0.1F;  // m: "in formation" when the mean error drops below this
 };

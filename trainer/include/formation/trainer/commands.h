@@ -1,0 +1,39 @@
+// The three subcommands behind the CLI, callable from tests without a process.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "formation/trainer/config.h"
+
+namespace formation::trainer {
+
+struct TrainRequest {
+  TrainConfig config;
+  std::filesystem::path out;
+  bool resume = false;  // continue the run in `out` from its latest checkpoint
+  bool force = false;   // train into a non-empty directory (its run files are replaced)
+};
+// Returns the exit code (0, or 128+signal when stopped by SIGINT/SIGTERM). Throws UsageError
+// for bad files (before anything in the run directory is written).
+int train_command(const TrainRequest& request);
+
+enum class ControllerChoice { learned, analytic };
+struct EvalRequest {
+  std::filesystem::path checkpoint;  // actor.bin or a full checkpoint
+  int episodes = 100;
+  std::uint64_t seed = 12345;  // of the held-out initial states (stream evaluation)
+  ControllerChoice controller = ControllerChoice::learned;
+  std::optional<std::filesystem::path> trajectories;  // CSV of every step of every episode
+  int trajectory_episodes = 1;                         // episodes written to the CSV
+  bool json = false;
+  int threads = 2;
+  par::Backend backend = par::Backend::openmp;
+};
+int eval_command(const EvalRequest& request);
+
+int inspect_command(const std::filesystem::path& file, bool json);
+
+}  // namespace formation::trainer

@@ -1,0 +1,57 @@
+// The effective configuration of a training run: the trainer's own settings, the environment's
+// FormationParams and the learner's MaddpgConfig. Every field has a flag and a config.toml key
+// (train_params()); the resolution order is defaults < --config file < command line.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "formation/lib/parallel.h"
+#include "formation/trainer/param_table.h"
+
+namespace formation::trainer {
+
+struct RunSettings {
+  std::uint64_t seed = 1;
+  int threads = 2;
+  par::Backend backend = par::Backend::openmp;
+  std::int64_t iterations = 2000;       // stop after this many iterations (may grow on --resume)
+  int updates_per_iteration = 1;        // U: gradient updates after each batch step
+  std::int64_t warmup_iterations = 20;  // iterations of stepping before the first update
+  std::int64_t log_every = 50;          // iterations per metrics.jsonl line
+  std::int64_t checkpoint_every = 500;  // iterations per full checkpoint
+  int keep_checkpoints = 2;             // full checkpoints kept in checkpoints/
+  int eval_episodes = 100;              // held-out episodes of the final evaluation in the log
+  bool plot = true;                     // call tools/plot_run.py at the end
+};
+
+struct TrainConfig {
+  RunSettings run;
+};
+
+using TrainParam = ParamSpec<TrainConfig>;
+
+// The table of every configurable value, in config.toml order.
+const std::vector<TrainParam>& train_params();
+
+// Keys whose value may differ between a run and its --resume (they change no trained bit).
+bool may_change_on_resume(const std::string& key);
+
+// Applies `key = value` pairs; unknown keys and bad values throw UsageError naming `where`.
+void apply_entries(TrainConfig& config, const std::vector<FlatTomlEntry>& entries,
+                   const std::string& where);
+void apply_value(TrainConfig& config, const std::string& key, const std::string& value,
+                 const std::string& where);
+
+// Cross-field checks (the env's and the learner's own validate); throws UsageError.
+void validate(const TrainConfig& config);
+
+// The effective config as flat TOML, grouped by comments; loads back to the same config.
+std::string to_toml(const TrainConfig& config);
+TrainConfig config_from_toml_text(const std::string& text, const std::string& where);
+
+}  // namespace formation::trainer

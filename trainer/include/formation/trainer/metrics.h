@@ -1,0 +1,43 @@
+// One metrics.jsonl line per logging interval. The first key is always "iteration" (resume
+// truncates the file by it). Keys are stable; docs/trainer.md lists them.
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+namespace formation::trainer {
+
+struct MetricsLine {
+  std::int64_t iteration = 0;
+  std::int64_t env_steps = 0;          // formation-steps so far (B per iteration)
+  std::int64_t episodes = 0;           // completed training episodes so far
+  double episode_reward = 0;           // mean over episodes completed in the interval (team mean)
+  double formation_error = 0;          // mean final formation error of those episodes [m]
+  double collisions_per_episode = 0;   // mean collision count per episode in the interval
+  double critic_loss = 0;              // means over the interval's updates
+  double actor_loss = 0;
+  double approx_loss = 0;              // inferred-policy fit (0 in known mode)
+  double approx_distance = 0;          // how far the approximations are from the actors
+  double noise_std = 0;                // exploration noise at the end of the interval
+  double steps_per_second = 0;         // formation-steps per wall second in the interval
+  std::int64_t interval_episodes = 0;  // episodes the means are over
+};
+
+std::string to_json(const MetricsLine& line);
+
+// Appends lines and flushes each one (a kill loses at most a torn last line; resume drops it).
+class MetricsWriter {
+ public:
+  explicit MetricsWriter(const std::filesystem::path& path);
+  ~MetricsWriter();
+  MetricsWriter(const MetricsWriter&) = delete;
+  MetricsWriter& operator=(const MetricsWriter&) = delete;
+  void append(const MetricsLine& line);
+
+ private:
+  std::FILE* file_ = nullptr;
+};
+
+}  // namespace formation::trainer

@@ -1,0 +1,196 @@
+#include "formation/trainer/cli.h"
+
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <exception>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <sstream>
+
+#include "formation/trainer/commands.h"
+#include "formation/trainer/errors.h"
+#include "formation/trainer/run_dir.h"
+
+namespace formation::trainer {
+namespace {
+
+// The values given on the command line, by key, as text (parsed by the param table).
+struct TrainFlags {
+  std::map<std::string, std::string> values;
+  std::map<std::string, CLI::Option*> options;
+  std::string config_file;
+  std::string out = "runs/default";
+  std::string resume_dir;
+  bool force = false;
+  bool print_config = false;
+};
+
+TrainConfig resolve_train_config(const TrainFlags& flags, const CLI::App& train) {
+  TrainConfig config;
+  if (!flags.resume_dir.empty()) {
+    if (!flags.config_file.empty()) {
+      throw UsageError("--config: cannot be combined with --resume (the run's config.toml is used)");
+    }
+    const RunPaths paths{flags.resume_dir};
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(paths.config(), ec)) {
+      throw UsageError(paths.config().string() +
+                       ": missing or unreadable (--resume needs a run directory)");
+    }
+    apply_entries(config, read_flat_toml(paths.config()), paths.config().string());
+    for (const auto& [key, option] : flags.options) {
+      if (option->count() == 0) continue;
+      if (!may_change_on_resume(key)) {
+        throw UsageError("--" + key +
+                         ": cannot change on --resume (only iterations, threads, backend, plot, "
+                         "eval-episodes may)");
+      }
+      apply_value(config, key, flags.values.at(key), "--" + key);
+    }
+  } else {
+    if (!flags.config_file.empty()) {
+      apply_entries(config, read_flat_toml(flags.config_file), flags.config_file);
+    }
+    for (const auto& [key, option] : flags.options) {
+      if (option->count() > 0) apply_value(config, key, flags.values.at(key), "--" + key);
+    }
+  }
+  (void)train;
+  validate(config);
+  return config;
+}
+
+std::string one_line(std::string text) {
+  for (char& c : text) {
+    if (c == '\n' || c == '\r') c = ' ';
+  }
+  while (!text.empty() && text.back() == ' ') text.pop_back();
+  return text;
+}
+
+}  // namespace
+
+int run_cli(int argc, char** argv) {
+  CLI::App app{"formation: train, evaluate and inspect multi-robot formation controllers (MADDPG)"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", std::string("formation ") + "0.1.0");
+
+  // ---- train
+  TrainFlags flags;
+  CLI::App* train = app.add_subcommand("train", "train a formation controller");
+  train->add_option("--config", flags.config_file, "flat TOML file of keys (same names as flags)");
+  train->add_option("--out", flags.out, "run directory (must be empty unless --force)")
+      ->capture_default_str();
+  train->add_option("--resume", flags.resume_dir, "continue the run in this directory");
+  train->add_flag("--force", flags.force, "replace the run files of a non-empty --out");
+  train->add_flag("--print-config", flags.print_config,
+                  "print the effective config.toml and exit (nothing is written)");
+  const TrainConfig defaults;
+  for (const TrainParam& p : train_params()) {
+    flags.values[p.key] = "";
+    CLI::Option* option =
+        train->add_option("--" + p.key, flags.values[p.key],
+                          p.help + " [" + p.range + "] (default " + p.toml(defaults) + ")");
+    option->group(p.group == "run" ? "Run" : p.group == "env" ? "Environment" : "Learner");
+    flags.options[p.key] = option;
+  }
+
+  // ---- eval
+  EvalRequest eval;
+  std::string eval_checkpoint, eval_trajectories, eval_controller = "learned", eval_backend = "omp";
+  CLI::App* eval_cmd = app.add_subcommand("eval", "evaluate a policy on held-out initial states");
+  eval_cmd->add_option("--checkpoint", eval_checkpoint, "actor.bin or a full checkpoint")
+      ->required();
+  eval_cmd->add_option("--episodes", eval.episodes, "held-out episodes [1, 1000000]")
+      ->capture_default_str();
+  eval_cmd->add_option("--seed", eval.seed, "seed of the held-out initial states")
+      ->capture_default_str();
+  eval_cmd->add_option("--controller", eval_controller, "learned|analytic")->capture_default_str();
+  eval_cmd->add_option("--trajectories", eval_trajectories,
+                       "write per-step poses, hand and desired points, v, omega (CSV)");
+  eval_cmd->add_option("--trajectory-episodes", eval.trajectory_episodes,
+                       "episodes written to --trajectories [1, episodes]")
+      ->capture_default_str();
+  eval_cmd->add_flag("--json", eval.json, "print the figures as JSON (stable keys)");
+  eval_cmd->add_option("--threads", eval.threads, "worker threads [1, 256]")->capture_default_str();
+  eval_cmd->add_option("--backend", eval_backend, "omp|tbb")->capture_default_str();
+
+  // ---- inspect
+  std::string inspect_file;
+  bool inspect_json = false;
+  CLI::App* inspect = app.add_subcommand("inspect", "describe a checkpoint or actor.bin");
+  inspect->add_option("file", inspect_file, "actor.bin or a full checkpoint")->required();
+  inspect->add_flag("--json", inspect_json, "print as JSON");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::Success& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "formation: %s (see formation --help)\n", one_line(e.what()).c_str());
+    return 2;
+  }
+
+  try {
+    if (train->parsed()) {
+      TrainRequest request;
+      request.config = resolve_train_config(flags, *train);
+      if (flags.print_config) {
+        std::fputs(to_toml(request.config).c_str(), stdout);
+        return 0;
+      }
+      request.resume = !flags.resume_dir.empty();
+      request.out = request.resume ? flags.resume_dir : flags.out;
+      request.force = flags.force;
+      return train_command(request);
+    }
+    if (eval_cmd->parsed()) {
+      eval.checkpoint = eval_checkpoint;
+      if (eval.episodes < 1 || eval.episodes > 1000000) {
+        throw UsageError("--episodes = " + std::to_string(eval.episodes) +
+                         " is invalid; valid: [1, 1000000]");
+      }
+      if (eval_controller == "learned") {
+        eval.controller = ControllerChoice::learned;
+      } else if (eval_controller == "analytic") {
+        eval.controller = ControllerChoice::analytic;
+      } else {
+        throw UsageError("--controller = '" + eval_controller +
+                         "' is invalid; valid: learned|analytic");
+      }
+      if (eval.threads < 1 || eval.threads > 256) {
+        throw UsageError("--threads = " + std::to_string(eval.threads) +
+                         " is invalid; valid: [1, 256]");
+      }
+      if (eval_backend == "omp") {
+        eval.backend = par::Backend::openmp;
+      } else if (eval_backend == "tbb") {
+        eval.backend = par::Backend::tbb;
+      } else {
+        throw UsageError("--backend = '" + eval_backend + "' is invalid; valid: omp|tbb");
+      }
+      if (eval.trajectory_episodes < 1 || eval.trajectory_episodes > eval.episodes) {
+        throw UsageError("--trajectory-episodes = " + std::to_string(eval.trajectory_episodes) +
+                         " is invalid; valid: [1, " + std::to_string(eval.episodes) + "]");
+      }
+      if (!eval_trajectories.empty()) eval.trajectories = eval_trajectories;
+      return eval_command(eval);
+    }
+    if (inspect->parsed()) return inspect_command(inspect_file, inspect_json);
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "formation: %s\n", one_line(e.what()).c_str());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "formation: error: %s\n", one_line(e.what()).c_str());
+    return 1;
+  }
+  return 2;
+}
+
+}  // namespace formation::trainer

@@ -3,9 +3,11 @@ file(GLOB FORMATION_TRAINER_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(formation_trainer STATIC ${FORMATION_TRAINER_SOURCES})
 add_library(formation::trainer ALIAS formation_trainer)
 formation_defaults(formation_trainer)
+# GCC 12 reports false -Wrestrict positives on std::string concatenation (GCC bug 105329).
+target_compile_options(formation_trainer PRIVATE -Wno-restrict)
 target_include_directories(formation_trainer PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(formation_trainer PUBLIC formation::lib CLI11::CLI11)
+target_link_libraries(formation_trainer PUBLIC formation::envs formation::lib CLI11::CLI11)
 # Where `formation train` finds tools/plot_run.py for the learning curve.
 target_compile_definitions(formation_trainer PRIVATE
   FORMATION_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

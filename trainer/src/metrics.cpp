@@ -22,6 +22,7 @@ std::string to_json(const MetricsLine& m) {
   s += ",\"interval_episodes\":" + std::to_string(m.interval_episodes);
   s += ",\"episode_reward\":" + num(m.episode_reward);
   s += ",\"formation_error\":" + num(m.formation_error);
+  s += ",\"collision_fraction\":" + num(m.collision_fraction);
   s += ",\"collisions_per_episode\":" + num(m.collisions_per_episode);
   s += ",\"critic_loss\":" + num(m.critic_loss);
   s += ",\"actor_loss\":" + num(m.actor_loss);

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "formation/envs/formation_params.h"
+#include "formation/lib/maddpg/config.h"
 #include "formation/lib/parallel.h"
 #include "formation/trainer/param_table.h"
 
@@ -27,11 +29,33 @@ struct RunSettings {
   int keep_checkpoints = 2;             // full checkpoints kept in checkpoints/
   int eval_episodes = 100;              // held-out episodes of the final evaluation in the log
   bool plot = true;                     // call tools/plot_run.py at the end
+  int formations = 256;                 // B: formations stepped per iteration
+  int env_block_size = 256;             // formations per parallel block of the env step
+  std::int64_t replay_capacity = 1000000;  // transitions
 };
 
+// The trainer's defaults: design.md's environment and learner, with the learner's settings
+// tuned for the main job (docs/trainer.md records the tuning runs).
 struct TrainConfig {
   RunSettings run;
+  envs::FormationParams env;
+  maddpg::MaddpgConfig learner = default_learner();
+
+  static maddpg::MaddpgConfig default_learner();
 };
+
+// The learner config of a run: the table's learner keys plus the values derived from the
+// environment (agents, observation size, action scale = v_max) and the run (seed, B).
+maddpg::MaddpgConfig learner_config(const TrainConfig& config);
+
+// The environment keys as ("train.<key>", TOML literal) pairs: what actor.bin carries in
+// env_params for `formation eval` (every env field), beside deploy's own keys.
+inline constexpr const char* kEnvKeyPrefix = "train.";
+std::map<std::string, std::string> env_param_texts(const TrainConfig& config);
+// The inverse, for eval: a config whose env part is read from those pairs (other parts default).
+// Throws UsageError naming `where` and the key.
+envs::FormationParams env_params_from_texts(const std::map<std::string, std::string>& texts,
+                                            const std::string& where);
 
 using TrainParam = ParamSpec<TrainConfig>;
 

@@ -15,7 +15,8 @@ struct MetricsLine {
   std::int64_t episodes = 0;           // completed training episodes so far
   double episode_reward = 0;           // mean over episodes completed in the interval (team mean)
   double formation_error = 0;          // mean final formation error of those episodes [m]
-  double collisions_per_episode = 0;   // mean collision count per episode in the interval
+  double collision_fraction = 0;       // fraction of those episodes with a collision (< r_col)
+  double collisions_per_episode = 0;   // robot pairs closer than r_col, summed over steps, per episode
   double critic_loss = 0;              // means over the interval's updates
   double actor_loss = 0;
   double approx_loss = 0;              // inferred-policy fit (0 in known mode)

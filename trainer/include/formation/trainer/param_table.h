@@ -86,6 +86,24 @@ inline std::string count_text(std::size_t lo, std::size_t hi) {
   return buffer;
 }
 
+// Splits "a, b, c" or "[a, b, c]" into trimmed items (empty text: no items).
+inline std::vector<std::string> split_list(const std::string& raw) {
+  std::string text = raw;
+  if (!text.empty() && text.front() == '[' && text.back() == ']') {
+    text = text.substr(1, text.size() - 2);
+  }
+  std::vector<std::string> out;
+  if (text.find_first_not_of(" \t") == std::string::npos) return out;
+  std::stringstream items(text);
+  std::string item;
+  while (std::getline(items, item, ',')) {
+    const auto b = item.find_first_not_of(" \t");
+    const auto e = item.find_last_not_of(" \t");
+    out.push_back(b == std::string::npos ? std::string() : item.substr(b, e - b + 1));
+  }
+  return out;
+}
+
 }  // namespace param_detail
 
 // A floating-point value in the interval lo..hi (open or closed ends).
@@ -230,6 +248,51 @@ ParamSpec<Config> real_list_param(std::string key, std::string group, std::strin
     bool first = true;
     for (const T v : access(const_cast<Config&>(c))) {
       s += (first ? "" : ", ") + param_detail::number_text(v);
+      first = false;
+    }
+    return s + "]";
+  };
+  return spec;
+}
+
+// A list of integers, each in [lo, hi], with a length between min_count and max_count.
+template <class Config, class Access>
+ParamSpec<Config> int_list_param(std::string key, std::string group, std::string help, long long lo,
+                                 long long hi, std::size_t min_count, std::size_t max_count,
+                                 Access access) {
+  using Vec = std::remove_reference_t<decltype(access(std::declval<Config&>()))>;
+  using T = typename Vec::value_type;
+  std::string range = param_detail::count_text(min_count, max_count) + " integers in " +
+                      param_detail::int_range_text(lo, hi);
+  ParamSpec<Config> spec{key, group, help, range, {}, {}};
+  spec.set = [=](Config& c, const std::string& raw, const std::string& where) {
+    std::string text = raw;
+    if (!text.empty() && text.front() == '[' && text.back() == ']') {
+      text = text.substr(1, text.size() - 2);
+    }
+    Vec values;
+    std::stringstream items(text);
+    std::string item;
+    while (std::getline(items, item, ',')) {
+      const auto b = item.find_first_not_of(" \t");
+      const auto e = item.find_last_not_of(" \t");
+      item = b == std::string::npos ? std::string() : item.substr(b, e - b + 1);
+      long long value = 0;
+      if (!param_detail::parse_number(item, value) || value < lo || value > hi) {
+        param_detail::bad_value(where, key, raw, range);
+      }
+      values.push_back(static_cast<T>(value));
+    }
+    if (values.size() < min_count || values.size() > max_count) {
+      param_detail::bad_value(where, key, raw, range);
+    }
+    access(c) = values;
+  };
+  spec.toml = [=](const Config& c) {
+    std::string s = "[";
+    bool first = true;
+    for (const T v : access(const_cast<Config&>(c))) {
+      s += (first ? "" : ", ") + std::to_string(static_cast<long long>(v));
       first = false;
     }
     return s + "]";

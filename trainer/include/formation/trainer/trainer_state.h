@@ -1,0 +1,72 @@
+// The whole state of a training run and one iteration of the batch-parallel loop (design.md §2):
+// step all B formations once with the actors (+ exploration noise), store the B joint
+// transitions, run U gradient updates. Everything is allocated at construction.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "formation/core/actor_export.h"
+#include "formation/envs/formation_batch.h"
+#include "formation/lib/maddpg/maddpg.h"
+#include "formation/lib/parallel.h"
+#include "formation/lib/replay.h"
+#include "formation/trainer/config.h"
+#include "formation/trainer/metrics.h"
+
+namespace formation::trainer {
+
+struct TrainCounters {
+  std::int64_t iteration = 0;  // completed iterations
+  std::int64_t env_steps = 0;  // formation-steps (B per iteration)
+  std::int64_t episodes = 0;   // completed training episodes
+  std::int64_t updates = 0;    // gradient updates (the minibatch stream's counter)
+};
+
+// Sums since the last metrics line; part of the checkpoint so a resumed run logs the same lines.
+struct MetricWindow {
+  std::int64_t episodes = 0;
+  double sum_return = 0;
+  double sum_final_error = 0;
+  std::int64_t collided_episodes = 0;
+  std::int64_t collision_pair_steps = 0;
+  std::int64_t updates = 0;
+  double sum_critic_loss = 0;
+  double sum_actor_loss = 0;
+  double sum_approx_loss = 0;
+  double sum_approx_distance = 0;
+};
+
+struct TrainerState {
+  explicit TrainerState(const TrainConfig& config);
+
+  TrainConfig config;
+  par::Executor executor;
+  envs::FormationBatch batch;
+  maddpg::MaddpgLearner learner;
+  replay::ReplayBuffer replay;
+  replay::Minibatch minibatch;
+  std::vector<std::int64_t> indices;
+  std::vector<float> actions;
+  std::vector<float> observations_before;
+  TrainCounters counters;
+  MetricWindow window;
+};
+
+// One iteration: act, step, store, update (after the warm-up), count finished episodes.
+void train_iteration(TrainerState& state);
+
+// The metrics line of the window so far (then the window restarts).
+MetricsLine close_window(TrainerState& state, double steps_per_second);
+
+// The actors as deploy/ and eval read them.
+ActorExport make_actor_export(const TrainerState& state);
+
+// deploy's env_params keys (deploy/export_params.h format) for the same FormationParams.
+std::map<std::string, std::string> deploy_env_params(const envs::FormationParams& params);
+
+// The env's observation layout string recorded in actor.bin.
+std::string observation_layout_text(int num_robots);
+
+}  // namespace formation::trainer

@@ -1,0 +1,88 @@
+#include <cstdio>
+
+#include "formation/core/checkpoint_file.h"
+#include "formation/trainer/commands.h"
+#include "formation/trainer/errors.h"
+#include "formation/trainer/evaluation.h"
+#include "formation/trainer/full_checkpoint.h"
+#include "formation/trainer/trainer_state.h"
+
+namespace formation::trainer {
+
+// actor.bin, or the actors of a full checkpoint (rebuilt from its stored config and learner).
+ActorExport load_actors(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    throw UsageError(path.string() + ": cannot read (valid: an actor.bin or a checkpoint file)");
+  }
+  try {
+    const CheckpointKind kind = peek_checkpoint_kind(path);
+    if (kind == CheckpointKind::actor_export) return load_actor_export(path);
+    const CheckpointMeta meta = read_checkpoint_meta(path);
+    TrainConfig config = config_from_toml_text(meta.config_toml, path.string());
+    config.run.threads = 1;
+    config.run.replay_capacity = config.run.replay_capacity;  // must match the stored buffer
+    TrainerState state(config);
+    load_full_checkpoint(path, state);
+    return make_actor_export(state);
+  } catch (const CheckpointError& e) {
+    throw UsageError(e.what());
+  }
+}
+
+int eval_command(const EvalRequest& request) {
+  const ActorExport actors = load_actors(request.checkpoint);
+  const envs::FormationParams params =
+      env_params_from_texts(actors.env_params, request.checkpoint.string());
+  std::FILE* csv = nullptr;
+  TrajectorySink sink;
+  if (request.trajectories) {
+    csv = std::fopen(request.trajectories->c_str(), "w");
+    if (csv == nullptr) {
+      throw UsageError(request.trajectories->string() +
+                       ": cannot write the trajectories (valid: a writable file path)");
+    }
+    std::fputs("controller,episode,step,t,robot,x,y,theta,hand_x,hand_y,desired_x,desired_y,v,"
+               "omega,error\n",
+               csv);
+    sink.file = csv;
+    sink.episodes = request.trajectory_episodes;
+  }
+  const par::Executor executor(par::ExecutorConfig{request.threads, request.backend});
+  const bool learned_first = request.controller == ControllerChoice::learned;
+  std::vector<ControllerFigures> figures;
+  // The chosen controller writes the trajectories; the others are the comparison.
+  if (learned_first) {
+    figures.push_back(evaluate_controller(executor, params, &actors, EvalController::learned,
+                                          request.episodes, request.seed, {}, csv ? &sink : nullptr));
+  }
+  figures.push_back(evaluate_controller(executor, params, &actors, EvalController::analytic,
+                                        request.episodes, request.seed, {},
+                                        (!learned_first && csv) ? &sink : nullptr));
+  figures.push_back(evaluate_controller(executor, params, &actors,
+                                        EvalController::analytic_avoidance, request.episodes,
+                                        request.seed));
+  if (!learned_first) {
+    figures.push_back(evaluate_controller(executor, params, &actors, EvalController::learned,
+                                          request.episodes, request.seed));
+  }
+  if (csv != nullptr) std::fclose(csv);
+
+  if (request.json) {
+    std::string s = "{\"checkpoint\":\"" + request.checkpoint.string() + "\"";
+    s += ",\"episodes\":" + std::to_string(request.episodes);
+    s += ",\"seed\":" + std::to_string(request.seed);
+    s += ",\"iteration\":" + std::to_string(actors.iteration);
+    s += ",\"primary\":\"" + std::string(learned_first ? "learned" : "analytic") + "\"";
+    for (const ControllerFigures& f : figures) s += ",\"" + f.controller + "\":" + figures_json(f);
+    std::printf("%s}\n", s.c_str());
+  } else {
+    std::printf("formation eval: %s (iteration %llu), %d held-out episodes, seed %llu\n",
+                request.checkpoint.c_str(), static_cast<unsigned long long>(actors.iteration),
+                request.episodes, static_cast<unsigned long long>(request.seed));
+    for (const ControllerFigures& f : figures) std::printf("%s\n", figures_text(f).c_str());
+  }
+  return 0;
+}
+
+}  // namespace formation::trainer

@@ -1,0 +1,181 @@
+#include "formation/trainer/full_checkpoint.h"
+
+#include "formation/core/build_info.h"
+#include "formation/core/checkpoint_file.h"
+
+namespace formation::trainer {
+namespace {
+
+constexpr std::size_t kMaxConfigText = 1 << 20;
+
+void write_counters(SectionWriter& w, const TrainCounters& c) {
+  w.value(c.iteration);
+  w.value(c.env_steps);
+  w.value(c.episodes);
+  w.value(c.updates);
+}
+
+void read_counters(SectionReader& r, TrainCounters& c) {
+  r.value(c.iteration);
+  r.value(c.env_steps);
+  r.value(c.episodes);
+  r.value(c.updates);
+  if (c.iteration < 0 || c.env_steps < 0 || c.episodes < 0 || c.updates < 0) {
+    r.fail("negative counter", "counters >= 0");
+  }
+}
+
+// One list of the env state's vectors drives both save and load, so no field is left out of one.
+template <class State, class Fn>
+void for_each_env_field(State& s, Fn&& fn) {
+  fn("robot_x", s.robot_x);
+  fn("robot_y", s.robot_y);
+  fn("robot_theta", s.robot_theta);
+  fn("estimate_x", s.estimate_x);
+  fn("estimate_y", s.estimate_y);
+  fn("estimate_theta", s.estimate_theta);
+  fn("last_action_x", s.last_action_x);
+  fn("last_action_y", s.last_action_y);
+  fn("last_v", s.last_v);
+  fn("last_omega", s.last_omega);
+  fn("episode_step", s.episode_step);
+  fn("episode_index", s.episode_index);
+  fn("episode_return", s.episode_return);
+  fn("episode_min_distance", s.episode_min_distance);
+  fn("episode_collided", s.episode_collided);
+  fn("episode_time_to_formation", s.episode_time_to_formation);
+}
+
+}  // namespace
+
+void save_full_checkpoint(const std::filesystem::path& path, const TrainerState& s) {
+  CheckpointWriter writer(CheckpointKind::learner_state);
+  writer.add_section("trainer.meta", [&](SectionWriter& w) {
+    w.value(kTrainerCheckpointVersion);
+    write_counters(w, s.counters);
+    w.string(to_toml(s.config));
+    w.string(build_info::fingerprint);
+  });
+  writer.add_section("trainer.window", [&](SectionWriter& w) {
+    const MetricWindow& m = s.window;
+    w.value(m.episodes);
+    w.value(m.sum_return);
+    w.value(m.sum_final_error);
+    w.value(m.collided_episodes);
+    w.value(m.collision_pair_steps);
+    w.value(m.updates);
+    w.value(m.sum_critic_loss);
+    w.value(m.sum_actor_loss);
+    w.value(m.sum_approx_loss);
+    w.value(m.sum_approx_distance);
+  });
+  const std::string learner_bytes = maddpg::serialize_state(s.learner);
+  writer.add_section("learner", [&](SectionWriter& w) { w.string(learner_bytes); });
+  s.replay.save(writer, "replay");
+  writer.add_section("env.state", [&](SectionWriter& w) {
+    const envs::FormationState& e = s.batch.state();
+    w.value(static_cast<std::int32_t>(e.num_robots));
+    w.value(static_cast<std::int32_t>(e.num_formations));
+    for_each_env_field(e, [&](const char*, const auto& v) {
+      using T = typename std::decay_t<decltype(v)>::value_type;
+      w.values<T>(std::span<const T>(v));
+    });
+    w.value(e.nonfinite_actions);
+    w.value(e.initial_state_fallbacks);
+  });
+  writer.write(path);
+}
+
+CheckpointMeta read_checkpoint_meta(const std::filesystem::path& path) {
+  const CheckpointReader reader(path, CheckpointKind::learner_state);
+  CheckpointMeta meta;
+  reader.read_section("trainer.meta", [&](SectionReader& r) {
+    r.value(meta.version);
+    if (meta.version != kTrainerCheckpointVersion) {
+      r.fail("trainer checkpoint version " + std::to_string(meta.version),
+             "version " + std::to_string(kTrainerCheckpointVersion));
+    }
+    read_counters(r, meta.counters);
+    meta.config_toml = r.string(kMaxConfigText, "config");
+    meta.build_fingerprint = r.string(4096, "build fingerprint");
+  });
+  return meta;
+}
+
+void load_full_checkpoint(const std::filesystem::path& path, TrainerState& s) {
+  const CheckpointReader reader(path, CheckpointKind::learner_state);
+  TrainCounters counters;
+  reader.read_section("trainer.meta", [&](SectionReader& r) {
+    std::uint32_t version = 0;
+    r.value(version);
+    if (version != kTrainerCheckpointVersion) {
+      r.fail("trainer checkpoint version " + std::to_string(version),
+             "version " + std::to_string(kTrainerCheckpointVersion));
+    }
+    read_counters(r, counters);
+    const std::string config = r.string(kMaxConfigText, "config");
+    (void)r.string(4096, "build fingerprint");
+    // Everything that shapes the trained bits must match; the resume-changeable keys may not.
+    const TrainConfig stored = [&] {
+      try {
+        return config_from_toml_text(config, path.string() + " (stored config)");
+      } catch (const std::exception& e) {
+        r.fail(std::string("stored config does not load: ") + e.what(), "a valid config");
+      }
+    }();
+    for (const TrainParam& p : train_params()) {
+      if (may_change_on_resume(p.key)) continue;
+      if (p.toml(stored) != p.toml(s.config)) {
+        r.fail("was trained with " + p.key + " = " + p.toml(stored),
+               p.key + " = " + p.toml(s.config) + " as in config.toml");
+      }
+    }
+  });
+  MetricWindow window;
+  reader.read_section("trainer.window", [&](SectionReader& r) {
+    r.value(window.episodes);
+    r.value(window.sum_return);
+    r.value(window.sum_final_error);
+    r.value(window.collided_episodes);
+    r.value(window.collision_pair_steps);
+    r.value(window.updates);
+    r.value(window.sum_critic_loss);
+    r.value(window.sum_actor_loss);
+    r.value(window.sum_approx_loss);
+    r.value(window.sum_approx_distance);
+  });
+  reader.read_section("learner", [&](SectionReader& r) {
+    const std::string bytes = r.string(std::size_t{1} << 40, "learner state");
+    try {
+      maddpg::deserialize_state(s.learner, bytes);
+    } catch (const std::runtime_error& e) {
+      r.fail(std::string("learner state: ") + e.what(), "the run's learner config");
+    }
+  });
+  s.replay.load(reader, "replay");
+  envs::FormationState env = s.batch.state();
+  reader.read_section("env.state", [&](SectionReader& r) {
+    const auto robots = r.value<std::int32_t>();
+    const auto formations = r.value<std::int32_t>();
+    if (robots != env.num_robots || formations != env.num_formations) {
+      r.fail("env state of " + std::to_string(robots) + " robots x " + std::to_string(formations) +
+                 " formations",
+             std::to_string(env.num_robots) + " x " + std::to_string(env.num_formations));
+    }
+    for_each_env_field(env, [&](const char* name, auto& v) {
+      using T = typename std::decay_t<decltype(v)>::value_type;
+      r.values_exact<T>(std::span<T>(v), name);
+    });
+    r.value(env.nonfinite_actions);
+    r.value(env.initial_state_fallbacks);
+  });
+  try {
+    s.batch.restore(env);
+  } catch (const std::invalid_argument& e) {
+    throw CheckpointError(path.string() + ": env state: " + e.what() + " (a state of this run)");
+  }
+  s.counters = counters;
+  s.window = window;
+}
+
+}  // namespace formation::trainer

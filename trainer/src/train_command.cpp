@@ -1,0 +1,188 @@
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "formation/core/checkpoint_file.h"
+#include "formation/trainer/commands.h"
+#include "formation/trainer/errors.h"
+#include "formation/trainer/evaluation.h"
+#include "formation/trainer/full_checkpoint.h"
+#include "formation/trainer/progress.h"
+#include "formation/trainer/run_dir.h"
+#include "formation/trainer/signals.h"
+#include "formation/trainer/trainer_state.h"
+
+namespace formation::trainer {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Writes the full checkpoint of the current iteration, rotates, then actor.bin.
+void write_checkpoint(const RunPaths& paths, const TrainerState& state) {
+  save_full_checkpoint(paths.checkpoint(state.counters.iteration), state);
+  rotate_checkpoints(paths, state.config.run.keep_checkpoints);
+  save_actor_export(paths.actor(), make_actor_export(state));
+}
+
+void remove_run_files(const RunPaths& paths) {
+  std::error_code ec;
+  fs::remove(paths.config(), ec);
+  fs::remove(paths.metrics(), ec);
+  fs::remove(paths.actor(), ec);
+  fs::remove(paths.curve_png(), ec);
+  fs::remove_all(paths.checkpoints(), ec);
+}
+
+bool python_with_matplotlib() {
+  return std::system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") == 0;
+}
+
+void plot_learning_curve(const RunPaths& paths, Progress& progress) {
+  const std::string script = std::string(FORMATION_SOURCE_DIR) + "/tools/plot_run.py";
+  std::error_code ec;
+  if (!fs::exists(script, ec) || !python_with_matplotlib()) {
+    progress.message("warning: no learning-curve plot (needs /usr/bin/python3 with matplotlib and "
+                     "tools/plot_run.py)");
+    return;
+  }
+  const std::string command = "/usr/bin/python3 '" + script + "' --metrics '" +
+                              paths.metrics().string() + "' --out '" +
+                              paths.curve_png().string() + "' >/dev/null 2>&1";
+  if (std::system(command.c_str()) != 0) {
+    progress.message("warning: tools/plot_run.py failed; no learning-curve plot");
+  }
+}
+
+}  // namespace
+
+int train_command(const TrainRequest& request) {
+  const RunPaths paths{request.out};
+  const TrainConfig& config = request.config;
+
+  // ---- everything is checked before the run directory is touched
+  std::error_code ec;
+  if (fs::exists(paths.dir, ec) && !fs::is_directory(paths.dir, ec)) {
+    throw UsageError(paths.dir.string() + ": exists and is not a directory (valid: a directory)");
+  }
+  std::optional<CheckpointEntry> latest;
+  if (request.resume) {
+    const auto list = list_checkpoints(paths);
+    if (list.empty()) {
+      throw UsageError(paths.checkpoints().string() +
+                       ": no checkpoint to resume from (valid: a run directory of formation train)");
+    }
+    latest = list.back();
+  } else if (!request.force && !is_empty_or_missing(paths.dir)) {
+    throw UsageError(paths.dir.string() +
+                     ": not empty (valid: a new or empty directory; --resume continues a run, "
+                     "--force replaces it)");
+  }
+
+  TrainerState state(config);
+  if (latest) {
+    try {
+      load_full_checkpoint(latest->path, state);
+    } catch (const CheckpointError& e) {
+      throw UsageError(e.what());
+    }
+    if (state.counters.iteration > config.run.iterations) {
+      throw UsageError("--iterations = " + std::to_string(config.run.iterations) +
+                       " is invalid; valid: >= " + std::to_string(state.counters.iteration) +
+                       " (the checkpoint's iteration)");
+    }
+  }
+
+  // ---- from here on the run directory is written
+  fs::create_directories(paths.dir);
+  if (!request.resume && request.force) remove_run_files(paths);
+  fs::create_directories(paths.checkpoints());
+  remove_temporaries(paths.dir);
+  remove_temporaries(paths.checkpoints());
+  write_file_atomic(paths.config(), to_toml(config));
+  if (request.resume) {
+    truncate_metrics(paths.metrics(), state.counters.iteration);
+  } else {
+    write_file_atomic(paths.metrics(), std::string());
+  }
+  MetricsWriter metrics(paths.metrics());
+
+  install_stop_handlers();
+  const bool live = Progress::stream_is_terminal(stdout);
+  Progress progress(stdout, live, config.run.iterations);
+  {
+    char line[512];
+    std::snprintf(line, sizeof(line),
+                  "formation train: %s %s from iteration %lld to %lld, B = %d formations, U = %d, "
+                  "%d thread(s) %s",
+                  request.resume ? "resuming" : "training", paths.dir.c_str(),
+                  static_cast<long long>(state.counters.iteration),
+                  static_cast<long long>(config.run.iterations), config.run.formations,
+                  config.run.updates_per_iteration, config.run.threads,
+                  std::string(par::to_string(config.run.backend)).c_str());
+    progress.message(line);
+  }
+
+  const auto t0 = Clock::now();
+  const std::int64_t start_iteration = state.counters.iteration;
+  auto interval_start = t0;
+  std::int64_t interval_steps = 0;
+  MetricsLine latest_line;
+  std::int64_t last_checkpoint = request.resume ? state.counters.iteration : -1;
+  int stop_signal = 0;
+
+  while (state.counters.iteration < config.run.iterations) {
+    train_iteration(state);
+    interval_steps += config.run.formations;
+    const std::int64_t it = state.counters.iteration;
+    if (it % config.run.log_every == 0) {
+      const double dt = seconds_since(interval_start);
+      latest_line = close_window(state, dt > 0 ? static_cast<double>(interval_steps) / dt : 0.0);
+      metrics.append(latest_line);
+      progress.log(latest_line, seconds_since(t0), start_iteration);
+      interval_start = Clock::now();
+      interval_steps = 0;
+    }
+    if (it % config.run.checkpoint_every == 0) {
+      write_checkpoint(paths, state);
+      last_checkpoint = it;
+    }
+    progress.tick(it, latest_line, seconds_since(t0), start_iteration);
+    stop_signal = stop_requested();
+    if (stop_signal != 0) break;
+  }
+  if (last_checkpoint != state.counters.iteration) write_checkpoint(paths, state);
+  progress.finish();
+  const double wall = seconds_since(t0);
+  {
+    char line[512];
+    std::snprintf(line, sizeof(line),
+                  "%s at iteration %lld after %.1f s: %lld env steps, %lld episodes, %lld updates; "
+                  "wrote %s",
+                  stop_signal ? "stopped by signal" : "done",
+                  static_cast<long long>(state.counters.iteration), wall,
+                  static_cast<long long>(state.counters.env_steps),
+                  static_cast<long long>(state.counters.episodes),
+                  static_cast<long long>(state.counters.updates), paths.actor().c_str());
+    progress.message(line);
+  }
+  if (stop_signal != 0) {
+    progress.message(("resume with: formation train --resume " + paths.dir.string()).c_str());
+    return 128 + stop_signal;
+  }
+  if (config.run.eval_episodes > 0) {
+    const ActorExport actors = make_actor_export(state);
+    const ControllerFigures f =
+        evaluate_controller(state.executor, config.env, &actors, EvalController::learned,
+                            config.run.eval_episodes, config.run.seed);
+    progress.message(("held-out: " + figures_text(f)).c_str());
+  }
+  if (config.run.plot) plot_learning_curve(paths, progress);
+  return 0;
+}
+
+}  // namespace formation::trainer

@@ -1,0 +1,180 @@
+#include "formation/trainer/trainer_state.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+
+#include "formation/core/build_info.h"
+#include "formation/envs/robot_model.h"
+
+namespace formation::trainer {
+
+TrainerState::TrainerState(const TrainConfig& c)
+    : config(c),
+      executor(par::ExecutorConfig{c.run.threads, c.run.backend}),
+      batch(c.env, c.run.formations, c.run.seed, rng::Stream::initial_state, c.run.env_block_size),
+      learner(maddpg::make_learner(learner_config(c))),
+      replay(replay::ReplayLayout{c.env.num_robots, envs::observation_dim(c.env), 2,
+                                  c.run.replay_capacity}),
+      minibatch(replay.layout(), c.learner.batch_size),
+      indices(static_cast<std::size_t>(c.learner.batch_size)),
+      actions(static_cast<std::size_t>(batch.action_size())),
+      observations_before(static_cast<std::size_t>(batch.observation_size())) {}
+
+void train_iteration(TrainerState& s) {
+  const int B = s.batch.num_formations();
+  const auto obs = s.batch.observations();
+  std::copy(obs.begin(), obs.end(), s.observations_before.begin());
+  maddpg::act(s.learner, s.executor, s.observations_before.data(), B, s.counters.iteration,
+              /*explore=*/true, s.actions.data());
+  s.batch.step(s.executor, s.actions);
+
+  replay::TransitionBatch transitions;
+  transitions.obs = s.observations_before;
+  transitions.act = s.actions;
+  transitions.rew = s.batch.rewards();
+  transitions.next_obs = s.batch.next_observations();
+  transitions.terminal = s.batch.terminal();
+  transitions.size = B;
+  s.replay.add_batch(transitions);
+
+  // Finished episodes and collisions, summed serially in formation order (deterministic).
+  const auto ends = s.batch.episode_end();
+  const auto pairs = s.batch.collision_pairs();
+  for (int k = 0; k < B; ++k) {
+    s.window.collision_pair_steps += pairs[static_cast<std::size_t>(k)];
+    if (ends[static_cast<std::size_t>(k)] == 0) continue;
+    const envs::EpisodeSummary e = s.batch.completed_episode(k);
+    s.window.episodes += 1;
+    s.window.sum_return += static_cast<double>(e.mean_return);
+    s.window.sum_final_error += static_cast<double>(e.final_error);
+    s.window.collided_episodes += e.collided ? 1 : 0;
+    s.counters.episodes += 1;
+  }
+
+  s.counters.iteration += 1;
+  s.counters.env_steps += B;
+
+  const bool warm = s.counters.iteration > s.config.run.warmup_iterations &&
+                    s.replay.size() >= s.config.learner.batch_size;
+  if (!warm) return;
+  maddpg::MinibatchView view;
+  view.batch = s.config.learner.batch_size;
+  view.obs = s.minibatch.obs.data();
+  view.act = s.minibatch.act.data();
+  view.reward = s.minibatch.rew.data();
+  view.next_obs = s.minibatch.next_obs.data();
+  view.terminal = s.minibatch.terminal.data();
+  for (int u = 0; u < s.config.run.updates_per_iteration; ++u) {
+    s.replay.sample_indices(s.config.run.seed, static_cast<std::uint64_t>(s.counters.updates),
+                            s.indices);
+    s.replay.gather(s.indices, s.executor, s.minibatch.view());
+    const maddpg::UpdateMetrics m = maddpg::update(s.learner, s.executor, view);
+    s.counters.updates += 1;
+    s.window.updates += 1;
+    s.window.sum_critic_loss += m.critic_loss;
+    s.window.sum_actor_loss += m.actor_loss;
+    s.window.sum_approx_loss += m.approx_loss;
+    s.window.sum_approx_distance += m.approx_distance;
+  }
+}
+
+MetricsLine close_window(TrainerState& s, double steps_per_second) {
+  MetricsLine m;
+  const MetricWindow& w = s.window;
+  m.iteration = s.counters.iteration;
+  m.env_steps = s.counters.env_steps;
+  m.episodes = s.counters.episodes;
+  m.interval_episodes = w.episodes;
+  const double ne = w.episodes > 0 ? static_cast<double>(w.episodes) : 0.0;
+  const double nu = w.updates > 0 ? static_cast<double>(w.updates) : 0.0;
+  m.episode_reward = ne > 0 ? w.sum_return / ne : std::nan("");
+  m.formation_error = ne > 0 ? w.sum_final_error / ne : std::nan("");
+  m.collision_fraction = ne > 0 ? static_cast<double>(w.collided_episodes) / ne : std::nan("");
+  m.collisions_per_episode =
+      ne > 0 ? static_cast<double>(w.collision_pair_steps) / ne : std::nan("");
+  m.critic_loss = nu > 0 ? w.sum_critic_loss / nu : std::nan("");
+  m.actor_loss = nu > 0 ? w.sum_actor_loss / nu : std::nan("");
+  m.approx_loss = nu > 0 ? w.sum_approx_loss / nu : std::nan("");
+  m.approx_distance = nu > 0 ? w.sum_approx_distance / nu : std::nan("");
+  m.noise_std = static_cast<double>(maddpg::noise_std(s.learner.config, s.counters.iteration));
+  m.steps_per_second = steps_per_second;
+  s.window = MetricWindow{};
+  return m;
+}
+
+std::string observation_layout_text(int num_robots) {
+  char buffer[256];
+  std::snprintf(buffer, sizeof(buffer),
+                "envs.v1 N=%d O=%d: p_d-h(2) cos,sin(2) last_action(2) p_j-p_i for j!=i (2 each)",
+                num_robots, envs::observation_dim(num_robots));
+  return buffer;
+}
+
+namespace {
+std::string num9(float v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(v));
+  return buf;
+}
+}  // namespace
+
+std::map<std::string, std::string> deploy_env_params(const envs::FormationParams& p) {
+  // Mirrors deploy/export_params.h (keys and formats) so the robots read what we train with.
+  std::map<std::string, std::string> m;
+  m["num_robots"] = std::to_string(p.num_robots);
+  m["dt"] = num9(p.dt);
+  m["hand_offset"] = num9(p.hand_offset);
+  m["v_max"] = num9(p.v_max);
+  m["omega_max"] = num9(p.omega_max);
+  const char* graphs[] = {"ring", "complete", "line", "star", "custom"};
+  m["graph"] = graphs[static_cast<int>(p.graph)];
+  std::string edges;
+  for (const envs::Edge& e : p.edges) {
+    edges += (edges.empty() ? "" : ";") + std::to_string(e.a) + "," + std::to_string(e.b);
+  }
+  m["edges"] = edges;
+  std::string offsets;
+  for (const envs::Vec2& f : p.offsets) {
+    offsets += (offsets.empty() ? "" : ";") + num9(f.x) + "," + num9(f.y);
+  }
+  m["offsets"] = offsets;
+  m["consensus_gain"] = num9(p.consensus_gain);
+  m["reference_gain"] = num9(p.reference_gain);
+  std::string informed;
+  for (int i : p.informed) informed += (informed.empty() ? "" : ",") + std::to_string(i);
+  m["informed"] = informed;
+  const char* kinds[] = {"static", "line", "circle"};
+  m["reference.kind"] = kinds[static_cast<int>(p.reference.kind)];
+  m["reference.x0"] = num9(p.reference.x0);
+  m["reference.y0"] = num9(p.reference.y0);
+  m["reference.theta0"] = num9(p.reference.theta0);
+  m["reference.vx"] = num9(p.reference.vx);
+  m["reference.vy"] = num9(p.reference.vy);
+  m["reference.radius"] = num9(p.reference.radius);
+  m["reference.angular_speed"] = num9(p.reference.angular_speed);
+  m["reference.phase"] = num9(p.reference.phase);
+  m["sensing_radius"] = num9(p.sensing_radius);
+  m["horizon"] = std::to_string(p.horizon);
+  return m;
+}
+
+ActorExport make_actor_export(const TrainerState& s) {
+  ActorExport a;
+  a.num_robots = s.config.env.num_robots;
+  a.observation_dim = envs::observation_dim(s.config.env);
+  a.observation_layout = observation_layout_text(a.num_robots);
+  for (int i = 0; i < a.num_robots; ++i) {
+    a.shapes.push_back(maddpg::actor_shape(s.learner, i));
+    a.params.push_back(maddpg::actor_params(s.learner, i));
+    a.action_scale.push_back(s.config.env.v_max);
+  }
+  a.env_params = deploy_env_params(s.config.env);
+  for (const auto& [k, v] : env_param_texts(s.config)) a.env_params[k] = v;
+  a.build_fingerprint = build_info::fingerprint;
+  a.seed = s.config.run.seed;
+  a.iteration = static_cast<std::uint64_t>(s.counters.iteration);
+  return a;
+}
+
+}  // namespace formation::trainer

@@ -195,12 +195,12 @@ void add_learner_params(std::vector<TrainParam>& t) {
   t.push_back(real_param<C>("entropy-lambda", l, "entropy bonus of the approximations (lambda)", 0,
                             1e3, false, false,
                             [](C& c) -> auto& { return c.learner.entropy_lambda; }));
-  t.push_back(real_param<C>("approx-log-std-min", l, "lower squash bound of the approx log-std",
-                            -20, 10, false, false,
-                            [](C& c) -> auto& { return c.learner.approx_log_std_min; }));
-  t.push_back(real_param<C>("approx-log-std-max", l, "upper squash bound of the approx log-std",
-                            -20, 10, false, false,
-                            [](C& c) -> auto& { return c.learner.approx_log_std_max; }));
+  t.push_back(real_param<C>("approx-std-min", l, "lower squash bound of the approximations' std",
+                            0, 1e3, true, false,
+                            [](C& c) -> auto& { return c.learner.approx_std_min; }));
+  t.push_back(real_param<C>("approx-std-max", l, "upper squash bound of the approximations' std",
+                            0, 1e3, true, false,
+                            [](C& c) -> auto& { return c.learner.approx_std_max; }));
 }
 
 std::vector<TrainParam> make_table() {
@@ -302,8 +302,8 @@ void validate(const TrainConfig& config) {
         "config: policy-knowledge = inferred needs algo = maddpg (valid with ddpg: "
         "policy-knowledge = known)");
   }
-  if (l.approx_log_std_max <= l.approx_log_std_min) {
-    throw UsageError("config: approx-log-std-max must be > approx-log-std-min (valid: (min, 10])");
+  if (l.approx_std_max <= l.approx_std_min) {
+    throw UsageError("config: approx-std-max must be > approx-std-min (valid: (approx-std-min, 1e3])");
   }
   try {
     l.validate();

@@ -69,8 +69,7 @@ void save_full_checkpoint(const std::filesystem::path& path, const TrainerState&
     w.value(m.sum_approx_loss);
     w.value(m.sum_approx_distance);
   });
-  const std::string learner_bytes = maddpg::serialize_state(s.learner);
-  writer.add_section("learner", [&](SectionWriter& w) { w.string(learner_bytes); });
+  maddpg::save_learner(s.learner, writer);
   s.replay.save(writer, "replay");
   writer.add_section("env.state", [&](SectionWriter& w) {
     const envs::FormationState& e = s.batch.state();
@@ -144,14 +143,7 @@ void load_full_checkpoint(const std::filesystem::path& path, TrainerState& s) {
     r.value(window.sum_approx_loss);
     r.value(window.sum_approx_distance);
   });
-  reader.read_section("learner", [&](SectionReader& r) {
-    const std::string bytes = r.string(std::size_t{1} << 40, "learner state");
-    try {
-      maddpg::deserialize_state(s.learner, bytes);
-    } catch (const std::runtime_error& e) {
-      r.fail(std::string("learner state: ") + e.what(), "the run's learner config");
-    }
-  });
+  maddpg::load_learner(s.learner, reader);
   s.replay.load(reader, "replay");
   envs::FormationState env = s.batch.state();
   reader.read_section("env.state", [&](SectionReader& r) {

@@ -58,13 +58,7 @@ void train_iteration(TrainerState& s) {
   const bool warm = s.counters.iteration > s.config.run.warmup_iterations &&
                     s.replay.size() >= s.config.learner.batch_size;
   if (!warm) return;
-  maddpg::MinibatchView view;
-  view.batch = s.config.learner.batch_size;
-  view.obs = s.minibatch.obs.data();
-  view.act = s.minibatch.act.data();
-  view.reward = s.minibatch.rew.data();
-  view.next_obs = s.minibatch.next_obs.data();
-  view.terminal = s.minibatch.terminal.data();
+  const maddpg::MinibatchView view = maddpg::minibatch_view(s.minibatch);
   for (int u = 0; u < s.config.run.updates_per_iteration; ++u) {
     s.replay.sample_indices(s.config.run.seed, static_cast<std::uint64_t>(s.counters.updates),
                             s.indices);
@@ -160,15 +154,8 @@ std::map<std::string, std::string> deploy_env_params(const envs::FormationParams
 }
 
 ActorExport make_actor_export(const TrainerState& s) {
-  ActorExport a;
-  a.num_robots = s.config.env.num_robots;
-  a.observation_dim = envs::observation_dim(s.config.env);
+  ActorExport a = maddpg::export_actors(s.learner);
   a.observation_layout = observation_layout_text(a.num_robots);
-  for (int i = 0; i < a.num_robots; ++i) {
-    a.shapes.push_back(maddpg::actor_shape(s.learner, i));
-    a.params.push_back(maddpg::actor_params(s.learner, i));
-    a.action_scale.push_back(s.config.env.v_max);
-  }
   a.env_params = deploy_env_params(s.config.env);
   for (const auto& [k, v] : env_param_texts(s.config)) a.env_params[k] = v;
   a.build_fingerprint = build_info::fingerprint;

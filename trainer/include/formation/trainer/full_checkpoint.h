@@ -2,7 +2,7 @@
 // bit. Sections:
 //   "trainer.meta"    trainer format version, counters, effective config (TOML), fingerprint
 //   "trainer.window"  the metric window since the last metrics line
-//   "learner"         maddpg::serialize_state (nets, targets, Adam, approximations, counters)
+//   "learner.*"       maddpg::save_learner (nets, targets, Adam, approximations, counters)
 //   "replay.*"        the replay buffer (ReplayBuffer::save)
 //   "env.state"       every field of envs::FormationState, in declaration order
 #pragma once

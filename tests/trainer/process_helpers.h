@@ -1,0 +1,125 @@
+// Running the real `formation` binary from tests: its path comes from the FORMATION_BIN
+// environment variable that CMake sets to $<TARGET_FILE:formation>.
+#pragma once
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "formation/core/sha256.h"
+
+namespace formation::trainer::testing {
+
+namespace fs = std::filesystem;
+
+inline std::string formation_bin() {
+  const char* bin = std::getenv("FORMATION_BIN");
+  if (bin == nullptr) throw std::runtime_error("FORMATION_BIN is not set");
+  return bin;
+}
+
+struct RunResult {
+  int exit_code = -1;
+  std::string out;
+  std::string err;
+};
+
+inline std::string read_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Starts `formation args...` with stdout/stderr going to files; returns the child's pid.
+inline pid_t spawn(const std::vector<std::string>& args, const fs::path& out, const fs::path& err) {
+  const std::string bin = formation_bin();
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(o, 1);
+    ::dup2(e, 2);
+    std::vector<char*> argv;
+    argv.push_back(const_cast<char*>(bin.c_str()));
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(bin.c_str(), argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+inline int wait_exit(pid_t pid) {
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
+  return -1;
+}
+
+inline RunResult run(const std::vector<std::string>& args) {
+  static int counter = 0;
+  const fs::path dir = fs::temp_directory_path();
+  const std::string tag = std::to_string(::getpid()) + "_" + std::to_string(counter++);
+  const fs::path out = dir / ("formation_test_out_" + tag);
+  const fs::path err = dir / ("formation_test_err_" + tag);
+  RunResult r;
+  r.exit_code = wait_exit(spawn(args, out, err));
+  r.out = read_text(out);
+  r.err = read_text(err);
+  fs::remove(out);
+  fs::remove(err);
+  return r;
+}
+
+// A fresh, empty directory under the temp dir.
+inline fs::path fresh_dir(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("formation_trainer_test_" + std::to_string(::getpid())) / name;
+  fs::remove_all(p);
+  fs::create_directories(p.parent_path());
+  return p;
+}
+
+inline std::string sha(const fs::path& p) { return sha256_file_hex(p); }
+
+inline int count_lines(const std::string& text) {
+  int n = 0;
+  for (char c : text) n += c == '\n' ? 1 : 0;
+  return n;
+}
+
+// A small, quick run: few formations, small minibatch and buffer.
+inline std::vector<std::string> tiny_run(const fs::path& out, int iterations, int threads = 1,
+                                         const std::string& backend = "omp",
+                                         const std::string& seed = "1") {
+  return {"train",          "--out",
+          out.string(),     "--iterations",
+          std::to_string(iterations), "--formations",
+          "8",              "--batch-size",
+          "64",             "--block-size",
+          "32",             "--replay-capacity",
+          "4000",           "--warmup-iterations",
+          "4",              "--log-every",
+          "5",              "--checkpoint-every",
+          "10",             "--actor-hidden",
+          "16,16",          "--critic-hidden",
+          "16,16",          "--approx-hidden",
+          "16,16",          "--eval-episodes",
+          "0",              "--plot",
+          "false",          "--threads",
+          std::to_string(threads), "--backend",
+          backend,          "--seed",
+          seed};
+}
+
+}  // namespace formation::trainer::testing

@@ -1,0 +1,27 @@
+// Same seed: the same actor.bin for 1, 2 and 8 threads and both backends; another seed: another.
+#include <gtest/gtest.h>
+
+#include "process_helpers.h"
+
+namespace formation::trainer::testing {
+namespace {
+
+TEST(TrainerDeterminism, ThreadsAndBackendsGiveTheSameActor) {
+  const int iterations = 30;
+  const fs::path base = fresh_dir("det_1_omp");
+  ASSERT_EQ(run(tiny_run(base, iterations, 1, "omp")).exit_code, 0);
+  const std::string expected = sha(base / "actor.bin");
+  for (const auto& [threads, backend] :
+       std::vector<std::pair<int, std::string>>{{2, "omp"}, {8, "omp"}, {1, "tbb"}, {2, "tbb"}, {8, "tbb"}}) {
+    const fs::path out = fresh_dir("det_" + std::to_string(threads) + "_" + backend);
+    const RunResult r = run(tiny_run(out, iterations, threads, backend));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(sha(out / "actor.bin"), expected) << threads << " threads, " << backend;
+  }
+  const fs::path other = fresh_dir("det_seed2");
+  ASSERT_EQ(run(tiny_run(other, iterations, 2, "omp", "2")).exit_code, 0);
+  EXPECT_NE(sha(other / "actor.bin"), expected);
+}
+
+}  // namespace
+}  // namespace formation::trainer::testing

@@ -24,7 +24,11 @@ void BM_TrainIteration(benchmark::State& bench) {
   bench.counters["B"] = config.run.formations;
   bench.counters["U"] = config.run.updates_per_iteration;
 }
-BENCHMARK(BM_TrainIteration)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)
+BENCHMARK(BM_TrainIteration)
+    ->Arg(1)
+    ->Arg(2)
+    ->ArgName("threads")
+    ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
 }  // namespace

@@ -84,7 +84,8 @@ inline RunResult run(const std::vector<std::string>& args) {
 
 // A fresh, empty directory under the temp dir.
 inline fs::path fresh_dir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("formation_trainer_test_" + std::to_string(::getpid())) / name;
+  const fs::path p =
+      fs::temp_directory_path() / ("formation_trainer_test_" + std::to_string(::getpid())) / name;
   fs::remove_all(p);
   fs::create_directories(p.parent_path());
   return p;
@@ -102,23 +103,40 @@ inline int count_lines(const std::string& text) {
 inline std::vector<std::string> tiny_run(const fs::path& out, int iterations, int threads = 1,
                                          const std::string& backend = "omp",
                                          const std::string& seed = "1") {
-  return {"train",          "--out",
-          out.string(),     "--iterations",
-          std::to_string(iterations), "--formations",
-          "8",              "--batch-size",
-          "64",             "--block-size",
-          "32",             "--replay-capacity",
-          "4000",           "--warmup-iterations",
-          "4",              "--log-every",
-          "5",              "--checkpoint-every",
-          "10",             "--actor-hidden",
-          "16,16",          "--critic-hidden",
-          "16,16",          "--approx-hidden",
-          "16,16",          "--eval-episodes",
-          "0",              "--plot",
-          "false",          "--threads",
-          std::to_string(threads), "--backend",
-          backend,          "--seed",
+  return {"train",
+          "--out",
+          out.string(),
+          "--iterations",
+          std::to_string(iterations),
+          "--formations",
+          "8",
+          "--batch-size",
+          "64",
+          "--block-size",
+          "32",
+          "--replay-capacity",
+          "4000",
+          "--warmup-iterations",
+          "4",
+          "--log-every",
+          "5",
+          "--checkpoint-every",
+          "10",
+          "--actor-hidden",
+          "16,16",
+          "--critic-hidden",
+          "16,16",
+          "--approx-hidden",
+          "16,16",
+          "--eval-episodes",
+          "0",
+          "--plot",
+          "false",
+          "--threads",
+          std::to_string(threads),
+          "--backend",
+          backend,
+          "--seed",
           seed};
 }
 

@@ -66,15 +66,17 @@ TEST(TrainerConfig, OutOfRangeNamesKeyAndRange) {
   const std::string m = message_of([] { config_from_toml_text("gamma = 1.5\n", "b.toml"); });
   EXPECT_NE(m.find("gamma"), std::string::npos) << m;
   EXPECT_NE(m.find("[0.0, 1.0]"), std::string::npos) << m;
-  const std::string m2 = message_of([] { config_from_toml_text("backend = \"cuda\"\n", "b.toml"); });
+  const std::string m2 =
+      message_of([] { config_from_toml_text("backend = \"cuda\"\n", "b.toml"); });
   EXPECT_NE(m2.find("omp|tbb"), std::string::npos) << m2;
   const std::string m3 = message_of([] { config_from_toml_text("formations = 2.5\n", "b.toml"); });
   EXPECT_NE(m3.find("formations"), std::string::npos) << m3;
 }
 
 TEST(TrainerConfig, CrossFieldErrorsAreUsageErrors) {
-  const std::string m = message_of(
-      [] { config_from_toml_text("algo = \"ddpg\"\npolicy-knowledge = \"inferred\"\n", "c.toml"); });
+  const std::string m = message_of([] {
+    config_from_toml_text("algo = \"ddpg\"\npolicy-knowledge = \"inferred\"\n", "c.toml");
+  });
   EXPECT_NE(m.find("policy-knowledge"), std::string::npos) << m;
   const std::string m2 = message_of([] { config_from_toml_text("robots = 3\n", "c.toml"); });
   EXPECT_FALSE(m2.empty());  // 4 offsets for 3 robots

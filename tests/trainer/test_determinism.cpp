@@ -11,8 +11,8 @@ TEST(TrainerDeterminism, ThreadsAndBackendsGiveTheSameActor) {
   const fs::path base = fresh_dir("det_1_omp");
   ASSERT_EQ(run(tiny_run(base, iterations, 1, "omp")).exit_code, 0);
   const std::string expected = sha(base / "actor.bin");
-  for (const auto& [threads, backend] :
-       std::vector<std::pair<int, std::string>>{{2, "omp"}, {8, "omp"}, {1, "tbb"}, {2, "tbb"}, {8, "tbb"}}) {
+  for (const auto& [threads, backend] : std::vector<std::pair<int, std::string>>{
+           {2, "omp"}, {8, "omp"}, {1, "tbb"}, {2, "tbb"}, {8, "tbb"}}) {
     const fs::path out = fresh_dir("det_" + std::to_string(threads) + "_" + backend);
     const RunResult r = run(tiny_run(out, iterations, threads, backend));
     ASSERT_EQ(r.exit_code, 0) << r.err;

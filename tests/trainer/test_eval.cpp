@@ -34,8 +34,8 @@ class TrainerEval : public ::testing::Test {
 fs::path TrainerEval::run_dir_;
 
 TEST_F(TrainerEval, FiguresUnderStableKeys) {
-  const RunResult r =
-      run({"eval", "--checkpoint", (run_dir_ / "actor.bin").string(), "--episodes", "40", "--json"});
+  const RunResult r = run(
+      {"eval", "--checkpoint", (run_dir_ / "actor.bin").string(), "--episodes", "40", "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   for (const std::string c : {"learned", "analytic", "analytic_avoidance"}) {
     for (const std::string k :
@@ -65,9 +65,10 @@ TEST_F(TrainerEval, FiguresUnderStableKeys) {
 TEST_F(TrainerEval, DeterministicAndSeeded) {
   const std::string ckpt = (run_dir_ / "actor.bin").string();
   const RunResult a = run({"eval", "--checkpoint", ckpt, "--episodes", "10", "--json"});
-  const RunResult b =
-      run({"eval", "--checkpoint", ckpt, "--episodes", "10", "--json", "--threads", "1", "--backend", "tbb"});
-  const RunResult c = run({"eval", "--checkpoint", ckpt, "--episodes", "10", "--json", "--seed", "7"});
+  const RunResult b = run({"eval", "--checkpoint", ckpt, "--episodes", "10", "--json", "--threads",
+                           "1", "--backend", "tbb"});
+  const RunResult c =
+      run({"eval", "--checkpoint", ckpt, "--episodes", "10", "--json", "--seed", "7"});
   ASSERT_EQ(a.exit_code, 0) << a.err;
   EXPECT_EQ(a.out, b.out);
   EXPECT_NE(a.out.substr(a.out.find("\"learned\"")), c.out.substr(c.out.find("\"learned\"")));
@@ -75,8 +76,9 @@ TEST_F(TrainerEval, DeterministicAndSeeded) {
 
 TEST_F(TrainerEval, TrajectoriesCsvMatchesTheFigures) {
   const fs::path csv = run_dir_.parent_path() / "traj.csv";
-  const RunResult r = run({"eval", "--checkpoint", (run_dir_ / "actor.bin").string(), "--episodes",
-                           "1", "--controller", "analytic", "--trajectories", csv.string(), "--json"});
+  const RunResult r =
+      run({"eval", "--checkpoint", (run_dir_ / "actor.bin").string(), "--episodes", "1",
+           "--controller", "analytic", "--trajectories", csv.string(), "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::ifstream in(csv);
   std::string header;
@@ -104,7 +106,7 @@ TEST_F(TrainerEval, TrajectoriesCsvMatchesTheFigures) {
     max_speed = std::max(max_speed, std::fabs(std::atof(f[12].c_str())));
     error_sum[std::atoi(f[2].c_str())] += std::atof(f[14].c_str());
   }
-  EXPECT_EQ(rows, 101 * 4);  // steps 0..T for 4 robots
+  EXPECT_EQ(rows, 101 * 4);          // steps 0..T for 4 robots
   EXPECT_LE(max_speed, 1.0 + 1e-5);  // |v| <= v_max
   const double final_error = error_sum[100] / 4;
   EXPECT_NEAR(final_error, figure(r.out, "analytic", "mean_final_error"), 1e-3);

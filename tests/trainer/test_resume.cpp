@@ -76,8 +76,8 @@ TEST(TrainerResume, SigkillAtRandomMomentsThenResumeEqualsUninterrupted) {
     const auto list = list_checkpoints(RunPaths{killed});
     if (!list.empty()) {
       const RunResult inspect = run({"inspect", list.back().path.string()});
-      EXPECT_EQ(inspect.exit_code, 0) << "round " << round << " after " << delay
-                                      << " ms: " << inspect.err;
+      EXPECT_EQ(inspect.exit_code, 0)
+          << "round " << round << " after " << delay << " ms: " << inspect.err;
       EXPECT_GE(list.back().iteration, last_seen);
       last_seen = list.back().iteration;
       args = {"train", "--resume", killed.string(), "--iterations", std::to_string(iterations)};

@@ -31,7 +31,8 @@ TrainConfig resolve_train_config(const TrainFlags& flags, const CLI::App& train)
   TrainConfig config;
   if (!flags.resume_dir.empty()) {
     if (!flags.config_file.empty()) {
-      throw UsageError("--config: cannot be combined with --resume (the run's config.toml is used)");
+      throw UsageError(
+          "--config: cannot be combined with --resume (the run's config.toml is used)");
     }
     const RunPaths paths{flags.resume_dir};
     std::error_code ec;
@@ -110,8 +111,9 @@ int run_cli(int argc, char** argv) {
   eval_cmd->add_option("--controller", eval_controller, "learned|analytic")->capture_default_str();
   eval_cmd->add_option("--trajectories", eval_trajectories,
                        "write per-step poses, hand and desired points, v, omega (CSV)");
-  eval_cmd->add_option("--trajectory-episodes", eval.trajectory_episodes,
-                       "episodes written to --trajectories [1, episodes]")
+  eval_cmd
+      ->add_option("--trajectory-episodes", eval.trajectory_episodes,
+                   "episodes written to --trajectories [1, episodes]")
       ->capture_default_str();
   eval_cmd->add_flag("--json", eval.json, "print the figures as JSON (stable keys)");
   eval_cmd->add_option("--threads", eval.threads, "worker threads [1, 256]")->capture_default_str();

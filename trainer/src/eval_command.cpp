@@ -42,9 +42,10 @@ int eval_command(const EvalRequest& request) {
       throw UsageError(request.trajectories->string() +
                        ": cannot write the trajectories (valid: a writable file path)");
     }
-    std::fputs("controller,episode,step,t,robot,x,y,theta,hand_x,hand_y,desired_x,desired_y,v,"
-               "omega,error\n",
-               csv);
+    std::fputs(
+        "controller,episode,step,t,robot,x,y,theta,hand_x,hand_y,desired_x,desired_y,v,"
+        "omega,error\n",
+        csv);
     sink.file = csv;
     sink.episodes = request.trajectory_episodes;
   }
@@ -54,7 +55,8 @@ int eval_command(const EvalRequest& request) {
   // The chosen controller writes the trajectories; the others are the comparison.
   if (learned_first) {
     figures.push_back(evaluate_controller(executor, params, &actors, EvalController::learned,
-                                          request.episodes, request.seed, {}, csv ? &sink : nullptr));
+                                          request.episodes, request.seed, {},
+                                          csv ? &sink : nullptr));
   }
   figures.push_back(evaluate_controller(executor, params, &actors, EvalController::analytic,
                                         request.episodes, request.seed, {},

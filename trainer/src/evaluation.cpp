@@ -37,15 +37,15 @@ void write_rows(std::FILE* f, const char* name, const envs::FormationBatch& batc
   const int N = batch.num_robots();
   for (int k = 0; k < episodes; ++k) {
     for (int i = 0; i < N; ++i) {
-      const std::size_t at = static_cast<std::size_t>(i) * static_cast<std::size_t>(B) +
-                             static_cast<std::size_t>(k);
+      const std::size_t at =
+          static_cast<std::size_t>(i) * static_cast<std::size_t>(B) + static_cast<std::size_t>(k);
       const float c = std::cos(s.robot_theta[at]);
       const float sn = std::sin(s.robot_theta[at]);
       const envs::Vec2 hand =
           envs::hand_point(s.robot_x[at], s.robot_y[at], c, sn, params.hand_offset);
-      const envs::Vec2 desired = envs::desired_position(
-          {s.estimate_x[at], s.estimate_y[at], s.estimate_theta[at]},
-          params.offsets[static_cast<std::size_t>(i)]);
+      const envs::Vec2 desired =
+          envs::desired_position({s.estimate_x[at], s.estimate_y[at], s.estimate_theta[at]},
+                                 params.offsets[static_cast<std::size_t>(i)]);
       const double error = std::hypot(desired.x - hand.x, desired.y - hand.y);
       std::fprintf(f, "%s,%d,%d,%.4f,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n", name,
                    k, step, static_cast<double>(step) * static_cast<double>(params.dt), i,
@@ -75,9 +75,12 @@ float min_pair_distance(const envs::FormationState& s, int k, int N, int B) {
 
 const char* to_string(EvalController controller) {
   switch (controller) {
-    case EvalController::learned: return "learned";
-    case EvalController::analytic: return "analytic";
-    case EvalController::analytic_avoidance: return "analytic_avoidance";
+    case EvalController::learned:
+      return "learned";
+    case EvalController::analytic:
+      return "analytic";
+    case EvalController::analytic_avoidance:
+      return "analytic_avoidance";
   }
   return "?";
 }
@@ -102,7 +105,8 @@ ControllerFigures evaluate_controller(const par::Executor& executor,
   std::vector<MlpInference> nets;
   std::vector<float> scales;
   if (controller == EvalController::learned) {
-    if (actors == nullptr) throw std::invalid_argument("evaluate: the learned controller needs actors");
+    if (actors == nullptr)
+      throw std::invalid_argument("evaluate: the learned controller needs actors");
     if (actors->num_robots != N || actors->observation_dim != O) {
       throw std::invalid_argument("evaluate: actors for " + std::to_string(actors->num_robots) +
                                   " robots / " + std::to_string(actors->observation_dim) +
@@ -124,18 +128,19 @@ ControllerFigures evaluate_controller(const par::Executor& executor,
   std::vector<double> returns(static_cast<std::size_t>(B), 0.0);
   double min_distance = INFINITY;
   for (int k = 0; k < B; ++k) {
-    min_distance = std::min(min_distance, static_cast<double>(min_pair_distance(batch.state(), k, N, B)));
+    min_distance =
+        std::min(min_distance, static_cast<double>(min_pair_distance(batch.state(), k, N, B)));
   }
   const char* name = to_string(controller);
-  const int traj_episodes =
-      trajectories != nullptr ? std::min(trajectories->episodes, B) : 0;
+  const int traj_episodes = trajectories != nullptr ? std::min(trajectories->episodes, B) : 0;
   if (traj_episodes > 0) write_rows(trajectories->file, name, batch, params, 0, traj_episodes);
 
   for (int t = 0; t < T; ++t) {
     if (controller == EvalController::learned) {
       const float* obs = batch.observations().data();
       for (int i = 0; i < N; ++i) {
-        const Eigen::Map<const Eigen::MatrixXf> x(obs + static_cast<std::ptrdiff_t>(i) * O * B, B, O);
+        const Eigen::Map<const Eigen::MatrixXf> x(obs + static_cast<std::ptrdiff_t>(i) * O * B, B,
+                                                  O);
         const auto out = nets[static_cast<std::size_t>(i)].forward(x);
         for (int c = 0; c < 2; ++c) {
           for (int k = 0; k < B; ++k) {
@@ -159,11 +164,14 @@ ControllerFigures evaluate_controller(const par::Executor& executor,
         ttf[kk] = static_cast<double>(t + 1) * static_cast<double>(params.dt);
       }
       double r = 0;
-      for (int i = 0; i < N; ++i) r += static_cast<double>(rew[static_cast<std::size_t>(i * B + k)]);
+      for (int i = 0; i < N; ++i)
+        r += static_cast<double>(rew[static_cast<std::size_t>(i * B + k)]);
       returns[kk] += r / N;
-      min_distance = std::min(min_distance, static_cast<double>(min_pair_distance(batch.state(), k, N, B)));
+      min_distance =
+          std::min(min_distance, static_cast<double>(min_pair_distance(batch.state(), k, N, B)));
     }
-    if (traj_episodes > 0) write_rows(trajectories->file, name, batch, params, t + 1, traj_episodes);
+    if (traj_episodes > 0)
+      write_rows(trajectories->file, name, batch, params, t + 1, traj_episodes);
   }
 
   ControllerFigures f;
@@ -214,8 +222,8 @@ std::string figures_text(const ControllerFigures& f) {
                 "%.2f s p95 %.2f s",
                 f.controller.c_str(), f.mean_final_error, f.p95_final_error,
                 100 * f.fraction_under_0_2, 100 * f.collision_fraction, f.min_distance,
-                100 * f.fraction_in_formation, f.time_to_formation_mean,
-                f.time_to_formation_median, f.time_to_formation_p95);
+                100 * f.fraction_in_formation, f.time_to_formation_mean, f.time_to_formation_median,
+                f.time_to_formation_p95);
   return buffer;
 }
 

@@ -49,11 +49,20 @@ std::string unquote(const std::string& value, const std::string& file, int line)
       if (i + 2 >= value.size()) fail(file, line, "bad escape in string " + value);
       const char e = value[++i];
       switch (e) {
-        case 'n': c = '\n'; break;
-        case 't': c = '\t'; break;
-        case '"': c = '"'; break;
-        case '\\': c = '\\'; break;
-        default: fail(file, line, std::string("unsupported escape \\") + e + " in string");
+        case 'n':
+          c = '\n';
+          break;
+        case 't':
+          c = '\t';
+          break;
+        case '"':
+          c = '"';
+          break;
+        case '\\':
+          c = '\\';
+          break;
+        default:
+          fail(file, line, std::string("unsupported escape \\") + e + " in string");
       }
     } else if (c == '"') {
       fail(file, line, "unexpected quote inside string " + value);
@@ -114,7 +123,8 @@ std::vector<FlatTomlEntry> parse_flat_toml(const std::string& text, const std::s
            "tables like " + line + " are not supported: every key is flat (e.g. critic-lr = 0.01)");
     }
     const auto eq = line.find('=');
-    if (eq == std::string::npos) fail(file_name, line_no, "expected 'key = value', got '" + line + "'");
+    if (eq == std::string::npos)
+      fail(file_name, line_no, "expected 'key = value', got '" + line + "'");
     const std::string key = trim(line.substr(0, eq));
     if (key.empty()) fail(file_name, line_no, "missing key before '='");
     for (char c : key) {
@@ -143,11 +153,20 @@ std::string toml_quote(const std::string& text) {
   std::string out = "\"";
   for (char c : text) {
     switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
-      default: out.push_back(c);
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      default:
+        out.push_back(c);
     }
   }
   return out + "\"";

@@ -44,7 +44,8 @@ std::string weights_sha256(const ActorExport& a) {
 
 std::string shape_text(const MlpShape& s) {
   std::string out;
-  for (std::size_t i = 0; i < s.sizes.size(); ++i) out += (i ? "x" : "") + std::to_string(s.sizes[i]);
+  for (std::size_t i = 0; i < s.sizes.size(); ++i)
+    out += (i ? "x" : "") + std::to_string(s.sizes[i]);
   return out;
 }
 
@@ -100,7 +101,8 @@ int inspect_command(const std::filesystem::path& file, bool json) {
     s += ",\"file_sha256\":\"" + file_sha + "\"";
     s += ",\"sections\":{";
     for (std::size_t i = 0; i < sections.size(); ++i) {
-      s += (i ? "," : "") + json_string(sections[i].first) + ":" + std::to_string(sections[i].second);
+      s += (i ? "," : "") + json_string(sections[i].first) + ":" +
+           std::to_string(sections[i].second);
     }
     s += "},\"env_params\":{";
     bool first = true;
@@ -120,14 +122,15 @@ int inspect_command(const std::filesystem::path& file, bool json) {
   std::printf("robots:            %d, observation %d (%s)\n", actors.num_robots,
               actors.observation_dim, actors.observation_layout.c_str());
   for (std::size_t i = 0; i < actors.shapes.size(); ++i) {
-    std::printf("actor %zu:           %s, action scale %g\n", i, shape_text(actors.shapes[i]).c_str(),
-                static_cast<double>(actors.action_scale[i]));
+    std::printf("actor %zu:           %s, action scale %g\n", i,
+                shape_text(actors.shapes[i]).c_str(), static_cast<double>(actors.action_scale[i]));
   }
   std::printf("seed, iteration:   %llu, %llu\n", static_cast<unsigned long long>(actors.seed),
               static_cast<unsigned long long>(actors.iteration));
   if (kind == CheckpointKind::learner_state) {
     std::printf("counters:          %lld env steps, %lld episodes, %lld updates\n",
-                static_cast<long long>(counters.env_steps), static_cast<long long>(counters.episodes),
+                static_cast<long long>(counters.env_steps),
+                static_cast<long long>(counters.episodes),
                 static_cast<long long>(counters.updates));
   }
   std::printf("weights sha256:    %s\n", weights_sha.c_str());

@@ -53,8 +53,7 @@ void Progress::log(const MetricsLine& m, double seconds, std::int64_t start_iter
                static_cast<long long>(m.iteration), static_cast<long long>(total_),
                static_cast<long long>(m.env_steps), static_cast<long long>(m.episodes),
                m.episode_reward, m.formation_error, m.collisions_per_episode, m.critic_loss,
-               m.actor_loss, m.approx_loss, m.noise_std, m.steps_per_second,
-               eta_text(eta).c_str());
+               m.actor_loss, m.approx_loss, m.noise_std, m.steps_per_second, eta_text(eta).c_str());
   std::fflush(out_);
 }
 

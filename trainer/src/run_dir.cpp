@@ -94,8 +94,9 @@ std::vector<CheckpointEntry> list_checkpoints(const RunPaths& paths) {
     if (digits.find_first_not_of("0123456789") != std::string::npos) continue;
     out.push_back({std::stoll(digits), entry.path()});
   }
-  std::sort(out.begin(), out.end(),
-            [](const CheckpointEntry& a, const CheckpointEntry& b) { return a.iteration < b.iteration; });
+  std::sort(out.begin(), out.end(), [](const CheckpointEntry& a, const CheckpointEntry& b) {
+    return a.iteration < b.iteration;
+  });
   return out;
 }
 

@@ -46,13 +46,14 @@ void plot_learning_curve(const RunPaths& paths, Progress& progress) {
   const std::string script = std::string(FORMATION_SOURCE_DIR) + "/tools/plot_run.py";
   std::error_code ec;
   if (!fs::exists(script, ec) || !python_with_matplotlib()) {
-    progress.message("warning: no learning-curve plot (needs /usr/bin/python3 with matplotlib and "
-                     "tools/plot_run.py)");
+    progress.message(
+        "warning: no learning-curve plot (needs /usr/bin/python3 with matplotlib and "
+        "tools/plot_run.py)");
     return;
   }
   const std::string command = "/usr/bin/python3 '" + script + "' --metrics '" +
-                              paths.metrics().string() + "' --out '" +
-                              paths.curve_png().string() + "' >/dev/null 2>&1";
+                              paths.metrics().string() + "' --out '" + paths.curve_png().string() +
+                              "' >/dev/null 2>&1";
   if (std::system(command.c_str()) != 0) {
     progress.message("warning: tools/plot_run.py failed; no learning-curve plot");
   }
@@ -73,8 +74,9 @@ int train_command(const TrainRequest& request) {
   if (request.resume) {
     const auto list = list_checkpoints(paths);
     if (list.empty()) {
-      throw UsageError(paths.checkpoints().string() +
-                       ": no checkpoint to resume from (valid: a run directory of formation train)");
+      throw UsageError(
+          paths.checkpoints().string() +
+          ": no checkpoint to resume from (valid: a run directory of formation train)");
     }
     latest = list.back();
   } else if (!request.force && !is_empty_or_missing(paths.dir)) {

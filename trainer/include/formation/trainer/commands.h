@@ -27,7 +27,7 @@ struct EvalRequest {
   std::uint64_t seed = 12345;  // of the held-out initial states (stream evaluation)
   ControllerChoice controller = ControllerChoice::learned;
   std::optional<std::filesystem::path> trajectories;  // CSV of every step of every episode
-  int trajectory_episodes = 1;                         // episodes written to the CSV
+  int trajectory_episodes = 1;                        // episodes written to the CSV
   bool json = false;
   int threads = 2;
   par::Backend backend = par::Backend::openmp;

@@ -23,13 +23,13 @@ const char* to_string(EvalController controller);
 struct ControllerFigures {
   std::string controller;
   int episodes = 0;
-  double mean_final_error = 0;    // m, mean over episodes of the final mean_i ||h_i - p_i^d||
-  double p95_final_error = 0;     // m, 95th percentile (nearest rank)
-  double fraction_under_0_2 = 0;  // episodes whose final error < 0.2 m
-  double collision_fraction = 0;  // episodes where two axle centres came closer than r_col
-  double min_distance = 0;        // m, smallest axle distance seen over all episodes and steps
-  double fraction_in_formation = 0;  // episodes whose error dropped below formation-threshold
-  double time_to_formation_mean = -1;    // s, over the episodes that got there (-1: none)
+  double mean_final_error = 0;         // m, mean over episodes of the final mean_i ||h_i - p_i^d||
+  double p95_final_error = 0;          // m, 95th percentile (nearest rank)
+  double fraction_under_0_2 = 0;       // episodes whose final error < 0.2 m
+  double collision_fraction = 0;       // episodes where two axle centres came closer than r_col
+  double min_distance = 0;             // m, smallest axle distance seen over all episodes and steps
+  double fraction_in_formation = 0;    // episodes whose error dropped below formation-threshold
+  double time_to_formation_mean = -1;  // s, over the episodes that got there (-1: none)
   double time_to_formation_median = -1;
   double time_to_formation_p95 = -1;
   double mean_return = 0;  // mean over episodes and agents of the undiscounted return

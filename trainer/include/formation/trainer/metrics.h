@@ -11,13 +11,14 @@ namespace formation::trainer {
 
 struct MetricsLine {
   std::int64_t iteration = 0;
-  std::int64_t env_steps = 0;          // formation-steps so far (B per iteration)
-  std::int64_t episodes = 0;           // completed training episodes so far
-  double episode_reward = 0;           // mean over episodes completed in the interval (team mean)
-  double formation_error = 0;          // mean final formation error of those episodes [m]
-  double collision_fraction = 0;       // fraction of those episodes with a collision (< r_col)
-  double collisions_per_episode = 0;   // robot pairs closer than r_col, summed over steps, per episode
-  double critic_loss = 0;              // means over the interval's updates
+  std::int64_t env_steps = 0;     // formation-steps so far (B per iteration)
+  std::int64_t episodes = 0;      // completed training episodes so far
+  double episode_reward = 0;      // mean over episodes completed in the interval (team mean)
+  double formation_error = 0;     // mean final formation error of those episodes [m]
+  double collision_fraction = 0;  // fraction of those episodes with a collision (< r_col)
+  double collisions_per_episode =
+      0;                   // robot pairs closer than r_col, summed over steps, per episode
+  double critic_loss = 0;  // means over the interval's updates
   double actor_loss = 0;
   double approx_loss = 0;              // inferred-policy fit (0 in known mode)
   double approx_distance = 0;          // how far the approximations are from the actors

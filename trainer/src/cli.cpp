@@ -115,6 +115,8 @@ int run_cli(int argc, char** argv) {
       ->add_option("--trajectory-episodes", eval.trajectory_episodes,
                    "episodes written to --trajectories [1, episodes]")
       ->capture_default_str();
+  eval_cmd->add_option("--set", eval.env_overrides,
+                       "KEY=VALUE: override an environment key of the checkpoint (repeatable)");
   eval_cmd->add_flag("--json", eval.json, "print the figures as JSON (stable keys)");
   eval_cmd->add_option("--threads", eval.threads, "worker threads [1, 256]")->capture_default_str();
   eval_cmd->add_option("--backend", eval_backend, "omp|tbb")->capture_default_str();

@@ -291,9 +291,23 @@ std::vector<TrainParam> make_table() {
 
 }  // namespace
 
+envs::FormationParams TrainConfig::default_env() {
+  envs::FormationParams e;
+  e.r_safe = 1.5F;
+  e.collision_weight = 5.0F;
+  return e;
+}
+
 maddpg::MaddpgConfig TrainConfig::default_learner() {
   maddpg::MaddpgConfig l;
   l.policy_knowledge = maddpg::PolicyKnowledge::inferred;  // the paper's mode
+  l.lr_actor = 1e-3F;
+  l.lr_critic = 1e-3F;
+  l.lr_approx = 1e-3F;
+  l.batch_size = 256;
+  l.noise_std_initial = 0.5F;
+  l.noise_std_final = 0.05F;
+  l.noise_decay_steps = 6000;
   return l;
 }
 

@@ -32,8 +32,19 @@ ActorExport load_actors(const std::filesystem::path& path) {
 
 int eval_command(const EvalRequest& request) {
   const ActorExport actors = load_actors(request.checkpoint);
-  const envs::FormationParams params =
-      env_params_from_texts(actors.env_params, request.checkpoint.string());
+  std::map<std::string, std::string> texts = actors.env_params;
+  for (const std::string& o : request.env_overrides) {
+    const auto eq = o.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      throw UsageError("--set '" + o + "' is invalid; valid: KEY=VALUE with an environment key");
+    }
+    const std::string key = o.substr(0, eq);
+    if (texts.count(kEnvKeyPrefix + key) == 0) {
+      throw UsageError("--set: '" + key + "' is not an environment key (formation train --help)");
+    }
+    texts[kEnvKeyPrefix + key] = o.substr(eq + 1);
+  }
+  const envs::FormationParams params = env_params_from_texts(texts, request.checkpoint.string());
   std::FILE* csv = nullptr;
   TrajectorySink sink;
   if (request.trajectories) {

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "formation/trainer/config.h"
 
@@ -31,6 +32,9 @@ struct EvalRequest {
   bool json = false;
   int threads = 2;
   par::Backend backend = par::Backend::openmp;
+  // "key=value" overrides of the environment keys read from the checkpoint (e.g. r-safe=0.6 to
+  // draw the initial states with the design's minimum distance).
+  std::vector<std::string> env_overrides;
 };
 int eval_command(const EvalRequest& request);
 

@@ -17,30 +17,35 @@
 
 namespace formation::trainer {
 
+// Defaults tuned for the main job on 2 cores (docs/trainer.md records the tuning runs).
 struct RunSettings {
   std::uint64_t seed = 1;
   int threads = 2;
   par::Backend backend = par::Backend::openmp;
-  std::int64_t iterations = 2000;          // stop after this many iterations (may grow on --resume)
-  int updates_per_iteration = 1;           // U: gradient updates after each batch step
+  std::int64_t iterations = 8000;          // stop after this many iterations (may grow on --resume)
+  int formations = 64;                     // B: formations stepped per iteration
+  int updates_per_iteration = 2;           // U: gradient updates after each batch step
   std::int64_t warmup_iterations = 20;     // iterations of stepping before the first update
-  std::int64_t log_every = 50;             // iterations per metrics.jsonl line
-  std::int64_t checkpoint_every = 500;     // iterations per full checkpoint
+  std::int64_t replay_capacity = 1000000;  // transitions
+  int env_block_size = 256;                // formations per parallel block of the env step
+  std::int64_t log_every = 100;            // iterations per metrics.jsonl line
+  std::int64_t checkpoint_every = 2000;    // iterations per full checkpoint
   int keep_checkpoints = 2;                // full checkpoints kept in checkpoints/
   int eval_episodes = 100;                 // held-out episodes of the final evaluation in the log
   bool plot = true;                        // call tools/plot_run.py at the end
-  int formations = 256;                    // B: formations stepped per iteration
-  int env_block_size = 256;                // formations per parallel block of the env step
-  std::int64_t replay_capacity = 1000000;  // transitions
 };
 
 // The trainer's defaults: design.md's environment and learner, with the learner's settings
 // tuned for the main job (docs/trainer.md records the tuning runs).
 struct TrainConfig {
   RunSettings run;
-  envs::FormationParams env;
+  envs::FormationParams env = default_env();
   maddpg::MaddpgConfig learner = default_learner();
 
+  // design.md's environment, with the training reward's safety zone widened (r-safe 1.5 m,
+  // collision-weight 5): with the design's 0.6 m / 1 the learned policy collides as often as
+  // the analytic controller (docs/trainer.md). Collisions are still counted at r-col = 0.4 m.
+  static envs::FormationParams default_env();
   static maddpg::MaddpgConfig default_learner();
 };
 

@@ -97,6 +97,21 @@ TEST(TrainerCli, CorruptedCheckpointIsRejectedAndNothingOverwritten) {
   expect_usage_error(run({"eval", "--checkpoint", actor_copy.string()}), "truncated_actor.bin");
 }
 
+TEST(TrainerCli, EvalFlagErrors) {
+  const fs::path out = fresh_dir("eval_flags");
+  ASSERT_EQ(run(tiny_run(out, 10)).exit_code, 0);
+  const std::string actor = (out / "actor.bin").string();
+  expect_usage_error(run({"eval", "--checkpoint", actor, "--episodes", "0"}), "--episodes",
+                     "[1, 1000000]");
+  expect_usage_error(run({"eval", "--checkpoint", actor, "--controller", "magic"}), "--controller",
+                     "learned|analytic");
+  expect_usage_error(run({"eval", "--checkpoint", actor, "--set", "warp-drive=1"}), "warp-drive");
+  expect_usage_error(run({"eval", "--checkpoint", actor, "--set", "r-safe=-1"}), "r-safe");
+  expect_usage_error(run({"eval", "--checkpoint", (out / "nope.bin").string()}), "nope.bin");
+  EXPECT_EQ(run({"eval", "--checkpoint", actor, "--episodes", "2", "--set", "r-safe=0.6"}).exit_code,
+            0);
+}
+
 TEST(TrainerCli, ResumeRefusesChangedLearnerKeys) {
   const fs::path out = fresh_dir("resume_changed");
   ASSERT_EQ(run(tiny_run(out, 10)).exit_code, 0);

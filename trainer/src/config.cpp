@@ -307,7 +307,7 @@ maddpg::MaddpgConfig TrainConfig::default_learner() {
   l.batch_size = 256;
   l.noise_std_initial = 0.5F;
   l.noise_std_final = 0.05F;
-  l.noise_decay_steps = 6000;
+  l.noise_decay_steps = 10000;
   return l;
 }
 

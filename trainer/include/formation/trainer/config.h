@@ -22,14 +22,14 @@ struct RunSettings {
   std::uint64_t seed = 1;
   int threads = 2;
   par::Backend backend = par::Backend::openmp;
-  std::int64_t iterations = 8000;          // stop after this many iterations (may grow on --resume)
+  std::int64_t iterations = 16000;         // stop after this many iterations (may grow on --resume)
   int formations = 64;                     // B: formations stepped per iteration
   int updates_per_iteration = 2;           // U: gradient updates after each batch step
   std::int64_t warmup_iterations = 20;     // iterations of stepping before the first update
   std::int64_t replay_capacity = 1000000;  // transitions
   int env_block_size = 256;                // formations per parallel block of the env step
   std::int64_t log_every = 100;            // iterations per metrics.jsonl line
-  std::int64_t checkpoint_every = 2000;    // iterations per full checkpoint
+  std::int64_t checkpoint_every = 4000;    // iterations per full checkpoint
   int keep_checkpoints = 2;                // full checkpoints kept in checkpoints/
   int eval_episodes = 100;                 // held-out episodes of the final evaluation in the log
   bool plot = true;                        // call tools/plot_run.py at the end

@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "formation/envs/analytic_controller.h"
 #include "formation/envs/formation_batch.h"
 
 namespace formation::envs {
@@ -103,6 +104,9 @@ TEST(FormationParams, EveryValidationMessage) {
        "v_max: -1 is outside the valid range (0, inf)"},
       {"omega_max", [](FormationParams& p) { p.omega_max = 0.0F; },
        "omega_max: 0 is outside the valid range (0, inf)"},
+      {"turn per step", [](FormationParams& p) { p.omega_max = 20.0F; },
+       "omega_max: dt*omega_max = 2 is outside the valid range (0, 1] (at most 1 rad of turn per "
+       "step)"},
       {"offset count", [](FormationParams& p) { p.offsets.pop_back(); },
        "offsets: 3 entries for num_robots = 4 (need exactly one per robot)"},
       {"offset count N", [](FormationParams& p) { p.num_robots = 5; },
@@ -208,6 +212,14 @@ TEST(FormationParams, EveryValidationMessage) {
        "r_safe = 0.6"},
       {"attempts", [](FormationParams& p) { p.max_initial_attempts = 0; },
        "max_initial_attempts: 0 is outside the valid range 1..100000"},
+      {"attempts for N = 64",
+       [](FormationParams& p) {
+         p.num_robots = 64;
+         p.offsets = circle_offsets(64, 10.0F);
+         p.graph = GraphKind::line;
+         p.max_initial_attempts = 30000;
+       },
+       "max_initial_attempts: 30000 is outside the valid range 1..21845"},
       {"sensing", [](FormationParams& p) { p.sensing_radius = -1.0F; },
        "sensing_radius: -1 is outside the valid range [0, inf)"},
       {"threshold", [](FormationParams& p) { p.formation_threshold = 0.0F; },
@@ -244,6 +256,49 @@ TEST(FormationParams, BatchConstructionValidates) {
   } catch (const std::invalid_argument& e) {
     EXPECT_STREQ(e.what(), "actions: 10 floats, expected num_robots * 2 * num_formations = 64");
   }
+}
+
+template <class F>
+std::string message_of_call(const F& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(FormationParams, KindNames) {
+  for (GraphKind kind : {GraphKind::ring, GraphKind::complete, GraphKind::line, GraphKind::star,
+                         GraphKind::custom}) {
+    EXPECT_EQ(graph_kind_from_string(to_string(kind)), kind);
+  }
+  for (ReferenceKind kind :
+       {ReferenceKind::static_point, ReferenceKind::line, ReferenceKind::circle}) {
+    EXPECT_EQ(reference_kind_from_string(to_string(kind)), kind);
+  }
+  EXPECT_EQ(message_of_call([] { graph_kind_from_string("tree"); }),
+            "graph: 'tree' is not one of ring, complete, line, star, custom");
+  EXPECT_EQ(message_of_call([] { reference_kind_from_string("spiral"); }),
+            "reference.kind: 'spiral' is not one of static, line, circle");
+}
+
+TEST(FormationParams, ControllerValidationMessages) {
+  AnalyticControllerParams c;
+  EXPECT_NO_THROW(validate(c));
+  c.gain = 0.0F;
+  EXPECT_EQ(message_of_call([&] { validate(c); }),
+            "controller.gain: 0 is outside the valid range (0, inf)");
+  c = {};
+  c.avoidance = true;
+  c.avoidance_radius = -1.0F;
+  EXPECT_EQ(message_of_call([&] { validate(c); }),
+            "controller.avoidance_radius: -1 is outside the valid range (0, inf)");
+  c = {};
+  c.avoidance = true;
+  c.avoidance_gain = NAN;
+  EXPECT_EQ(message_of_call([&] { validate(c); }),
+            "controller.avoidance_gain: nan is outside the valid range (0, inf)");
 }
 
 TEST(FormationParams, ReferenceTrajectories) {

@@ -6,13 +6,16 @@
 // inferred mode Gaussian approximations mu_hat_j^i of every other agent j with target copies.
 //
 // Everything is allocated at construction (make_learner); act() and update() do no heap
-// allocation. Parallel work is cut into tasks (agent, minibatch block), (agent, network) and
-// (network, parameter chunk); every task writes its own slots and all sums go through the fixed
-// tree, so the weights have the same bits for any thread count and both backends.
+// allocation. Parallel work is cut into tasks (agent, minibatch block), (agent, other agent,
+// block) and one optimizer task per network; every task writes its own slots and all sums go
+// through the fixed tree, so the weights have the same bits for any thread count and both
+// backends. A learner is not thread-safe: call act() and update() from one thread at a time.
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -38,8 +41,10 @@ struct TrainedNet {
 struct AgentNets {
   TrainedNet actor;
   TrainedNet critic;
-  // Inferred mode: approx[j] is mu_hat_j^i (outputs act_dim means then act_dim log-std
-  // pre-activations); approx[i] and every entry in known mode have empty params.
+  // Inferred mode: approx[j] is mu_hat_j^i, a linear-output MLP on o_j whose first act_dim
+  // outputs z give the mean action_scale*tanh(z) and the next act_dim give the std
+  // approx_std_min + (approx_std_max - approx_std_min) * (tanh(z) + 1) / 2. approx[i], and every
+  // entry in known mode, have empty params.
   std::vector<TrainedNet> approx;
 };
 
@@ -111,6 +116,13 @@ void act(MaddpgLearner& learner, const par::Executor& executor, const float* obs
 UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
                      const MinibatchView& minibatch);
 
+// Which of agent i's trained networks.
+enum class NetRole : std::uint8_t { actor = 0, critic = 1, approx = 2 };
+// The minibatch gradient of the last update (after clipping) of agent i's actor, critic or, in
+// inferred mode, approximation of agent `other`. For diagnostics and tests.
+std::span<const float> last_gradient(const MaddpgLearner& learner, int agent, NetRole role,
+                                     int other = -1);
+
 // Actor parameters as the robots use them: shape and flat params of agent i's actor (the tanh
 // head's output is multiplied by config.action_scale).
 const MlpShape& actor_shape(const MaddpgLearner& learner, int agent);
@@ -129,5 +141,12 @@ void save_learner(const MaddpgLearner& learner, CheckpointWriter& writer);
 // that shapes the state; CheckpointError names the key otherwise). Reads into the existing
 // memory: sizes are checked before anything is read.
 void load_learner(MaddpgLearner& learner, const CheckpointReader& reader);
+
+// A whole learner_state file of the learner plus its replay buffer (sections "learner.*" and
+// "replay.*"), written atomically; and back. Errors throw CheckpointError naming the file.
+void save_checkpoint(const std::filesystem::path& path, const MaddpgLearner& learner,
+                     const replay::ReplayBuffer& buffer);
+void load_checkpoint(const std::filesystem::path& path, MaddpgLearner& learner,
+                     replay::ReplayBuffer& buffer);
 
 }  // namespace formation::maddpg

@@ -108,8 +108,8 @@ TEST(TrainerCli, EvalFlagErrors) {
   expect_usage_error(run({"eval", "--checkpoint", actor, "--set", "warp-drive=1"}), "warp-drive");
   expect_usage_error(run({"eval", "--checkpoint", actor, "--set", "r-safe=-1"}), "r-safe");
   expect_usage_error(run({"eval", "--checkpoint", (out / "nope.bin").string()}), "nope.bin");
-  EXPECT_EQ(run({"eval", "--checkpoint", actor, "--episodes", "2", "--set", "r-safe=0.6"}).exit_code,
-            0);
+  EXPECT_EQ(
+      run({"eval", "--checkpoint", actor, "--episodes", "2", "--set", "r-safe=0.6"}).exit_code, 0);
 }
 
 TEST(TrainerCli, ResumeRefusesChangedLearnerKeys) {

@@ -163,6 +163,9 @@ void add_env_params(std::vector<TrainParam>& t) {
   t.push_back(real_param<C>(
       "initial-half-width", env, "initial positions in a square of side 2x (m)", 0, 1e4, true,
       false, [](C & c) -> auto& { return c.env.initial_half_width; }));
+  t.push_back(real_param<C>(
+      "initial-min-distance", env, "initial axle centres at least this far apart (m)", 0, 1e4,
+      true, false, [](C & c) -> auto& { return c.env.initial_min_distance; }));
   t.push_back(int_param<C>(
       "max-initial-attempts", env, "rejection rounds for a start", 1, 1000000,
       [](C & c) -> auto& { return c.env.max_initial_attempts; }));

@@ -213,5 +213,23 @@ TEST(ActorExportOfLearner, RoundTripsAndMatchesAct) {
   }
 }
 
+TEST(ActorExportOfLearner, TargetExportHoldsThePolyakAveragedActors) {
+  const MaddpgConfig c = small_config(PolicyKnowledge::known);
+  MaddpgLearner learner = make_learner(c);
+  par::Executor ex({1, par::Backend::openmp});
+  const testing::OwnedMinibatch mb = testing::random_minibatch(c, 4);
+  for (int k = 0; k < 5; ++k) update(learner, ex, mb.view());
+  const ActorExport online = export_actors(learner, ExportWeights::online);
+  const ActorExport target = export_actors(learner, ExportWeights::target);
+  for (int i = 0; i < c.num_agents; ++i) {
+    const auto& nets = learner.agents[static_cast<std::size_t>(i)].actor;
+    EXPECT_EQ(online.params[static_cast<std::size_t>(i)], nets.params);
+    EXPECT_EQ(target.params[static_cast<std::size_t>(i)], nets.target);
+    // After updates with tau < 1 the average lags the online weights.
+    EXPECT_NE(target.params[static_cast<std::size_t>(i)], online.params[static_cast<std::size_t>(i)]);
+  }
+  EXPECT_EQ(export_actors(learner).params, online.params);  // the default stays the online actors
+}
+
 }  // namespace
 }  // namespace formation::maddpg

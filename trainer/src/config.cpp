@@ -254,6 +254,10 @@ std::vector<TrainParam> make_table() {
       "backend", run, "threading runtime (results do not depend on it)",
       {{"omp", par::Backend::openmp}, {"tbb", par::Backend::tbb}},
       [](C & c) -> auto& { return c.run.backend; }));
+  t.push_back(choice_param<C, maddpg::ExportWeights>(
+      "export-actor", run, "actor.bin holds the online actors or their Polyak-averaged targets",
+      {{"target", maddpg::ExportWeights::target}, {"online", maddpg::ExportWeights::online}},
+      [](C & c) -> auto& { return c.run.export_actor; }));
   t.push_back(int_param<C>(
       "iterations", run, "iterations to train (one batch step + U updates)", 1, 1000000000,
       [](C & c) -> auto& { return c.run.iterations; }));

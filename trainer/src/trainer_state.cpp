@@ -154,7 +154,7 @@ std::map<std::string, std::string> deploy_env_params(const envs::FormationParams
 }
 
 ActorExport make_actor_export(const TrainerState& s) {
-  ActorExport a = maddpg::export_actors(s.learner);
+  ActorExport a = maddpg::export_actors(s.learner, s.config.run.export_actor);
   a.observation_layout = observation_layout_text(a.num_robots);
   a.env_params = deploy_env_params(s.config.env);
   for (const auto& [k, v] : env_param_texts(s.config)) a.env_params[k] = v;

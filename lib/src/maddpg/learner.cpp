@@ -122,13 +122,13 @@ const std::vector<float>& actor_params(const MaddpgLearner& learner, int agent) 
   return learner.agents.at(static_cast<std::size_t>(agent)).actor.params;
 }
 
-ActorExport export_actors(const MaddpgLearner& learner) {
+ActorExport export_actors(const MaddpgLearner& learner, ExportWeights weights) {
   ActorExport out;
   out.num_robots = learner.config.num_agents;
   out.observation_dim = learner.config.obs_dim;
   for (const AgentNets& nets : learner.agents) {
     out.shapes.push_back(nets.actor.shape);
-    out.params.push_back(nets.actor.params);
+    out.params.push_back(weights == ExportWeights::target ? nets.actor.target : nets.actor.params);
     out.action_scale.push_back(learner.config.action_scale);
   }
   out.seed = learner.config.seed;

@@ -33,6 +33,9 @@ struct RunSettings {
   int keep_checkpoints = 2;                // full checkpoints kept in checkpoints/
   int eval_episodes = 100;                 // held-out episodes of the final evaluation in the log
   bool plot = true;                        // call tools/plot_run.py at the end
+  // actor.bin holds the Polyak-averaged target actors by default: measured more precise at the
+  // slots than the online actors of the same run (docs/trainer.md).
+  maddpg::ExportWeights export_actor = maddpg::ExportWeights::target;
 };
 
 // The trainer's defaults: design.md's environment and learner, with the learner's settings

@@ -63,4 +63,7 @@ struct MaddpgConfig {
 // The exploration std at env step `env_step`.
 float noise_std(const MaddpgConfig& config, std::int64_t env_step);
 
+// Which actor weights an export holds (export_actors in maddpg.h).
+enum class ExportWeights : std::uint8_t { online = 0, target = 1 };
+
 }  // namespace formation::maddpg

@@ -130,8 +130,11 @@ const std::vector<float>& actor_params(const MaddpgLearner& learner, int agent);
 
 // The actors as an ActorExport (formation/core/actor_export.h): num_robots, observation_dim,
 // shapes, params and action_scale are filled; the caller adds observation_layout, env_params,
-// build_fingerprint, seed and iteration.
-ActorExport export_actors(const MaddpgLearner& learner);
+// build_fingerprint, seed and iteration. `weights` picks the online actors or their
+// Polyak-averaged targets (an exponential average over about 1/tau updates: it smooths out the
+// last updates' chatter around the slots, docs/trainer.md).
+ActorExport export_actors(const MaddpgLearner& learner,
+                          ExportWeights weights = ExportWeights::online);
 
 // The learner's whole state (every net, target, Adam moments and step counts, approximations,
 // update_count) as sections "learner.meta" and "learner.agent.<i>" of a learner_state

@@ -301,6 +301,9 @@ std::vector<TrainParam> make_table() {
 envs::FormationParams TrainConfig::default_env() {
   envs::FormationParams e;
   e.r_safe = 1.5F;
+  // Training and held-out starts keep pairs 1.5 m apart, as in every tuning run
+  // (docs/trainer.md); `formation eval --set initial-min-distance=0.6` evaluates on design.md's.
+  e.initial_min_distance = 1.5F;
   e.collision_weight = 5.0F;
   return e;
 }

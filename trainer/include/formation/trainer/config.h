@@ -48,6 +48,7 @@ struct TrainConfig {
   // design.md's environment, with the training reward's safety zone widened (r-safe 1.5 m,
   // collision-weight 5): with the design's 0.6 m / 1 the learned policy collides as often as
   // the analytic controller (docs/trainer.md). Collisions are still counted at r-col = 0.4 m.
+  // Starts keep pairs initial-min-distance = 1.5 m apart (design.md: 0.6 m).
   static envs::FormationParams default_env();
   static maddpg::MaddpgConfig default_learner();
 };

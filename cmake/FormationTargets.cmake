@@ -1,6 +1,6 @@
 # Helpers that give every formation target the same language level, warnings and floating-point
 # contract. The floating-point flags are PRIVATE on purpose: a consumer of the installed library
-# keeps its own flags (rl-tools' INTERFACE -ffast-math is what not to do).
+# keeps its own flags (rl-tools' INTERFACE fast-math flags are what not to do).
 
 set(FORMATION_FP_FLAGS -ffp-contract=off -fno-fast-math)
 set(FORMATION_ARCH_FLAGS -march=${FORMATION_ISA})

@@ -3,10 +3,14 @@
 // latest checkpoint loads.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <random>
 #include <thread>
 
+#include "formation/core/rng.h"
 #include "formation/trainer/run_dir.h"
 #include "process_helpers.h"
 
@@ -57,16 +61,31 @@ TEST(TrainerResume, SigkillAtRandomMomentsThenResumeEqualsUninterrupted) {
   const int iterations = 300;
   const fs::path full = fresh_dir("kill_full");
   const fs::path killed = fresh_dir("kill_run");
+  const auto started = std::chrono::steady_clock::now();
   ASSERT_EQ(run(tiny_run(full, iterations)).exit_code, 0);
+  // Kill moments are drawn relative to how long the whole run takes on this machine, so that
+  // the first one lands inside the run on a fast idle machine as on a loaded one.
+  const auto full_ms = std::max<std::int64_t>(
+      20, std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() -
+                                                                 started)
+              .count());
 
-  std::random_device device;  // random moments on purpose: any moment must be safe
-  std::mt19937 pick(device());
-  std::uniform_int_distribution<int> delay_ms(150, 900);
+  // Random moments on purpose (any moment must be safe); the seed is printed so that a failure
+  // can be replayed with FORMATION_KILL_SEED.
+  const char* fixed_seed = std::getenv("FORMATION_KILL_SEED");
+  const std::uint64_t seed =
+      fixed_seed != nullptr ? std::stoull(fixed_seed) : std::random_device{}();
+  std::printf("SIGKILL moments from FORMATION_KILL_SEED=%llu\n",
+              static_cast<unsigned long long>(seed));
+  rng::Lane pick(seed, rng::Stream::test, 0);
   std::vector<std::string> args = tiny_run(killed, iterations);
   std::int64_t last_seen = -1;
   int kills = 0;
   for (int round = 0; round < 4; ++round) {
-    const int delay = delay_ms(pick);
+    // Round 0 within the first half of the run (it must be killed), later rounds anywhere.
+    const double fraction = round == 0 ? 0.05 + 0.45 * static_cast<double>(pick.next_uniform01())
+                                       : 0.05 + 0.9 * static_cast<double>(pick.next_uniform01());
+    const int delay = static_cast<int>(fraction * static_cast<double>(full_ms));
     const pid_t pid = spawn(args, killed.string() + ".out", killed.string() + ".err");
     std::this_thread::sleep_for(std::chrono::milliseconds(delay));
     ::kill(pid, SIGKILL);

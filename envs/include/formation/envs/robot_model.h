@@ -2,7 +2,7 @@
 //
 // These functions are THE implementation: the batched step (FormationBatch), the scalar
 // reference step and the deploy node on the robots all call them, so the three compute the same
-// bits for the same inputs (one build, -ffp-contract=off, no -ffast-math). They are branch-free
+// bits for the same inputs (one build, -ffp-contract=off, no fast-math). They are branch-free
 // (selects, no early returns) and call no libm function but sqrt, so GCC vectorizes the batch's
 // loops over formations that inline them (the batch's translation units add -fno-math-errno and
 // -fno-trapping-math, which change no result: the scalar reference is built without them and

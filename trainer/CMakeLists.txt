@@ -7,7 +7,8 @@ formation_defaults(formation_trainer)
 target_compile_options(formation_trainer PRIVATE -Wno-restrict)
 target_include_directories(formation_trainer PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(formation_trainer PUBLIC formation::envs formation::lib CLI11::CLI11)
+target_link_libraries(formation_trainer PUBLIC formation::envs formation::lib CLI11::CLI11
+                                        PRIVATE formation::deploy)
 # Where `formation train` finds tools/plot_run.py for the learning curve.
 target_compile_definitions(formation_trainer PRIVATE
   FORMATION_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

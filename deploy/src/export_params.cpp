@@ -1,7 +1,7 @@
 // The environment parameters of an actor export (ActorExport::env_params, text key -> value)
 // read back into envs::FormationParams. Numbers are written with 9 significant digits, which
-// round-trips every float exactly. The trainer writes the same keys (its deploy_env_params
-// mirrors env_params_of); the export may carry more keys (the trainer's own), which are ignored.
+// round-trips every float exactly. The trainer writes them with env_params_of itself; the export
+// may carry more keys (the trainer's own), which are ignored.
 #include <cstdio>
 #include <sstream>
 #include <stdexcept>

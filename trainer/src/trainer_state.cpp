@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "formation/core/build_info.h"
+#include "formation/deploy/export_params.h"
 #include "formation/envs/robot_model.h"
 
 namespace formation::trainer {
@@ -105,58 +106,10 @@ std::string observation_layout_text(int num_robots) {
   return buffer;
 }
 
-namespace {
-std::string num9(float v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(v));
-  return buf;
-}
-}  // namespace
-
-std::map<std::string, std::string> deploy_env_params(const envs::FormationParams& p) {
-  // Mirrors deploy/export_params.h (keys and formats) so the robots read what we train with.
-  std::map<std::string, std::string> m;
-  m["num_robots"] = std::to_string(p.num_robots);
-  m["dt"] = num9(p.dt);
-  m["hand_offset"] = num9(p.hand_offset);
-  m["v_max"] = num9(p.v_max);
-  m["omega_max"] = num9(p.omega_max);
-  const char* graphs[] = {"ring", "complete", "line", "star", "custom"};
-  m["graph"] = graphs[static_cast<int>(p.graph)];
-  std::string edges;
-  for (const envs::Edge& e : p.edges) {
-    edges += (edges.empty() ? "" : ";") + std::to_string(e.a) + "," + std::to_string(e.b);
-  }
-  m["edges"] = edges;
-  std::string offsets;
-  for (const envs::Vec2& f : p.offsets) {
-    offsets += (offsets.empty() ? "" : ";") + num9(f.x) + "," + num9(f.y);
-  }
-  m["offsets"] = offsets;
-  m["consensus_gain"] = num9(p.consensus_gain);
-  m["reference_gain"] = num9(p.reference_gain);
-  std::string informed;
-  for (int i : p.informed) informed += (informed.empty() ? "" : ",") + std::to_string(i);
-  m["informed"] = informed;
-  const char* kinds[] = {"static", "line", "circle"};
-  m["reference.kind"] = kinds[static_cast<int>(p.reference.kind)];
-  m["reference.x0"] = num9(p.reference.x0);
-  m["reference.y0"] = num9(p.reference.y0);
-  m["reference.theta0"] = num9(p.reference.theta0);
-  m["reference.vx"] = num9(p.reference.vx);
-  m["reference.vy"] = num9(p.reference.vy);
-  m["reference.radius"] = num9(p.reference.radius);
-  m["reference.angular_speed"] = num9(p.reference.angular_speed);
-  m["reference.phase"] = num9(p.reference.phase);
-  m["sensing_radius"] = num9(p.sensing_radius);
-  m["horizon"] = std::to_string(p.horizon);
-  return m;
-}
-
 ActorExport make_actor_export(const TrainerState& s) {
   ActorExport a = maddpg::export_actors(s.learner, s.config.run.export_actor);
   a.observation_layout = observation_layout_text(a.num_robots);
-  a.env_params = deploy_env_params(s.config.env);
+  a.env_params = deploy::env_params_of(s.config.env);  // the keys the robots read
   for (const auto& [k, v] : env_param_texts(s.config)) a.env_params[k] = v;
   a.build_fingerprint = build_info::fingerprint;
   a.seed = s.config.run.seed;

@@ -209,16 +209,15 @@ ParamSpec<Config> choice_param(std::string key, std::string group, std::string h
   return spec;
 }
 
-// A list of floats (comma separated on the command line, a TOML array in the file), each in
-// [lo, hi], with a length between min_count and max_count.
-template <class Config, class Access>
-ParamSpec<Config> real_list_param(std::string key, std::string group, std::string help, double lo,
-                                  double hi, std::size_t min_count, std::size_t max_count,
-                                  Access access) {
+namespace param_detail {
+// A comma-separated list (optionally in [ ]) of `Parsed` values in [lo, hi], stored as the
+// config's vector type, with a length between min_count and max_count.
+template <class Parsed, class Config, class Bound, class Access, class Text>
+ParamSpec<Config> list_param(std::string key, std::string group, std::string help,
+                             std::string range, Bound lo, Bound hi, std::size_t min_count,
+                             std::size_t max_count, Access access, Text to_text) {
   using Vec = std::remove_reference_t<decltype(access(std::declval<Config&>()))>;
   using T = typename Vec::value_type;
-  std::string range = param_detail::count_text(min_count, max_count) + " numbers in " +
-                      param_detail::range_text(lo, hi, false, false);
   ParamSpec<Config> spec{key, group, help, range, {}, {}};
   spec.set = [=](Config& c, const std::string& raw, const std::string& where) {
     std::string text = raw;
@@ -232,14 +231,14 @@ ParamSpec<Config> real_list_param(std::string key, std::string group, std::strin
       const auto b = item.find_first_not_of(" \t");
       const auto e = item.find_last_not_of(" \t");
       item = b == std::string::npos ? std::string() : item.substr(b, e - b + 1);
-      T value{};
-      if (!param_detail::parse_number(item, value) || value < lo || value > hi) {
-        param_detail::bad_value(where, key, raw, range);
+      Parsed value{};
+      if (!parse_number(item, value) || value < lo || value > hi) {
+        bad_value(where, key, raw, range);
       }
-      values.push_back(value);
+      values.push_back(static_cast<T>(value));
     }
     if (values.size() < min_count || values.size() > max_count) {
-      param_detail::bad_value(where, key, raw, range);
+      bad_value(where, key, raw, range);
     }
     access(c) = values;
   };
@@ -247,12 +246,27 @@ ParamSpec<Config> real_list_param(std::string key, std::string group, std::strin
     std::string s = "[";
     bool first = true;
     for (const T v : access(const_cast<Config&>(c))) {
-      s += (first ? "" : ", ") + param_detail::number_text(v);
+      s += (first ? "" : ", ") + to_text(v);
       first = false;
     }
     return s + "]";
   };
   return spec;
+}
+}  // namespace param_detail
+
+// A list of floats (comma separated on the command line, a TOML array in the file), each in
+// [lo, hi], with a length between min_count and max_count.
+template <class Config, class Access>
+ParamSpec<Config> real_list_param(std::string key, std::string group, std::string help, double lo,
+                                  double hi, std::size_t min_count, std::size_t max_count,
+                                  Access access) {
+  using T = typename std::remove_reference_t<decltype(access(std::declval<Config&>()))>::value_type;
+  std::string range = param_detail::count_text(min_count, max_count) + " numbers in " +
+                      param_detail::range_text(lo, hi, false, false);
+  return param_detail::list_param<T, Config>(std::move(key), std::move(group), std::move(help),
+                                             std::move(range), lo, hi, min_count, max_count, access,
+                                             [](T v) { return param_detail::number_text(v); });
 }
 
 // A list of integers, each in [lo, hi], with a length between min_count and max_count.
@@ -260,44 +274,12 @@ template <class Config, class Access>
 ParamSpec<Config> int_list_param(std::string key, std::string group, std::string help, long long lo,
                                  long long hi, std::size_t min_count, std::size_t max_count,
                                  Access access) {
-  using Vec = std::remove_reference_t<decltype(access(std::declval<Config&>()))>;
-  using T = typename Vec::value_type;
+  using T = typename std::remove_reference_t<decltype(access(std::declval<Config&>()))>::value_type;
   std::string range = param_detail::count_text(min_count, max_count) + " integers in " +
                       param_detail::int_range_text(lo, hi);
-  ParamSpec<Config> spec{key, group, help, range, {}, {}};
-  spec.set = [=](Config& c, const std::string& raw, const std::string& where) {
-    std::string text = raw;
-    if (!text.empty() && text.front() == '[' && text.back() == ']') {
-      text = text.substr(1, text.size() - 2);
-    }
-    Vec values;
-    std::stringstream items(text);
-    std::string item;
-    while (std::getline(items, item, ',')) {
-      const auto b = item.find_first_not_of(" \t");
-      const auto e = item.find_last_not_of(" \t");
-      item = b == std::string::npos ? std::string() : item.substr(b, e - b + 1);
-      long long value = 0;
-      if (!param_detail::parse_number(item, value) || value < lo || value > hi) {
-        param_detail::bad_value(where, key, raw, range);
-      }
-      values.push_back(static_cast<T>(value));
-    }
-    if (values.size() < min_count || values.size() > max_count) {
-      param_detail::bad_value(where, key, raw, range);
-    }
-    access(c) = values;
-  };
-  spec.toml = [=](const Config& c) {
-    std::string s = "[";
-    bool first = true;
-    for (const T v : access(const_cast<Config&>(c))) {
-      s += (first ? "" : ", ") + std::to_string(static_cast<long long>(v));
-      first = false;
-    }
-    return s + "]";
-  };
-  return spec;
+  return param_detail::list_param<long long, Config>(
+      std::move(key), std::move(group), std::move(help), std::move(range), lo, hi, min_count,
+      max_count, access, [](T v) { return std::to_string(static_cast<long long>(v)); });
 }
 
 }  // namespace formation::trainer

@@ -63,9 +63,6 @@ MetricsLine close_window(TrainerState& state, double steps_per_second);
 // The actors as deploy/ and eval read them.
 ActorExport make_actor_export(const TrainerState& state);
 
-// deploy's env_params keys (deploy/export_params.h format) for the same FormationParams.
-std::map<std::string, std::string> deploy_env_params(const envs::FormationParams& params);
-
 // The env's observation layout string recorded in actor.bin.
 std::string observation_layout_text(int num_robots);
 

@@ -191,6 +191,30 @@ void ReplayBuffer::sample_indices(std::uint64_t seed, std::uint64_t update_count
   }
 }
 
+void ReplayBuffer::sample_recent_indices(std::uint64_t seed, std::uint64_t update_counter,
+                                         std::int64_t window, std::span<std::int64_t> out) const {
+  if (size_ == 0) throw std::logic_error("replay: sample_recent_indices on an empty buffer");
+  if (window < 0) {
+    throw std::invalid_argument("replay: window " + std::to_string(window) +
+                                " is outside the valid range 0.. (0 = the whole buffer)");
+  }
+  const std::int64_t span = window == 0 ? size_ : std::min(window, size_);
+  const auto n = static_cast<std::uint64_t>(span);
+  const std::int64_t capacity = layout_.capacity;
+  // The newest transition sits just before the cursor; the ring holds size_ of them.
+  const std::int64_t newest = (cursor_ + capacity - 1) % capacity;
+  for (std::size_t k = 0; k < out.size(); k += 4) {
+    const std::array<std::uint32_t, 4> words = rng::philox_words(
+        seed, rng::Stream::approx_minibatch, static_cast<std::uint32_t>(k / 4), update_counter);
+    const std::size_t m = std::min<std::size_t>(4, out.size() - k);
+    for (std::size_t j = 0; j < m; ++j) {
+      const auto back =
+          static_cast<std::int64_t>((static_cast<std::uint64_t>(words[j]) * n) >> 32U);
+      out[k + j] = (newest - back + capacity) % capacity;
+    }
+  }
+}
+
 void ReplayBuffer::gather(std::span<const std::int64_t> indices, const par::Executor& executor,
                           const MinibatchView& out) const {
   const auto batch = static_cast<Eigen::Index>(indices.size());

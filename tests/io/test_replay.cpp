@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <vector>
 
@@ -175,6 +176,56 @@ TEST(ReplayBuffer, SamplingIsRoughlyUniform) {
     EXPECT_GT(n, 9700);
     EXPECT_LT(n, 10300);
   }
+}
+
+// The inferred mode's latest samples: after wrap-around the window covers exactly the newest
+// transitions (slots behind the cursor), uniformly, and nothing older.
+TEST(ReplayBuffer, RecentSamplingCoversExactlyTheNewestTransitions) {
+  ReplayBuffer buf(small);
+  std::int64_t t = 0;
+  for (int i = 0; i < 7; ++i) {  // 28 transitions into capacity 10: cursor 8
+    buf.add_batch(EnvBatch(small, t, 4).view());
+    t += 4;
+  }
+  std::vector<std::int64_t> idx(4000);
+  buf.sample_recent_indices(11, 3, 4, idx);
+  std::vector<std::int64_t> counts(10, 0);
+  for (std::int64_t i : idx) {
+    ASSERT_GE(i, 0);
+    ASSERT_LT(i, 10);
+    counts[static_cast<std::size_t>(i)]++;
+  }
+  // Newest four: transitions 24..27 in slots 4..7 (expect_slots in the wrap-around test).
+  for (std::int64_t s = 0; s < 10; ++s) {
+    const bool in_window = s >= 4 && s <= 7;
+    if (in_window) {
+      EXPECT_GT(counts[static_cast<std::size_t>(s)], 850) << "slot " << s;  // 1000 +- 5 sd
+      EXPECT_LT(counts[static_cast<std::size_t>(s)], 1150) << "slot " << s;
+    } else {
+      EXPECT_EQ(counts[static_cast<std::size_t>(s)], 0) << "slot " << s;
+    }
+  }
+  // A window across the ring's seam (newest 9: slots 9, 0..7) and window 0 = everything.
+  buf.sample_recent_indices(11, 4, 9, idx);
+  for (std::int64_t i : idx) EXPECT_NE(i, 8);
+  std::vector<std::int64_t> all(4000);
+  buf.sample_recent_indices(11, 4, 0, all);
+  EXPECT_NE(std::count(all.begin(), all.end(), 8), 0);
+  // Before the first wrap the newest transition is the one just written.
+  ReplayBuffer partial(small);
+  partial.add_batch(EnvBatch(small, 0, 3).view());
+  partial.sample_recent_indices(11, 5, 1, idx);
+  for (std::int64_t i : idx) EXPECT_EQ(i, 2);
+  // A pure function of (seed, counter, window), independent of the uniform sampler's stream.
+  std::vector<std::int64_t> again(4000), uniform(4000);
+  buf.sample_recent_indices(11, 3, 0, idx);
+  buf.sample_recent_indices(11, 3, 0, again);
+  buf.sample_indices(11, 3, uniform);
+  EXPECT_EQ(idx, again);
+  EXPECT_NE(idx, uniform);
+  EXPECT_THROW(buf.sample_recent_indices(11, 3, -1, idx), std::invalid_argument);
+  const ReplayBuffer empty(small);
+  EXPECT_THROW(empty.sample_recent_indices(1, 0, 4, idx), std::logic_error);
 }
 
 TEST(ReplayBuffer, GatherCopiesTheSampledTransitions) {

@@ -134,6 +134,86 @@ TEST(NoiseSchedule, DecaysLinearlyThenStays) {
   EXPECT_FLOAT_EQ(noise_std(c, 100000), 0.1F);
 }
 
+TEST(LearningRateSchedule, OneThenLinearThenFinal) {
+  MaddpgConfig c;
+  EXPECT_FLOAT_EQ(learning_rate_factor(c, 0), 1.0F);  // off by default
+  EXPECT_FLOAT_EQ(learning_rate_factor(c, 1000000), 1.0F);
+  c.lr_decay_start = 1000;
+  c.lr_decay_end = 3000;
+  c.lr_final_fraction = 0.2F;
+  EXPECT_FLOAT_EQ(learning_rate_factor(c, 0), 1.0F);
+  EXPECT_FLOAT_EQ(learning_rate_factor(c, 1000), 1.0F);
+  EXPECT_FLOAT_EQ(learning_rate_factor(c, 2000), 0.6F);
+  EXPECT_FLOAT_EQ(learning_rate_factor(c, 2500), 0.4F);
+  EXPECT_FLOAT_EQ(learning_rate_factor(c, 3000), 0.2F);
+  EXPECT_FLOAT_EQ(learning_rate_factor(c, 1000000), 0.2F);
+  c.lr_decay_end = 1000;  // end <= start: no decay
+  EXPECT_FLOAT_EQ(learning_rate_factor(c, 5000), 1.0F);
+}
+
+// The factor scales the Adam steps of every network: factor 0 freezes the online weights,
+// factor 0.5 halves the step (the step is linear in the rate).
+TEST(LearningRateSchedule, ScalesTheStepsOfEveryNetwork) {
+  MaddpgConfig c = act_config();
+  c.policy_knowledge = PolicyKnowledge::inferred;
+  const testing::OwnedMinibatch mb = testing::random_minibatch(c, 3);
+  par::Executor ex({1, par::Backend::openmp});
+  const auto params_after_one_update = [&](float fraction) {
+    MaddpgConfig d = c;
+    d.lr_decay_start = 0;
+    d.lr_decay_end = 1;
+    d.lr_final_fraction = fraction;
+    MaddpgLearner learner = make_learner(d);
+    learner.update_count = 5;  // past lr_decay_end: the factor is the final fraction
+    std::vector<std::vector<float>> before;
+    for (const AgentNets& a : learner.agents) {
+      before.push_back(a.actor.params);
+      before.push_back(a.critic.params);
+      for (const TrainedNet& n : a.approx) before.push_back(n.params);
+    }
+    update(learner, ex, mb.view());
+    std::vector<std::vector<float>> steps;
+    std::size_t at = 0;
+    const auto step_of = [&](const std::vector<float>& now) {
+      std::vector<float> step(now.size());
+      for (std::size_t k = 0; k < now.size(); ++k) step[k] = now[k] - before[at][k];
+      ++at;
+      steps.push_back(step);
+    };
+    for (const AgentNets& a : learner.agents) {
+      step_of(a.actor.params);
+      step_of(a.critic.params);
+      for (const TrainedNet& n : a.approx) step_of(n.params);
+    }
+    return steps;
+  };
+  const auto full = params_after_one_update(1.0F);
+  const auto half = params_after_one_update(0.5F);
+  const auto frozen = params_after_one_update(0.0F);
+  ASSERT_EQ(full.size(), half.size());
+  std::vector<bool> is_actor;
+  for (int a = 0; a < c.num_agents; ++a) {
+    is_actor.push_back(true);
+    is_actor.push_back(false);
+    for (int j = 0; j < c.num_agents; ++j) is_actor.push_back(false);
+  }
+  ASSERT_EQ(is_actor.size(), full.size());
+  std::size_t moved = 0;
+  for (std::size_t n = 0; n < full.size(); ++n) {
+    for (std::size_t k = 0; k < full[n].size(); ++k) {
+      EXPECT_EQ(frozen[n][k], 0.0F) << "network " << n << " parameter " << k;
+      // Actors step through the already updated critic (whose step was scaled too), so only
+      // the critics' and approximations' steps are exactly proportional.
+      if (!is_actor[n]) {
+        EXPECT_NEAR(half[n][k], 0.5F * full[n][k], 1e-6F + 1e-3F * std::fabs(full[n][k]))
+            << "network " << n << " parameter " << k;
+      }
+      moved += full[n][k] != 0.0F ? 1 : 0;
+    }
+  }
+  EXPECT_GT(moved, full.size() * 100);  // the full-rate update did move the weights
+}
+
 TEST(MaddpgConfigValidate, NamesKeyValueAndRange) {
   MaddpgConfig c;
   c.gamma = 1.5F;
@@ -155,6 +235,17 @@ TEST(MaddpgConfigValidate, NamesKeyValueAndRange) {
   c = MaddpgConfig{};
   c.algo = Algo::ddpg;
   c.policy_knowledge = PolicyKnowledge::inferred;
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+  c = MaddpgConfig{};
+  c.lr_final_fraction = 1.5F;
+  try {
+    c.validate();
+    FAIL() << "lr_final_fraction 1.5 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "maddpg.lr_final_fraction: 1.5 is outside the valid range 0..1");
+  }
+  c = MaddpgConfig{};
+  c.approx_window = -1;
   EXPECT_THROW(c.validate(), std::invalid_argument);
   EXPECT_THROW(policy_knowledge_from_string("guessed"), std::invalid_argument);
   EXPECT_EQ(algo_from_string("ddpg"), Algo::ddpg);

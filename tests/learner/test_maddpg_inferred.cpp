@@ -106,5 +106,47 @@ TEST(InferredPolicies, ApproximationsConvergeToAFixedKnownPolicy) {
   EXPECT_LT(last.approx_loss, 2 * (-0.88 + 0.3));
 }
 
+// With latest samples (MinibatchView::approx_obs/act) the approximations fit those, not the
+// minibatch: here the minibatch's actions are random noise and only the latest samples follow
+// agent j's policy, so they converge only because update() reads the latest samples.
+TEST(InferredPolicies, ApproximationsFitTheLatestSamplesWhenGiven) {
+  MaddpgConfig c;
+  c.num_agents = 2;
+  c.obs_dim = 3;
+  c.actor_hidden = {16};
+  c.critic_hidden = {16};
+  c.approx_hidden = {32, 32};
+  c.batch_size = 256;
+  c.block_size = 64;
+  c.policy_knowledge = PolicyKnowledge::inferred;
+  c.lr_approx = 3e-3F;
+  c.seed = 4;
+  MaddpgLearner with_latest = make_learner(c);
+  MaddpgLearner without = make_learner(c);
+  par::Executor ex({1, par::Backend::openmp});
+  for (std::uint32_t u = 0; u < 600; ++u) {
+    const testing::OwnedMinibatch stale = testing::random_minibatch(c, 1000 + u);
+    const testing::OwnedMinibatch latest = policy_minibatch(c, u, 0.1F);
+    MinibatchView view = stale.view();
+    update(without, ex, view);
+    view.approx_ld = latest.batch;
+    view.approx_obs = latest.obs.data();
+    view.approx_act = latest.act.data();
+    update(with_latest, ex, view);
+  }
+  for (const auto& [i, j] : {std::pair{0, 1}, std::pair{1, 0}}) {
+    EXPECT_LT(approximation_error(with_latest, i, j).first, 0.05)
+        << "approximation of agent " << j << " by agent " << i;
+    EXPECT_GT(approximation_error(without, i, j).first, 0.2)
+        << "approximation of agent " << j << " by agent " << i << " fitted to random actions";
+  }
+  MinibatchView bad = testing::random_minibatch(c, 0).view();
+  const testing::OwnedMinibatch latest = policy_minibatch(c, 0, 0.1F);
+  bad.approx_ld = c.batch_size - 1;
+  bad.approx_obs = latest.obs.data();
+  bad.approx_act = latest.act.data();
+  EXPECT_THROW(update(with_latest, ex, bad), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace formation::maddpg

@@ -230,6 +230,21 @@ void add_learner_params(std::vector<TrainParam>& t) {
       "noise-decay-steps", l,
       "iterations of the linear noise decay (absolute, not scaled by --iterations)", 0,
       std::int64_t{1} << 48, [](C & c) -> auto& { return c.learner.noise_decay_steps; }));
+  t.push_back(int_param<C>(
+      "lr-decay-start", l, "update count where the learning-rate decay starts", std::int64_t{0},
+      std::int64_t{1} << 48, [](C & c) -> auto& { return c.learner.lr_decay_start; }));
+  t.push_back(int_param<C>(
+      "lr-decay-end", l,
+      "update count where the decay reaches lr-final-fraction (<= lr-decay-start: no decay)",
+      std::int64_t{0}, std::int64_t{1} << 48,
+      [](C & c) -> auto& { return c.learner.lr_decay_end; }));
+  t.push_back(real_param<C>(
+      "lr-final-fraction", l, "learning-rate factor at and after lr-decay-end", 0, 1, false, false,
+      [](C & c) -> auto& { return c.learner.lr_final_fraction; }));
+  t.push_back(int_param<C>(
+      "approx-window", l,
+      "inferred mode: the approximations fit the newest this many transitions (0 = all)",
+      std::int64_t{0}, std::int64_t{100000000}, [](C & c) -> auto& { return c.learner.approx_window; }));
   t.push_back(real_param<C>(
       "entropy-lambda", l, "entropy bonus of the approximations (lambda)", 0, 1e3, false, false,
       [](C & c) -> auto& { return c.learner.entropy_lambda; }));

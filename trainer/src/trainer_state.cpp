@@ -10,6 +10,11 @@
 
 namespace formation::trainer {
 
+bool fits_latest_samples(const TrainConfig& c) {
+  return c.learner.policy_knowledge == maddpg::PolicyKnowledge::inferred &&
+         c.learner.algo == maddpg::Algo::maddpg && c.learner.approx_window > 0;
+}
+
 TrainerState::TrainerState(const TrainConfig& c)
     : config(c),
       executor(par::ExecutorConfig{c.run.threads, c.run.backend}),
@@ -19,6 +24,8 @@ TrainerState::TrainerState(const TrainConfig& c)
                                   c.run.replay_capacity}),
       minibatch(replay.layout(), c.learner.batch_size),
       indices(static_cast<std::size_t>(c.learner.batch_size)),
+      approx_samples(replay.layout(), fits_latest_samples(c) ? c.learner.batch_size : 0),
+      approx_indices(static_cast<std::size_t>(fits_latest_samples(c) ? c.learner.batch_size : 0)),
       actions(static_cast<std::size_t>(batch.action_size())),
       observations_before(static_cast<std::size_t>(batch.observation_size())) {}
 
@@ -59,11 +66,20 @@ void train_iteration(TrainerState& s) {
   const bool warm = s.counters.iteration > s.config.run.warmup_iterations &&
                     s.replay.size() >= s.config.learner.batch_size;
   if (!warm) return;
-  const maddpg::MinibatchView view = maddpg::minibatch_view(s.minibatch);
+  const bool latest = fits_latest_samples(s.config);
+  const maddpg::MinibatchView view = latest
+                                         ? maddpg::minibatch_view(s.minibatch, s.approx_samples)
+                                         : maddpg::minibatch_view(s.minibatch);
   for (int u = 0; u < s.config.run.updates_per_iteration; ++u) {
     s.replay.sample_indices(s.config.run.seed, static_cast<std::uint64_t>(s.counters.updates),
                             s.indices);
     s.replay.gather(s.indices, s.executor, s.minibatch.view());
+    if (latest) {
+      s.replay.sample_recent_indices(s.config.run.seed,
+                                     static_cast<std::uint64_t>(s.counters.updates),
+                                     s.config.learner.approx_window, s.approx_indices);
+      s.replay.gather(s.approx_indices, s.executor, s.approx_samples.view());
+    }
     const maddpg::UpdateMetrics m = maddpg::update(s.learner, s.executor, view);
     s.counters.updates += 1;
     s.window.updates += 1;

@@ -69,6 +69,12 @@ void MaddpgConfig::validate() const {
   check_range<std::int64_t>("noise_decay_steps", noise_decay_steps, 0, std::int64_t{1} << 48,
                             "0..2^48");
   check_range("entropy_lambda", entropy_lambda, 0.0F, 1e3F, "0..1e3");
+  check_range<std::int64_t>("lr_decay_start", lr_decay_start, 0, std::int64_t{1} << 48,
+                            "0..2^48");
+  check_range<std::int64_t>("lr_decay_end", lr_decay_end, 0, std::int64_t{1} << 48, "0..2^48");
+  check_range("lr_final_fraction", lr_final_fraction, 0.0F, 1.0F, "0..1");
+  check_range<std::int64_t>("approx_window", approx_window, 0, 100'000'000,
+                            "0..100000000 (0 = the whole replay buffer)");
   check_range("approx_std_min", approx_std_min, 1e-6F, 1e3F, "1e-6..1e3");
   check_range("approx_std_max", approx_std_max, approx_std_min * 1.001F, 1e3F,
               "(approx_std_min, 1e3]");
@@ -95,6 +101,16 @@ float noise_std(const MaddpgConfig& config, std::int64_t env_step) {
   return static_cast<float>(static_cast<double>(config.noise_std_initial) +
                             frac * (static_cast<double>(config.noise_std_final) -
                                     static_cast<double>(config.noise_std_initial)));
+}
+
+float learning_rate_factor(const MaddpgConfig& config, std::int64_t update_count) {
+  if (config.lr_decay_end <= config.lr_decay_start || update_count <= config.lr_decay_start) {
+    return 1.0F;
+  }
+  if (update_count >= config.lr_decay_end) return config.lr_final_fraction;
+  const double frac = static_cast<double>(update_count - config.lr_decay_start) /
+                      static_cast<double>(config.lr_decay_end - config.lr_decay_start);
+  return static_cast<float>(1.0 + frac * (static_cast<double>(config.lr_final_fraction) - 1.0));
 }
 
 }  // namespace formation::maddpg

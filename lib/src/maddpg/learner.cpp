@@ -173,4 +173,17 @@ MinibatchView minibatch_view(const replay::Minibatch& m) {
   return v;
 }
 
+MinibatchView minibatch_view(const replay::Minibatch& m, const replay::Minibatch& approx_samples) {
+  MinibatchView v = minibatch_view(m);
+  if (approx_samples.obs.rows() != m.obs.rows() || approx_samples.act.rows() != m.obs.rows()) {
+    throw std::invalid_argument("minibatch: the approximations' samples have " +
+                                std::to_string(approx_samples.obs.rows()) + " rows, expected " +
+                                std::to_string(m.obs.rows()));
+  }
+  v.approx_ld = approx_samples.obs.rows();
+  v.approx_obs = approx_samples.obs.data();
+  v.approx_act = approx_samples.act.data();
+  return v;
+}
+
 }  // namespace formation::maddpg

@@ -77,6 +77,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
   const CriticLayout& layout = work.layout;
   const bool inferred = config.policy_knowledge == PolicyKnowledge::inferred;
   const float scale = config.action_scale;
+  const float lr_factor = learning_rate_factor(config, learner.update_count);
   const auto inv_batch = static_cast<float>(1.0 / static_cast<double>(batch));
   const auto num_pairs = static_cast<std::int64_t>(work.approx_pairs.size());
   const auto block_rows = [&](std::int64_t b) {
@@ -87,6 +88,15 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
   };
 
   // ---- 1. target actions and the approximation step
+  const bool own_fit_samples = mb.approx_obs != nullptr && mb.approx_act != nullptr;
+  if (own_fit_samples && mb.approx_ld < batch) {
+    throw std::invalid_argument("maddpg.update: approximation samples have leading dimension " +
+                                std::to_string(mb.approx_ld) + " < batch " +
+                                std::to_string(batch));
+  }
+  const float* fit_obs = own_fit_samples ? mb.approx_obs : mb.obs;
+  const float* fit_act = own_fit_samples ? mb.approx_act : mb.act;
+  const std::int64_t fit_ld = own_fit_samples ? mb.approx_ld : ld;
   const float std_min = config.approx_std_min;
   const float std_half_range = 0.5F * (config.approx_std_max - config.approx_std_min);
   const float lambda = config.entropy_lambda;
@@ -113,14 +123,16 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     const TrainedNet& net = learner.agents[si].approx[sj];
     AgentWork& w = work.agents[si];
     nn::MlpWorkspace<float>& ws = w.approx[sj];
-    const nn::ConstMatrixView<float> x = obs_of(mb.obs, j, row, n);
+    // Fitted to the latest samples when the trainer provides them (MinibatchView::approx_obs).
+    const nn::ConstMatrixView<float> x =
+        nn::const_rows(fit_obs + static_cast<std::int64_t>(j) * od * fit_ld, fit_ld, row, n, od);
     nn::mlp_forward<float>(net.shape, net.params.data(), x, ws, row);
     nn::MatrixView<float> head = nn::rows(w.approx_head[sj], row, n);
     head.array() = nn::output_rows(ws, row, n).array().tanh();
     nn::MatrixView<float> delta = nn::output_grad_rows(ws, row, n);
     double loss = 0.0;
     for (int c = 0; c < ad; ++c) {
-      const float* a = mb.act + (static_cast<std::int64_t>(j) * ad + c) * ld + row;
+      const float* a = fit_act + (static_cast<std::int64_t>(j) * ad + c) * fit_ld + row;
       for (std::int64_t k = 0; k < n; ++k) {
         const float tm = head(k, c);
         const float ts = head(k, ad + c);
@@ -207,13 +219,13 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
       reduce_and_step(
           learner.agents[static_cast<std::size_t>(a)].approx[static_cast<std::size_t>(j)],
           work.agents[static_cast<std::size_t>(a)].approx_grad[static_cast<std::size_t>(j)].data(),
-          nb, config.lr_approx, config.grad_clip, config.tau);
+          nb, lr_factor * config.lr_approx, config.grad_clip, config.tau);
       return;
     }
     AgentWork& w = work.agents[static_cast<std::size_t>(i)];
     w.critic_norm =
         reduce_and_step(learner.agents[static_cast<std::size_t>(i)].critic, w.critic_grad.data(),
-                        nb, config.lr_critic, config.grad_clip, config.tau);
+                        nb, lr_factor * config.lr_critic, config.grad_clip, config.tau);
   });
 
   // ---- 3. actors (eq. 10) through the updated critics
@@ -243,15 +255,19 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     nn::mlp_backward<float>(critic.shape, critic.params.data(), xa_const, w.critic_of_actor, row, n,
                             nullptr, &action_grad, own_col);
     if (inferred) {
-      // How far the other agents' approximations of agent i are from mu_i, on this block.
+      // How far agent i's inferred next actions of the others (the target means that entered
+      // its critic target, eq. 13) are from their target actors' actions, on this block.
       double distance = 0.0;
+      const std::int64_t cld = w.critic_next_in.rows();
       for (int j = 0; j < n_agents; ++j) {
-        if (j == i) continue;
-        const nn::Matrix<float>& head = work.agents[static_cast<std::size_t>(j)].approx_head[si];
+        if (j == i || !layout.sees(i, j)) continue;
+        const AgentWork& wj = work.agents[static_cast<std::size_t>(j)];
         for (std::int64_t k = 0; k < n; ++k) {
           float sq = 0.0F;
           for (int c = 0; c < ad; ++c) {
-            const float diff = scale * (head(row + k, c) - mu(k, c));
+            const float inferred_action =
+                w.critic_next_in.data()[(layout.act_col(i, j) + c) * cld + row + k];
+            const float diff = inferred_action - wj.target_action(row + k, c);
             sq += diff * diff;
           }
           distance += static_cast<double>(std::sqrt(sq));
@@ -268,7 +284,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     AgentWork& w = work.agents[static_cast<std::size_t>(i)];
     w.actor_norm =
         reduce_and_step(learner.agents[static_cast<std::size_t>(i)].actor, w.actor_grad.data(), nb,
-                        config.lr_actor, config.grad_clip, config.tau);
+                        lr_factor * config.lr_actor, config.grad_clip, config.tau);
   });
 
   // ---- metrics

@@ -97,6 +97,14 @@ class ReplayBuffer {
   void sample_indices(std::uint64_t seed, std::uint64_t update_counter,
                       std::span<std::int64_t> out) const;
 
+  // out.size() indices uniform over the newest min(window, size()) transitions (window 0: all of
+  // them): offset m back from the newest slot, m from philox_words(seed,
+  // Stream::approx_minibatch, k / 4, update_counter)[k % 4]. The inferred mode's "latest samples"
+  // (MaddpgConfig::approx_window). Throws std::logic_error when the buffer is empty and
+  // std::invalid_argument for a negative window.
+  void sample_recent_indices(std::uint64_t seed, std::uint64_t update_counter,
+                             std::int64_t window, std::span<std::int64_t> out) const;
+
   // Copies the transitions at `indices` (each in [0, size())) into `out`, whose row count must
   // be indices.size() and column counts the layout's. Parallel over fixed blocks.
   void gather(std::span<const std::int64_t> indices, const par::Executor& executor,

@@ -48,6 +48,9 @@ struct TrainerState {
   replay::ReplayBuffer replay;
   replay::Minibatch minibatch;
   std::vector<std::int64_t> indices;
+  // Inferred mode with approx-window > 0: the approximations' latest samples (else unused, 0 rows).
+  replay::Minibatch approx_samples;
+  std::vector<std::int64_t> approx_indices;
   std::vector<float> actions;
   std::vector<float> observations_before;
   TrainCounters counters;
@@ -55,6 +58,9 @@ struct TrainerState {
 };
 
 // One iteration: act, step, store, update (after the warm-up), count finished episodes.
+// True when the approximations fit their own latest samples (inferred maddpg, approx-window > 0).
+bool fits_latest_samples(const TrainConfig& config);
+
 void train_iteration(TrainerState& state);
 
 // The metrics line of the window so far (then the window restarts).

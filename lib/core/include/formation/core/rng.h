@@ -24,6 +24,7 @@ enum class Stream : std::uint32_t {
   net_init = 4,       // network initialization, index = network id
   evaluation = 5,     // held-out initial states, index = episode
   policy_sample = 6,  // sampling from Gaussian policy approximations
+  approx_minibatch = 7,  // replay sampling of the approximations' latest samples, index = block
   test = 100,         // tests and benchmarks
 };
 

@@ -46,9 +46,23 @@ struct MaddpgConfig {
   float noise_std_initial = 0.3F;
   float noise_std_final = 0.05F;
   std::int64_t noise_decay_steps = 100000;
+  // Learning-rate decay over updates (absolute update counts, like the noise schedule, so a run
+  // of K iterations is a prefix of one of 2K): every learning rate is multiplied by 1 up to
+  // update lr_decay_start, then by a factor falling linearly to lr_final_fraction at update
+  // lr_decay_end, constant after. lr_decay_end <= lr_decay_start turns the decay off. Late in a
+  // run Adam at the full rate keeps moving every weight by about lr per step, which shows as a
+  // policy that dithers around its slot and as approximations that cannot keep up.
+  std::int64_t lr_decay_start = 0;
+  std::int64_t lr_decay_end = 0;
+  float lr_final_fraction = 1.0F;
   PolicyKnowledge policy_knowledge = PolicyKnowledge::known;
   Algo algo = Algo::maddpg;
   float entropy_lambda = 1e-3F;  // lambda of the approximations' entropy bonus
+  // Inferred mode: the approximations are fitted to minibatches drawn from the newest
+  // approx_window transitions of the replay buffer (the MADDPG paper's "latest samples": the
+  // whole buffer holds mostly the actions of long-gone policies). 0 = the whole buffer. Used by
+  // the trainer, which gathers those samples (MinibatchView::approx_obs).
+  std::int64_t approx_window = 0;
   // The approximations' std is squashed into [approx_std_min, approx_std_max] (a tanh of the
   // network's std output), so no exp() is needed: libm's exp differs between CPUs.
   float approx_std_min = 1e-3F;
@@ -62,6 +76,9 @@ struct MaddpgConfig {
 
 // The exploration std at env step `env_step`.
 float noise_std(const MaddpgConfig& config, std::int64_t env_step);
+
+// The factor of every learning rate at update `update_count` (the decay above).
+float learning_rate_factor(const MaddpgConfig& config, std::int64_t update_count);
 
 // Which actor weights an export holds (export_actors in maddpg.h).
 enum class ExportWeights : std::uint8_t { online = 0, target = 1 };

@@ -60,11 +60,21 @@ struct MinibatchView {
   const float* reward = nullptr;
   const float* next_obs = nullptr;
   const float* terminal = nullptr;
+  // Inferred mode: the samples the approximations mu_hat_j^i are fitted to (observations and
+  // actions, `batch` rows, leading dimension approx_ld). The MADDPG paper fits them to "the
+  // latest samples of each agent j from the replay buffer"; the trainer gathers these from the
+  // newest approx_window transitions. Null: the approximations fit the minibatch itself.
+  std::int64_t approx_ld = 0;
+  const float* approx_obs = nullptr;
+  const float* approx_act = nullptr;
 };
 
 // A view of io's owning minibatch (formation/lib/replay.h); throws std::invalid_argument if its
 // arrays do not all have the same row count.
 MinibatchView minibatch_view(const replay::Minibatch& minibatch);
+// The same, with the approximations fitted to `approx_samples` (same row count).
+MinibatchView minibatch_view(const replay::Minibatch& minibatch,
+                             const replay::Minibatch& approx_samples);
 
 // Means over the minibatch and agents of one update.
 struct UpdateMetrics {

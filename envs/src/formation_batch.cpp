@@ -125,7 +125,8 @@ bool FormationBatch::start_episode(int k) {
   const ReferencePoint& start = model_.reference_table[0];
   const float w = p.initial_half_width;
   const float min_distance2 = p.initial_min_distance * p.initial_min_distance;
-  // Draw all N poses, accept when every pair of axle centres is at least initial_min_distance apart.
+  // Draw all N poses, accept when every pair of axle centres is at least initial_min_distance
+  // apart.
   bool accepted = false;
   float min_d2 = 0.0F;
   for (int attempt = 0; attempt < p.max_initial_attempts && !accepted; ++attempt) {
@@ -472,6 +473,7 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
   }
 
   // 5. Rewards and episode returns.
+  const RewardWeights weights = reward_weights(p);
   for (int i = 0; i < n_robots; ++i) {
     const std::int64_t at = i * b + k0;
     const float* __restrict err = row(num_float_rows + i);
@@ -482,8 +484,7 @@ void FormationBatch::step_block(std::int64_t block, const float* actions, float*
     float* __restrict ret = s.episode_return.data() + at;
 #pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) {
-      const float r = agent_reward(err[k], close[k], {lax[k], lay[k]}, p.error_weight,
-                                   p.collision_weight, p.control_weight);
+      const float r = agent_reward(err[k], close[k], {lax[k], lay[k]}, weights);
       rew[k] = r;
       ret[k] += r;
     }

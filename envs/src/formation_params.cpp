@@ -352,6 +352,8 @@ void validate(const FormationParams& p) {
   require_non_negative("error_weight", p.error_weight);
   require_non_negative("collision_weight", p.collision_weight);
   require_non_negative("control_weight", p.control_weight);
+  require_non_negative("precision_weight", p.precision_weight);
+  require_positive("precision_radius", p.precision_radius);
   require_positive("r_safe", p.r_safe);
   require_positive("r_col", p.r_col);
   if (p.r_col > p.r_safe) {

@@ -143,10 +143,9 @@ ReferenceStepResult reference_step(const FormationModel& model, ReferenceFormati
   result.min_distance = std::sqrt(min_d2);
 
   for (int i = 0; i < n; ++i) {
-    result.rewards.push_back(agent_reward(error[static_cast<std::size_t>(i)],
-                                          too_close[static_cast<std::size_t>(i)],
-                                          formation.robots[static_cast<std::size_t>(i)].last_action,
-                                          p.error_weight, p.collision_weight, p.control_weight));
+    result.rewards.push_back(
+        agent_reward(error[static_cast<std::size_t>(i)], too_close[static_cast<std::size_t>(i)],
+                     formation.robots[static_cast<std::size_t>(i)].last_action, reward_weights(p)));
   }
   result.observations = reference_observations(model, formation);
   result.episode_end = formation.episode_step >= p.horizon;

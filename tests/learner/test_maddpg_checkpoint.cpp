@@ -226,7 +226,8 @@ TEST(ActorExportOfLearner, TargetExportHoldsThePolyakAveragedActors) {
     EXPECT_EQ(online.params[static_cast<std::size_t>(i)], nets.params);
     EXPECT_EQ(target.params[static_cast<std::size_t>(i)], nets.target);
     // After updates with tau < 1 the average lags the online weights.
-    EXPECT_NE(target.params[static_cast<std::size_t>(i)], online.params[static_cast<std::size_t>(i)]);
+    EXPECT_NE(target.params[static_cast<std::size_t>(i)],
+              online.params[static_cast<std::size_t>(i)]);
   }
   EXPECT_EQ(export_actors(learner).params, online.params);  // the default stays the online actors
 }

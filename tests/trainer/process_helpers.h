@@ -128,6 +128,16 @@ inline std::vector<std::string> tiny_run(const fs::path& out, int iterations, in
           "16,16",
           "--approx-hidden",
           "16,16",
+          // The learning-rate decay and the approximations' latest samples are active in every
+          // short run, so the resume, SIGKILL and thread-count tests cover them.
+          "--lr-decay-start",
+          "40",
+          "--lr-decay-end",
+          "400",
+          "--lr-final-fraction",
+          "0.3",
+          "--approx-window",
+          "100",
           "--eval-episodes",
           "0",
           "--plot",

@@ -152,6 +152,12 @@ void add_env_params(std::vector<TrainParam>& t) {
       "control-weight", env, "reward weight of ||a||^2 (c_u)", 0, 1e6, false, false,
       [](C & c) -> auto& { return c.env.control_weight; }));
   t.push_back(real_param<C>(
+      "precision-weight", env, "reward weight of min(e, precision-radius) (w_p, ours)", 0, 1e6,
+      false, false, [](C & c) -> auto& { return c.env.precision_weight; }));
+  t.push_back(real_param<C>(
+      "precision-radius", env, "error below which the precision term acts (m)", 0, 1e6, true, false,
+      [](C & c) -> auto& { return c.env.precision_radius; }));
+  t.push_back(real_param<C>(
       "r-safe", env, "reward's safety distance between axles (m)", 0, 100, false, false,
       [](C & c) -> auto& { return c.env.r_safe; }));
   t.push_back(real_param<C>(
@@ -164,8 +170,8 @@ void add_env_params(std::vector<TrainParam>& t) {
       "initial-half-width", env, "initial positions in a square of side 2x (m)", 0, 1e4, true,
       false, [](C & c) -> auto& { return c.env.initial_half_width; }));
   t.push_back(real_param<C>(
-      "initial-min-distance", env, "initial axle centres at least this far apart (m)", 0, 1e4,
-      true, false, [](C & c) -> auto& { return c.env.initial_min_distance; }));
+      "initial-min-distance", env, "initial axle centres at least this far apart (m)", 0, 1e4, true,
+      false, [](C & c) -> auto& { return c.env.initial_min_distance; }));
   t.push_back(int_param<C>(
       "max-initial-attempts", env, "rejection rounds for a start", 1, 1000000,
       [](C & c) -> auto& { return c.env.max_initial_attempts; }));
@@ -244,7 +250,8 @@ void add_learner_params(std::vector<TrainParam>& t) {
   t.push_back(int_param<C>(
       "approx-window", l,
       "inferred mode: the approximations fit the newest this many transitions (0 = all)",
-      std::int64_t{0}, std::int64_t{100000000}, [](C & c) -> auto& { return c.learner.approx_window; }));
+      std::int64_t{0}, std::int64_t{100000000},
+      [](C & c) -> auto& { return c.learner.approx_window; }));
   t.push_back(real_param<C>(
       "entropy-lambda", l, "entropy bonus of the approximations (lambda)", 0, 1e3, false, false,
       [](C & c) -> auto& { return c.learner.entropy_lambda; }));

@@ -69,8 +69,7 @@ void MaddpgConfig::validate() const {
   check_range<std::int64_t>("noise_decay_steps", noise_decay_steps, 0, std::int64_t{1} << 48,
                             "0..2^48");
   check_range("entropy_lambda", entropy_lambda, 0.0F, 1e3F, "0..1e3");
-  check_range<std::int64_t>("lr_decay_start", lr_decay_start, 0, std::int64_t{1} << 48,
-                            "0..2^48");
+  check_range<std::int64_t>("lr_decay_start", lr_decay_start, 0, std::int64_t{1} << 48, "0..2^48");
   check_range<std::int64_t>("lr_decay_end", lr_decay_end, 0, std::int64_t{1} << 48, "0..2^48");
   check_range("lr_final_fraction", lr_final_fraction, 0.0F, 1.0F, "0..1");
   check_range<std::int64_t>("approx_window", approx_window, 0, 100'000'000,

@@ -91,8 +91,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
   const bool own_fit_samples = mb.approx_obs != nullptr && mb.approx_act != nullptr;
   if (own_fit_samples && mb.approx_ld < batch) {
     throw std::invalid_argument("maddpg.update: approximation samples have leading dimension " +
-                                std::to_string(mb.approx_ld) + " < batch " +
-                                std::to_string(batch));
+                                std::to_string(mb.approx_ld) + " < batch " + std::to_string(batch));
   }
   const float* fit_obs = own_fit_samples ? mb.approx_obs : mb.obs;
   const float* fit_act = own_fit_samples ? mb.approx_act : mb.act;

@@ -103,9 +103,15 @@ struct FormationParams {
 
   ReferenceParams reference;
 
-  // Reward r_i = -error_weight e_i - collision_weight #{j : ||p_j - p_i|| < r_safe}
-  //              - control_weight ||a_i||^2 [assumed form]
+  // Reward r_i = -error_weight e_i - precision_weight min(e_i, precision_radius)
+  //              - collision_weight #{j : ||p_j - p_i|| < r_safe} - control_weight ||a_i||^2
+  // [assumed form]. The precision term (ours, off by default) steepens the error's slope inside
+  // precision_radius only: near its slot a learned policy otherwise sees Q differences too small
+  // for its critic to resolve, while far-off trade-offs (detours around other robots) stay as
+  // they are.
   float error_weight = 1.0F;
+  float precision_weight = 0.0F;
+  float precision_radius = 0.2F;  // m
   float collision_weight = 1.0F;  // c_col
   float control_weight = 0.01F;   // c_u
   float r_safe = 0.6F;            // m, reward's safety zone (axle centres)

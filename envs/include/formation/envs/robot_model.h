@@ -217,11 +217,27 @@ inline void write_observation(int agent, int num_robots, Vec2 desired, Vec2 hand
   }
 }
 
-// r_i = -w_e e_i - c_col #{j : ||p_j - p_i|| < r_safe} - c_u ||a_i||^2, a_i the applied action.
-inline float agent_reward(float error, int robots_too_close, Vec2 applied, float error_weight,
-                          float collision_weight, float control_weight) {
-  return -error_weight * error - collision_weight * static_cast<float>(robots_too_close) -
-         control_weight * (applied.x * applied.x + applied.y * applied.y);
+// The reward's weights (FormationParams), gathered once per step.
+struct RewardWeights {
+  float error = 1.0F;             // w_e
+  float precision = 0.0F;         // w_p
+  float precision_radius = 0.2F;  // rho, m
+  float collision = 1.0F;         // c_col
+  float control = 0.01F;          // c_u
+};
+
+inline RewardWeights reward_weights(const FormationParams& p) {
+  return {p.error_weight, p.precision_weight, p.precision_radius, p.collision_weight,
+          p.control_weight};
+}
+
+// r_i = -w_e e_i - w_p min(e_i, rho) - c_col #{j : ||p_j - p_i|| < r_safe} - c_u ||a_i||^2,
+// a_i the applied action.
+inline float agent_reward(float error, int robots_too_close, Vec2 applied, const RewardWeights& w) {
+  const float near_error = error < w.precision_radius ? error : w.precision_radius;
+  return -w.error * error - w.precision * near_error -
+         w.collision * static_cast<float>(robots_too_close) -
+         w.control * (applied.x * applied.x + applied.y * applied.y);
 }
 
 }  // namespace formation::envs

@@ -12,8 +12,8 @@ target_link_libraries(formation_envs_model PUBLIC formation::core)
 
 # formation::envs: the batched environment, the scalar reference step and the analytic
 # controller, parallel over fixed blocks of formations (formation::lib's Executor).
-add_library(formation_envs STATIC src/formation_batch.cpp src/reference_step.cpp
-                                  src/analytic_controller.cpp)
+add_library(formation_envs STATIC src/formation_batch.cpp src/step_kernel_baseline.cpp
+                                  src/reference_step.cpp src/analytic_controller.cpp)
 add_library(formation::envs ALIAS formation_envs)
 set_target_properties(formation_envs PROPERTIES EXPORT_NAME envs POSITION_INDEPENDENT_CODE ON)
 formation_defaults(formation_envs)
@@ -32,8 +32,23 @@ option(FORMATION_ENVS_VEC_REPORT "Print -fopt-info-vec for the environment step"
 if(FORMATION_ENVS_VEC_REPORT)
   list(APPEND FORMATION_ENVS_VECTOR_FLAGS -fopt-info-vec-optimized -fopt-info-vec-missed)
 endif()
-set_source_files_properties(src/formation_batch.cpp src/analytic_controller.cpp PROPERTIES
+set_source_files_properties(src/formation_batch.cpp src/step_kernel_baseline.cpp
+                            src/analytic_controller.cpp PROPERTIES
                             COMPILE_OPTIONS "${FORMATION_ENVS_VECTOR_FLAGS}")
+# Runtime ISA dispatch (docs/envs.md): the block step compiled twice more, for AVX2 and AVX-512,
+# picked at construction with __builtin_cpu_supports. -mno-fma and -ffp-contract=off (again, on
+# purpose): no fused multiply-add, so every vector width rounds every operation the same.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_sources(formation_envs PRIVATE src/step_kernel_avx2.cpp src/step_kernel_avx512.cpp)
+  target_compile_definitions(formation_envs PRIVATE FORMATION_ENVS_X86_KERNELS=1)
+  set(FORMATION_ENVS_NO_FMA -mno-fma -ffp-contract=off)
+  set_source_files_properties(src/step_kernel_avx2.cpp PROPERTIES COMPILE_OPTIONS
+                              "${FORMATION_ENVS_VECTOR_FLAGS};-mavx2;${FORMATION_ENVS_NO_FMA}")
+  set_source_files_properties(src/step_kernel_avx512.cpp PROPERTIES COMPILE_OPTIONS
+    "${FORMATION_ENVS_VECTOR_FLAGS};-mavx512f;-mavx512vl;-mavx512dq;-mavx512bw;-mprefer-vector-width=512;${FORMATION_ENVS_NO_FMA}")
+else()
+  target_compile_definitions(formation_envs PRIVATE FORMATION_ENVS_X86_KERNELS=0)
+endif()
 
 install(TARGETS formation_envs_model formation_envs EXPORT formationTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})

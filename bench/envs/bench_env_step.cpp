@@ -1,12 +1,15 @@
 // BM_EnvStep: formation-steps per second of FormationBatch::step (limits, integration,
 // consensus, observations, rewards, auto-reset all included), B formations x threads x backend
-// (tbb:0 = OpenMP, tbb:1 = TBB). The CPU column is the whole process (MeasureProcessCPUTime).
+// (tbb:0 = OpenMP, tbb:1 = TBB) x compiled step (isa:0 = baseline, the build's -march; 1 = AVX2;
+// 2 = AVX-512; the label names it, a path this CPU lacks is skipped). The CPU column is the whole
+// process (MeasureProcessCPUTime).
 // Actions are precomputed outside the timing (a fixed random set, reused every step).
 // BM_EnvStepReference: the scalar reference step, one formation at a time, one thread.
 //
 //   build/release/bench/envs/bench_envs --benchmark_format=json
 #include <benchmark/benchmark.h>
 
+#include <string>
 #include <vector>
 
 #include "formation/core/rng.h"
@@ -23,11 +26,19 @@ std::vector<float> random_actions(std::int64_t size) {
   return act;
 }
 
+constexpr KernelIsa kIsas[] = {KernelIsa::baseline, KernelIsa::avx2, KernelIsa::avx512};
+
 void BM_EnvStep(benchmark::State& state) {
   const int b = static_cast<int>(state.range(0));
   const int threads = static_cast<int>(state.range(1));
   const par::Backend backend = state.range(2) == 0 ? par::Backend::openmp : par::Backend::tbb;
-  FormationBatch batch(FormationParams{}, b, 1);
+  const KernelIsa isa = kIsas[state.range(3)];
+  if (!kernel_isa_available(isa)) {
+    state.SkipWithError((std::string(to_string(isa)) + " is not available on this CPU").c_str());
+    return;
+  }
+  FormationBatch batch(FormationParams{}, b, 1, rng::Stream::initial_state, 256, isa);
+  state.SetLabel(to_string(batch.kernel_isa()));
   const par::Executor executor({threads, backend});
   const std::vector<float> actions = random_actions(batch.action_size());
   for (int t = 0; t < 5; ++t) batch.step(executor, actions);  // warm-up
@@ -41,8 +52,8 @@ void BM_EnvStep(benchmark::State& state) {
   state.counters["threads"] = threads;
 }
 BENCHMARK(BM_EnvStep)
-    ->ArgNames({"B", "threads", "tbb"})
-    ->ArgsProduct({{1, 64, 1024, 16384, 262144}, {1, 2}, {0, 1}})
+    ->ArgNames({"B", "threads", "tbb", "isa"})
+    ->ArgsProduct({{1, 64, 1024, 16384, 262144}, {1, 2}, {0, 1}, {0, 1, 2}})
     ->UseRealTime()
     ->MeasureProcessCPUTime();
 

@@ -10,3 +10,11 @@ foreach(src ${FORMATION_ENVS_TEST_SOURCES})
     target_link_libraries(envs_${name} PRIVATE formation_test_support)
   endif()
 endforeach()
+# The AVX copies of the step export nothing but their entry points (check_kernel_symbols.cmake).
+if(CMAKE_NM AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  add_test(NAME envs_kernel_symbols
+           COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
+                   "-DOBJECTS=$<JOIN:$<TARGET_OBJECTS:formation_envs>,|>"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/check_kernel_symbols.cmake)
+  set_tests_properties(envs_kernel_symbols PROPERTIES LABELS envs)
+endif()

@@ -25,6 +25,26 @@
 
 namespace formation::envs {
 
+namespace detail {
+struct StepBlockData;
+}
+
+// Which compiled copy of the batched step runs. All copies compute the same bits (see
+// docs/envs.md "Runtime ISA dispatch"); they differ in vector width only. `automatic` picks the
+// widest one this CPU supports, once, at construction.
+enum class KernelIsa : std::uint8_t {
+  automatic,
+  baseline,  // the build's -march (FORMATION_ISA; SSE2 for the default x86-64)
+  avx2,      // 256-bit, -mavx2 -mno-fma (x86-64 builds only)
+  avx512,    // 512-bit, -mavx512{f,vl,dq,bw} -mno-fma (x86-64 builds only)
+};
+// "automatic", "baseline", "avx2", "avx512".
+const char* to_string(KernelIsa isa);
+// True when this binary holds that copy and this CPU (and OS) can run it; automatic: true.
+bool kernel_isa_available(KernelIsa isa);
+// What `automatic` resolves to on this CPU.
+KernelIsa best_kernel_isa();
+
 // Philox blocks reserved per episode of one formation: e << 20 leaves 2^20 blocks (4 M words)
 // for one start's rejection rounds; validate() bounds max_initial_attempts * 3N by that.
 inline constexpr int kEpisodeCounterShift = 20;
@@ -78,8 +98,10 @@ class FormationBatch {
  public:
   // Validates params (std::invalid_argument), allocates everything, and starts episode 0 of
   // every formation. block_size: formations per parallel block (1..65536), never thread-dependent.
+  // isa: which compiled step runs (same bits for every choice); a path this CPU lacks throws.
   FormationBatch(const FormationParams& params, int num_formations, std::uint64_t seed,
-                 rng::Stream stream = rng::Stream::initial_state, int block_size = 256);
+                 rng::Stream stream = rng::Stream::initial_state, int block_size = 256,
+                 KernelIsa isa = KernelIsa::automatic);
 
   // One step of every formation. `actions` holds num_robots * 2 * B floats (layout above).
   // Writes every output buffer below, then resets each formation whose episode ended.
@@ -96,6 +118,8 @@ class FormationBatch {
   int num_robots() const { return model_.num_robots; }
   int observation_dim() const { return model_.observation_dim; }
   int block_size() const { return block_size_; }
+  // The step's instruction set after resolving `automatic` (never automatic).
+  KernelIsa kernel_isa() const { return kernel_isa_; }
   std::int64_t action_size() const;       // N * 2 * B
   std::int64_t observation_size() const;  // N * O * B
 
@@ -144,10 +168,15 @@ class FormationBatch {
   // when the rejection rounds ran out (the last draw is kept).
   bool start_episode(int k);
   void write_observations_of(int k, float* obs) const;
-  void step_block(std::int64_t block, const float* actions, float* next_obs);
+  detail::StepBlockData step_data();
   void finish_block(std::int64_t block, const float* next_obs, float* obs);
 
+  using StepKernel = void (*)(const detail::StepBlockData&, std::int64_t block,
+                              const float* actions, float* next_obs);
+
   FormationModel model_;
+  KernelIsa kernel_isa_ = KernelIsa::baseline;
+  StepKernel step_kernel_ = nullptr;
   int num_formations_ = 0;
   int block_size_ = 0;
   std::uint64_t seed_ = 0;

@@ -1,0 +1,76 @@
+// The batched step of one block of formations, compiled once per instruction set (private to
+// formation::envs). step_kernel_body.h holds the loops; step_kernel_<isa>.cpp compiles them with
+// that ISA's flags; FormationBatch picks one entry point at construction (runtime dispatch).
+//
+// Why every entry point computes the same bits: the loops are elementwise over formations
+// (float add/sub/mul/div/sqrt, compares and selects, float<->int conversions, our own
+// fastmath), every translation unit is built with -ffp-contract=off -mno-fma and no fast-math,
+// and the only reductions across formations are integer ones (non-finite counts, the any-end
+// flag). IEEE-754 rounds each elementwise operation the same in an SSE, AVX or AVX-512 lane, so
+// the vector width changes the speed, not the result. The tests run every path available on the
+// CPU over the same batch and compare every output and state field bit for bit.
+#pragma once
+
+#include <cstdint>
+
+#include "formation/envs/formation_batch.h"
+
+namespace formation::envs::detail {
+
+// Per-block float scratch rows (each block_size long): e_i (N rows) after these.
+enum FloatRow : int {
+  ref_x = 0,
+  ref_y,
+  ref_theta,
+  ref_vx,
+  ref_vy,
+  ref_omega,
+  sum_x,
+  sum_y,
+  sum_theta,
+  sum_error,
+  sum_axle_error,
+  min_distance2,
+  desired_x,
+  desired_y,
+  num_float_rows
+};
+
+// Everything a block step reads or writes, as plain pointers into FormationBatch's buffers.
+struct StepBlockData {
+  const FormationModel* model = nullptr;
+  std::int64_t num_formations = 0;
+  std::int64_t block_size = 0;
+  FormationState* state = nullptr;
+  float* next_estimate_x = nullptr;
+  float* next_estimate_y = nullptr;
+  float* next_estimate_theta = nullptr;
+  float* rewards = nullptr;
+  std::uint8_t* terminal = nullptr;
+  std::uint8_t* episode_end = nullptr;
+  float* formation_error = nullptr;
+  std::int32_t* collision_pairs = nullptr;
+  float* completed_return = nullptr;
+  float* completed_final_error = nullptr;
+  float* completed_final_axle_error = nullptr;
+  float* completed_min_distance = nullptr;
+  float* completed_time_to_formation = nullptr;
+  std::uint8_t* completed_collided = nullptr;
+  std::uint64_t* completed_episode_index = nullptr;
+  std::uint64_t* block_nonfinite = nullptr;
+  std::uint8_t* block_any_end = nullptr;
+  float* block_scratch = nullptr;        // blocks x (N + num_float_rows) x block_size
+  std::int32_t* block_counts = nullptr;  // blocks x (N + 1) x block_size
+};
+
+// One entry point per compiled instruction set (same signature: StepBlockFn).
+void step_block_baseline(const StepBlockData& d, std::int64_t block, const float* actions,
+                         float* next_obs);
+#if FORMATION_ENVS_X86_KERNELS
+void step_block_avx2(const StepBlockData& d, std::int64_t block, const float* actions,
+                     float* next_obs);
+void step_block_avx512(const StepBlockData& d, std::int64_t block, const float* actions,
+                       float* next_obs);
+#endif
+
+}  // namespace formation::envs::detail

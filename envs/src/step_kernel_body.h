@@ -1,0 +1,333 @@
+// The loops of one block step (see step_kernel.h). Included only by the step_kernel_<isa>.cpp
+// files: the body has internal linkage, and each entry point is [[gnu::flatten]] so that every
+// robot_model.h / fastmath function it calls is inlined into it and compiled with that file's
+// instruction set. No out-of-line copy of an inline function is emitted from an AVX file (the
+// linker would otherwise be free to pick that copy for the baseline code too: an illegal
+// instruction on an older CPU); the test envs_kernel_symbols checks the object files for that.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include "formation/envs/robot_model.h"
+#include "step_kernel.h"
+
+namespace formation::envs::detail {
+namespace {
+
+[[gnu::always_inline]] inline void step_block_body(const StepBlockData& io, std::int64_t block,
+                                                   const float* actions, float* next_obs) {
+  const FormationModel& model = *io.model;
+  const FormationParams& p = model.params;
+  const int n_robots = model.num_robots;
+  const std::int64_t b = io.num_formations;
+  const std::int64_t k0 = block * io.block_size;
+  const std::int64_t len = std::min<std::int64_t>(io.block_size, b - k0);
+  const std::int64_t obs_dim = model.observation_dim;
+  FormationState& s = *io.state;
+
+  float* scratch = io.block_scratch + block * (n_robots + num_float_rows) * io.block_size;
+  std::int32_t* counts = io.block_counts + block * (n_robots + 1) * io.block_size;
+  const auto row = [&](int r) { return scratch + static_cast<std::int64_t>(r) * io.block_size; };
+  float* __restrict rx = row(ref_x);
+  float* __restrict ry = row(ref_y);
+  float* __restrict rt = row(ref_theta);
+  float* __restrict rvx = row(ref_vx);
+  float* __restrict rvy = row(ref_vy);
+  float* __restrict rw = row(ref_omega);
+  float* __restrict sum_e = row(sum_error);
+  float* __restrict sum_axle = row(sum_axle_error);
+  float* __restrict min_d2 = row(min_distance2);
+  std::int32_t* __restrict pairs_col = counts + static_cast<std::int64_t>(n_robots) * io.block_size;
+
+  const float dt = p.dt;
+  const float d = p.hand_offset;
+  const float v_max = p.v_max;
+  const float omega_max = p.omega_max;
+
+  // The reference at each formation's current episode step (a gather, once per formation).
+#pragma GCC ivdep
+  for (std::int64_t k = 0; k < len; ++k) {
+    const ReferencePoint& ref = model.reference_table[static_cast<std::size_t>(
+        s.episode_step[static_cast<std::size_t>(k0 + k)])];
+    rx[k] = ref.x;
+    ry[k] = ref.y;
+    rt[k] = ref.theta;
+    rvx[k] = ref.vx;
+    rvy[k] = ref.vy;
+    rw[k] = ref.omega;
+  }
+
+  // 1. Limits, conversion to (v, omega), exact unicycle integration.
+  std::uint64_t nonfinite = 0;
+  for (int i = 0; i < n_robots; ++i) {
+    const std::int64_t at = i * b + k0;
+    const float* __restrict ax = actions + (i * 2 + 0) * b + k0;
+    const float* __restrict ay = actions + (i * 2 + 1) * b + k0;
+    float* __restrict x = s.robot_x.data() + at;
+    float* __restrict y = s.robot_y.data() + at;
+    float* __restrict th = s.robot_theta.data() + at;
+    float* __restrict cs = s.robot_cos.data() + at;
+    float* __restrict sn = s.robot_sin.data() + at;
+    float* __restrict lax = s.last_action_x.data() + at;
+    float* __restrict lay = s.last_action_y.data() + at;
+    float* __restrict lv = s.last_v.data() + at;
+    float* __restrict lw = s.last_omega.data() + at;
+    // Four short loops rather than one: one loop over everything runs out of SSE registers
+    // and spills (measured 1.5x slower). Non-finite flags go to a scratch row (an in-loop
+    // counter would keep the loop scalar).
+    std::int32_t* __restrict flags = counts + static_cast<std::int64_t>(i) * io.block_size;
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      flags[k] = action_is_finite(ax[k], ay[k]) ? 0 : 1;
+      const Vec2 a = applied_action(ax[k], ay[k], v_max);
+      lax[k] = a.x;
+      lay[k] = a.y;
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const Twist u = limited_twist({lax[k], lay[k]}, cs[k], sn[k], d, omega_max);
+      lv[k] = u.v;
+      lw[k] = u.omega;
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const Pose moved = integrate_unicycle({x[k], y[k], th[k]}, cs[k], sn[k], {lv[k], lw[k]}, dt);
+      x[k] = moved.x;
+      y[k] = moved.y;
+      th[k] = moved.theta;
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const fastmath::SinCos heading = fastmath::sincos(th[k]);
+      cs[k] = heading.cos;
+      sn[k] = heading.sin;
+    }
+    std::int32_t bad = 0;
+    for (std::int64_t k = 0; k < len; ++k) bad += flags[k];
+    nonfinite += static_cast<std::uint64_t>(bad);
+  }
+  io.block_nonfinite[static_cast<std::size_t>(block)] = nonfinite;
+
+  // 2. Consensus: every robot reads its neighbours' old estimates, writes its new one.
+  for (int i = 0; i < n_robots; ++i) {
+    const std::int64_t at = i * b + k0;
+    const float* __restrict ex = s.estimate_x.data() + at;
+    const float* __restrict ey = s.estimate_y.data() + at;
+    const float* __restrict et = s.estimate_theta.data() + at;
+    float* __restrict sx = row(sum_x);
+    float* __restrict sy = row(sum_y);
+    float* __restrict st = row(sum_theta);
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) sx[k] = sy[k] = st[k] = 0.0F;
+    const int first = model.neighbour_begin[static_cast<std::size_t>(i)];
+    const int last = model.neighbour_begin[static_cast<std::size_t>(i) + 1];
+    for (int m = first; m < last; ++m) {
+      const std::int64_t jat = model.neighbours[static_cast<std::size_t>(m)] * b + k0;
+      const float* __restrict jx = s.estimate_x.data() + jat;
+      const float* __restrict jy = s.estimate_y.data() + jat;
+      const float* __restrict jt = s.estimate_theta.data() + jat;
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
+        const Estimate diff = estimate_difference({jx[k], jy[k], jt[k]}, {ex[k], ey[k], et[k]});
+        sx[k] += diff.x;
+        sy[k] += diff.y;
+      }
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
+        st[k] += estimate_difference({jx[k], jy[k], jt[k]}, {ex[k], ey[k], et[k]}).theta;
+      }
+    }
+    const float gain_i = model.informed_gain[static_cast<std::size_t>(i)];
+    const float kappa = p.consensus_gain;
+    float* __restrict nx = io.next_estimate_x + at;
+    float* __restrict ny = io.next_estimate_y + at;
+    float* __restrict nt = io.next_estimate_theta + at;
+    // One loop per component (the compiler drops the other two components' arithmetic):
+    // fewer live pointers, no spills.
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const ReferencePoint ref{rx[k], ry[k], rt[k], rvx[k], rvy[k], rw[k]};
+      nx[k] =
+          consensus_finish({ex[k], ey[k], et[k]}, {sx[k], sy[k], st[k]}, gain_i, ref, kappa, dt).x;
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const ReferencePoint ref{rx[k], ry[k], rt[k], rvx[k], rvy[k], rw[k]};
+      ny[k] =
+          consensus_finish({ex[k], ey[k], et[k]}, {sx[k], sy[k], st[k]}, gain_i, ref, kappa, dt).y;
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const ReferencePoint ref{rx[k], ry[k], rt[k], rvx[k], rvy[k], rw[k]};
+      nt[k] = consensus_finish({ex[k], ey[k], et[k]}, {sx[k], sy[k], st[k]}, gain_i, ref, kappa, dt)
+                  .theta;
+    }
+  }
+
+  // 3. Errors and the first six observation fields of every agent.
+#pragma GCC ivdep
+  for (std::int64_t k = 0; k < len; ++k) {
+    sum_e[k] = 0.0F;
+    sum_axle[k] = 0.0F;
+    min_d2[k] = INFINITY;
+    pairs_col[k] = 0;
+  }
+  for (int i = 0; i < n_robots; ++i) {
+    const std::int64_t at = i * b + k0;
+    const float* __restrict x = s.robot_x.data() + at;
+    const float* __restrict y = s.robot_y.data() + at;
+    const float* __restrict cs = s.robot_cos.data() + at;
+    const float* __restrict sn = s.robot_sin.data() + at;
+    const float* __restrict lax = s.last_action_x.data() + at;
+    const float* __restrict lay = s.last_action_y.data() + at;
+    const float* __restrict nx = io.next_estimate_x + at;
+    const float* __restrict ny = io.next_estimate_y + at;
+    const float* __restrict nt = io.next_estimate_theta + at;
+    float* __restrict err = row(num_float_rows + i);
+    std::int32_t* __restrict close = counts + static_cast<std::int64_t>(i) * io.block_size;
+    float* __restrict o = next_obs + (i * obs_dim) * b + k0;
+    const Vec2 f = p.offsets[static_cast<std::size_t>(i)];
+    float* __restrict pdx = row(desired_x);
+    float* __restrict pdy = row(desired_y);
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const Vec2 desired = desired_position({nx[k], ny[k], nt[k]}, f);
+      pdx[k] = desired.x;
+      pdy[k] = desired.y;
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const Vec2 hand = hand_point(x[k], y[k], cs[k], sn[k], d);
+      const Vec2 desired{pdx[k], pdy[k]};
+      const float ex = desired.x - hand.x;
+      const float ey = desired.y - hand.y;
+      const float e = std::sqrt(ex * ex + ey * ey);
+      err[k] = e;
+      sum_e[k] += e;
+      o[0 * b + k] = ex;
+      o[1 * b + k] = ey;
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const float px = pdx[k] - x[k];
+      const float py = pdy[k] - y[k];
+      sum_axle[k] += std::sqrt(px * px + py * py);
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      close[k] = 0;
+      o[2 * b + k] = cs[k];
+      o[3 * b + k] = sn[k];
+      o[4 * b + k] = lax[k];
+      o[5 * b + k] = lay[k];
+    }
+  }
+
+  // 4. Pairs: safety-zone counts, collisions, minimum distance, relative-position fields.
+  const float r_safe2 = p.r_safe * p.r_safe;
+  const float r_col2 = p.r_col * p.r_col;
+  const float sensing = p.sensing_radius;
+  for (int i = 0; i < n_robots; ++i) {
+    for (int j = i + 1; j < n_robots; ++j) {
+      const float* __restrict xi = s.robot_x.data() + i * b + k0;
+      const float* __restrict yi = s.robot_y.data() + i * b + k0;
+      const float* __restrict xj = s.robot_x.data() + j * b + k0;
+      const float* __restrict yj = s.robot_y.data() + j * b + k0;
+      std::int32_t* __restrict close_i = counts + static_cast<std::int64_t>(i) * io.block_size;
+      std::int32_t* __restrict close_j = counts + static_cast<std::int64_t>(j) * io.block_size;
+      // Field of j in i's observation and of i in j's (others in increasing index order).
+      float* __restrict oij = next_obs + (i * obs_dim + 6 + 2 * (j - 1)) * b + k0;
+      float* __restrict oji = next_obs + (j * obs_dim + 6 + 2 * i) * b + k0;
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
+        const float dx = xj[k] - xi[k];
+        const float dy = yj[k] - yi[k];
+        const float d2 = dx * dx + dy * dy;
+        const std::int32_t in_zone = d2 < r_safe2 ? 1 : 0;
+        close_i[k] += in_zone;
+        close_j[k] += in_zone;
+        pairs_col[k] += d2 < r_col2 ? 1 : 0;
+        min_d2[k] = d2 < min_d2[k] ? d2 : min_d2[k];
+      }
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
+        const Vec2 seen_by_i = sensed_offset(xi[k], yi[k], xj[k], yj[k], sensing);
+        const Vec2 seen_by_j = sensed_offset(xj[k], yj[k], xi[k], yi[k], sensing);
+        oij[k] = seen_by_i.x;
+        oij[b + k] = seen_by_i.y;
+        oji[k] = seen_by_j.x;
+        oji[b + k] = seen_by_j.y;
+      }
+    }
+  }
+
+  // 5. Rewards and episode returns.
+  for (int i = 0; i < n_robots; ++i) {
+    const std::int64_t at = i * b + k0;
+    const float* __restrict err = row(num_float_rows + i);
+    const std::int32_t* __restrict close = counts + static_cast<std::int64_t>(i) * io.block_size;
+    const float* __restrict lax = s.last_action_x.data() + at;
+    const float* __restrict lay = s.last_action_y.data() + at;
+    float* __restrict rew = io.rewards + at;
+    float* __restrict ret = s.episode_return.data() + at;
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const float r = agent_reward(err[k], close[k], {lax[k], lay[k]}, p.error_weight,
+                                   p.collision_weight, p.control_weight);
+      rew[k] = r;
+      ret[k] += r;
+    }
+  }
+
+  // 6. Per-formation outputs and episode bookkeeping.
+  const float inv_n = 1.0F / static_cast<float>(n_robots);
+  const float threshold = p.formation_threshold;
+  const std::int32_t horizon = p.horizon;
+  float* __restrict error_out = io.formation_error + k0;
+  std::int32_t* __restrict pairs_out = io.collision_pairs + k0;
+  std::int32_t* __restrict steps_of = s.episode_step.data() + k0;
+  float* __restrict min_dist = s.episode_min_distance.data() + k0;
+  std::uint8_t* __restrict collided = s.episode_collided.data() + k0;
+  float* __restrict ttf = s.episode_time_to_formation.data() + k0;
+  std::uint8_t* __restrict terminal = io.terminal + k0;
+  std::uint8_t* __restrict ends = io.episode_end + k0;
+#pragma GCC ivdep
+  for (std::int64_t k = 0; k < len; ++k) {
+    const float mean_error = sum_e[k] * inv_n;
+    error_out[k] = mean_error;
+    pairs_out[k] = pairs_col[k];
+    const std::int32_t steps = steps_of[k] + 1;
+    steps_of[k] = steps;
+    const float distance = std::sqrt(min_d2[k]);
+    min_dist[k] = distance < min_dist[k] ? distance : min_dist[k];
+    collided[k] = static_cast<std::uint8_t>(collided[k] | (pairs_col[k] > 0 ? 1 : 0));
+    const bool first_in_formation = ttf[k] < 0.0F && mean_error < threshold;
+    ttf[k] = first_in_formation ? static_cast<float>(steps) * dt : ttf[k];
+    terminal[k] = 0;
+    ends[k] = steps >= horizon ? 1 : 0;
+  }
+  std::uint8_t any_end = 0;
+  for (std::int64_t k = 0; k < len; ++k) any_end = static_cast<std::uint8_t>(any_end | ends[k]);
+  if (any_end != 0) {
+    for (std::int64_t k = 0; k < len; ++k) {
+      if (ends[k] == 0) continue;
+      const auto kk = static_cast<std::size_t>(k0 + k);
+      io.completed_final_error[kk] = error_out[k];
+      io.completed_final_axle_error[kk] = sum_axle[k] * inv_n;
+      io.completed_min_distance[kk] = min_dist[k];
+      io.completed_collided[kk] = collided[k];
+      io.completed_time_to_formation[kk] = ttf[k];
+      io.completed_episode_index[kk] = s.episode_index[kk];
+      for (int i = 0; i < n_robots; ++i) {
+        const auto at = static_cast<std::size_t>(i * b) + kk;
+        io.completed_return[at] = s.episode_return[at];
+      }
+    }
+  }
+  io.block_any_end[static_cast<std::size_t>(block)] = any_end;
+}
+
+}  // namespace
+}  // namespace formation::envs::detail

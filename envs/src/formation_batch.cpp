@@ -111,8 +111,7 @@ FormationBatch::FormationBatch(const FormationParams& params, int num_formations
   for (std::vector<float>* v :
        {&s.robot_x, &s.robot_y, &s.robot_theta, &s.estimate_x, &s.estimate_y, &s.estimate_theta,
         &s.robot_cos, &s.robot_sin, &s.last_action_x, &s.last_action_y, &s.last_v, &s.last_omega,
-        &s.episode_return, &next_estimate_x_, &next_estimate_y_, &next_estimate_theta_, &rewards_,
-        &completed_return_}) {
+        &s.episode_return, &rewards_, &completed_return_}) {
     *v = sized(nb);
   }
   s.episode_step.assign(static_cast<std::size_t>(b), 0);
@@ -135,8 +134,6 @@ FormationBatch::FormationBatch(const FormationParams& params, int num_formations
   block_nonfinite_.assign(static_cast<std::size_t>(blocks), 0);
   block_fallbacks_.assign(static_cast<std::size_t>(blocks), 0);
   block_any_end_.assign(static_cast<std::size_t>(blocks), 0);
-  block_scratch_ = sized(blocks * (model_.num_robots + detail::num_float_rows) * block_size_);
-  block_counts_.assign(static_cast<std::size_t>(blocks * (model_.num_robots + 1) * block_size_), 0);
 
   for (int k = 0; k < num_formations_; ++k) {
     if (!start_episode(k)) ++s.initial_state_fallbacks;
@@ -254,10 +251,6 @@ void FormationBatch::step(const par::Executor& executor, std::span<const float> 
   const detail::StepBlockData data = step_data();
   executor.for_each_block(
       blocks, [&](std::int64_t block) { step_kernel_(data, block, actions.data(), next_obs); });
-  // Consensus double buffer: the new estimates become the state.
-  std::swap(state_.estimate_x, next_estimate_x_);
-  std::swap(state_.estimate_y, next_estimate_y_);
-  std::swap(state_.estimate_theta, next_estimate_theta_);
   bool any_end = false;
   for (std::int64_t block = 0; block < blocks; ++block) {
     state_.nonfinite_actions += block_nonfinite_[static_cast<std::size_t>(block)];
@@ -284,9 +277,6 @@ detail::StepBlockData FormationBatch::step_data() {
   d.num_formations = num_formations_;
   d.block_size = block_size_;
   d.state = &state_;
-  d.next_estimate_x = next_estimate_x_.data();
-  d.next_estimate_y = next_estimate_y_.data();
-  d.next_estimate_theta = next_estimate_theta_.data();
   d.rewards = rewards_.data();
   d.terminal = terminal_.data();
   d.episode_end = episode_end_.data();
@@ -301,8 +291,6 @@ detail::StepBlockData FormationBatch::step_data() {
   d.completed_episode_index = completed_episode_index_.data();
   d.block_nonfinite = block_nonfinite_.data();
   d.block_any_end = block_any_end_.data();
-  d.block_scratch = block_scratch_.data();
-  d.block_counts = block_counts_.data();
   return d;
 }
 

@@ -17,34 +17,12 @@
 
 namespace formation::envs::detail {
 
-// Per-block float scratch rows (each block_size long): e_i (N rows) after these.
-enum FloatRow : int {
-  ref_x = 0,
-  ref_y,
-  ref_theta,
-  ref_vx,
-  ref_vy,
-  ref_omega,
-  sum_x,
-  sum_y,
-  sum_theta,
-  sum_error,
-  sum_axle_error,
-  min_distance2,
-  desired_x,
-  desired_y,
-  num_float_rows
-};
-
 // Everything a block step reads or writes, as plain pointers into FormationBatch's buffers.
 struct StepBlockData {
   const FormationModel* model = nullptr;
   std::int64_t num_formations = 0;
   std::int64_t block_size = 0;
   FormationState* state = nullptr;
-  float* next_estimate_x = nullptr;
-  float* next_estimate_y = nullptr;
-  float* next_estimate_theta = nullptr;
   float* rewards = nullptr;
   std::uint8_t* terminal = nullptr;
   std::uint8_t* episode_end = nullptr;
@@ -59,8 +37,6 @@ struct StepBlockData {
   std::uint64_t* completed_episode_index = nullptr;
   std::uint64_t* block_nonfinite = nullptr;
   std::uint8_t* block_any_end = nullptr;
-  float* block_scratch = nullptr;        // blocks x (N + num_float_rows) x block_size
-  std::int32_t* block_counts = nullptr;  // blocks x (N + 1) x block_size
 };
 
 // One entry point per compiled instruction set (same signature: StepBlockFn).

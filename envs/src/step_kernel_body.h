@@ -4,6 +4,10 @@
 // instruction set. No out-of-line copy of an inline function is emitted from an AVX file (the
 // linker would otherwise be free to pick that copy for the baseline code too: an illegal
 // instruction on an older CPU); the test envs_kernel_symbols checks the object files for that.
+//
+// A block is stepped in chunks of at most kChunk formations whose scratch rows live on the
+// stack (hot in L1/L2 whatever B is). Every loop is elementwise over the formations of a chunk,
+// so chunking, like the vector width, changes no result.
 #pragma once
 
 #include <algorithm>
@@ -16,20 +20,47 @@
 namespace formation::envs::detail {
 namespace {
 
-[[gnu::always_inline]] inline void step_block_body(const StepBlockData& io, std::int64_t block,
-                                                   const float* actions, float* next_obs) {
+// Scratch of one chunk: kScratchFloats floats and as many int32 (64 KiB each). The chunk length
+// shrinks for large N so that 3N + kFixedRows rows fit; it stays a multiple of 16 (a whole
+// number of AVX-512 vectors).
+constexpr int kChunk = 256;
+constexpr int kScratchFloats = 16384;
+enum ChunkRow : int {
+  ref_x = 0,
+  ref_y,
+  ref_theta,
+  ref_vx,
+  ref_vy,
+  ref_omega,
+  sum_x,
+  sum_y,
+  sum_theta,
+  sum_error,
+  sum_axle_error,
+  min_distance2,
+  kFixedRows  // then the new estimates: 3 rows per robot (x, y, theta)
+};
+
+inline std::int64_t chunk_length(int num_robots) {
+  const std::int64_t rows = std::max<std::int64_t>(kFixedRows + 3 * num_robots, num_robots + 2);
+  const std::int64_t fit = (kScratchFloats / rows) & ~std::int64_t{15};
+  return std::min<std::int64_t>(kChunk, std::max<std::int64_t>(16, fit));
+}
+
+// Steps formations [k0, k0 + len) (len <= chunk_length), all inside one block. Returns the
+// number of non-finite agent-actions; sets *any_end when some formation's episode ended.
+[[gnu::always_inline]] inline std::uint64_t step_chunk(const StepBlockData& io, std::int64_t k0,
+                                                       std::int64_t len, std::int64_t stride,
+                                                       const float* actions, float* next_obs,
+                                                       float* scratch, std::int32_t* counts,
+                                                       std::uint8_t* any_end_out) {
   const FormationModel& model = *io.model;
   const FormationParams& p = model.params;
   const int n_robots = model.num_robots;
   const std::int64_t b = io.num_formations;
-  const std::int64_t k0 = block * io.block_size;
-  const std::int64_t len = std::min<std::int64_t>(io.block_size, b - k0);
   const std::int64_t obs_dim = model.observation_dim;
   FormationState& s = *io.state;
-
-  float* scratch = io.block_scratch + block * (n_robots + num_float_rows) * io.block_size;
-  std::int32_t* counts = io.block_counts + block * (n_robots + 1) * io.block_size;
-  const auto row = [&](int r) { return scratch + static_cast<std::int64_t>(r) * io.block_size; };
+  const auto row = [&](int r) { return scratch + static_cast<std::int64_t>(r) * stride; };
   float* __restrict rx = row(ref_x);
   float* __restrict ry = row(ref_y);
   float* __restrict rt = row(ref_theta);
@@ -39,27 +70,46 @@ namespace {
   float* __restrict sum_e = row(sum_error);
   float* __restrict sum_axle = row(sum_axle_error);
   float* __restrict min_d2 = row(min_distance2);
-  std::int32_t* __restrict pairs_col = counts + static_cast<std::int64_t>(n_robots) * io.block_size;
+  // counts: close_i (N rows), non-finite flags, collision pairs.
+  std::int32_t* __restrict flags = counts + static_cast<std::int64_t>(n_robots) * stride;
+  std::int32_t* __restrict pairs_col = flags + stride;
 
   const float dt = p.dt;
   const float d = p.hand_offset;
   const float v_max = p.v_max;
   const float omega_max = p.omega_max;
 
-  // The reference at each formation's current episode step (a gather, once per formation).
+  // The reference at each formation's current episode step. Formations that started together
+  // stay in step (same horizon), so usually the whole chunk shares one step: a broadcast then
+  // replaces the gather (slow on every x86 we have).
+  const std::int32_t* __restrict steps_now = s.episode_step.data() + k0;
+  std::int32_t differ = 0;
+  for (std::int64_t k = 0; k < len; ++k) differ |= steps_now[k] ^ steps_now[0];
+  if (differ == 0) {
+    const ReferencePoint ref = model.reference_table[static_cast<std::size_t>(steps_now[0])];
 #pragma GCC ivdep
-  for (std::int64_t k = 0; k < len; ++k) {
-    const ReferencePoint& ref = model.reference_table[static_cast<std::size_t>(
-        s.episode_step[static_cast<std::size_t>(k0 + k)])];
-    rx[k] = ref.x;
-    ry[k] = ref.y;
-    rt[k] = ref.theta;
-    rvx[k] = ref.vx;
-    rvy[k] = ref.vy;
-    rw[k] = ref.omega;
+    for (std::int64_t k = 0; k < len; ++k) {
+      rx[k] = ref.x;
+      ry[k] = ref.y;
+      rt[k] = ref.theta;
+      rvx[k] = ref.vx;
+      rvy[k] = ref.vy;
+      rw[k] = ref.omega;
+    }
+  } else {
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const ReferencePoint& ref = model.reference_table[static_cast<std::size_t>(steps_now[k])];
+      rx[k] = ref.x;
+      ry[k] = ref.y;
+      rt[k] = ref.theta;
+      rvx[k] = ref.vx;
+      rvy[k] = ref.vy;
+      rw[k] = ref.omega;
+    }
   }
 
-  // 1. Limits, conversion to (v, omega), exact unicycle integration.
+  // 1. Limits, conversion to (v, omega), exact unicycle integration, the new heading's sincos.
   std::uint64_t nonfinite = 0;
   for (int i = 0; i < n_robots; ++i) {
     const std::int64_t at = i * b + k0;
@@ -74,10 +124,9 @@ namespace {
     float* __restrict lay = s.last_action_y.data() + at;
     float* __restrict lv = s.last_v.data() + at;
     float* __restrict lw = s.last_omega.data() + at;
-    // Four short loops rather than one: one loop over everything runs out of SSE registers
-    // and spills (measured 1.5x slower). Non-finite flags go to a scratch row (an in-loop
-    // counter would keep the loop scalar).
-    std::int32_t* __restrict flags = counts + static_cast<std::int64_t>(i) * io.block_size;
+    // Non-finite flags go to a scratch row (an in-loop counter would keep the loop scalar).
+    // Four short loops rather than one: one loop over everything runs out of SSE/AVX2
+    // registers and spills (measured slower with 16 registers; no faster with AVX-512's 32).
 #pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) {
       flags[k] = action_is_finite(ax[k], ay[k]) ? 0 : 1;
@@ -108,9 +157,56 @@ namespace {
     for (std::int64_t k = 0; k < len; ++k) bad += flags[k];
     nonfinite += static_cast<std::uint64_t>(bad);
   }
-  io.block_nonfinite[static_cast<std::size_t>(block)] = nonfinite;
 
-  // 2. Consensus: every robot reads its neighbours' old estimates, writes its new one.
+  // 2. Pairs (they need only the new positions): safety-zone counts, collisions, minimum
+  // distance, relative-position fields of the observations.
+#pragma GCC ivdep
+  for (std::int64_t k = 0; k < len; ++k) {
+    min_d2[k] = INFINITY;
+    pairs_col[k] = 0;
+  }
+  for (int i = 0; i < n_robots; ++i) {
+    std::int32_t* __restrict close = counts + static_cast<std::int64_t>(i) * stride;
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) close[k] = 0;
+  }
+  const float r_safe2 = p.r_safe * p.r_safe;
+  const float r_col2 = p.r_col * p.r_col;
+  const float sensing = p.sensing_radius;
+  for (int i = 0; i < n_robots; ++i) {
+    for (int j = i + 1; j < n_robots; ++j) {
+      const float* __restrict xi = s.robot_x.data() + i * b + k0;
+      const float* __restrict yi = s.robot_y.data() + i * b + k0;
+      const float* __restrict xj = s.robot_x.data() + j * b + k0;
+      const float* __restrict yj = s.robot_y.data() + j * b + k0;
+      std::int32_t* __restrict close_i = counts + static_cast<std::int64_t>(i) * stride;
+      std::int32_t* __restrict close_j = counts + static_cast<std::int64_t>(j) * stride;
+      // Field of j in i's observation and of i in j's (others in increasing index order).
+      float* __restrict oij = next_obs + (i * obs_dim + 6 + 2 * (j - 1)) * b + k0;
+      float* __restrict oji = next_obs + (j * obs_dim + 6 + 2 * i) * b + k0;
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
+        const float dx = xj[k] - xi[k];
+        const float dy = yj[k] - yi[k];
+        const float d2 = dx * dx + dy * dy;
+        const std::int32_t in_zone = d2 < r_safe2 ? 1 : 0;
+        close_i[k] += in_zone;
+        close_j[k] += in_zone;
+        pairs_col[k] += d2 < r_col2 ? 1 : 0;
+        min_d2[k] = d2 < min_d2[k] ? d2 : min_d2[k];
+        const Vec2 seen_by_i = sensed_offset(xi[k], yi[k], xj[k], yj[k], sensing);
+        const Vec2 seen_by_j = sensed_offset(xj[k], yj[k], xi[k], yi[k], sensing);
+        oij[k] = seen_by_i.x;
+        oij[b + k] = seen_by_i.y;
+        oji[k] = seen_by_j.x;
+        oji[b + k] = seen_by_j.y;
+      }
+    }
+  }
+
+  // 3. Consensus (Jacobi): every robot reads its neighbours' old estimates from the state; the
+  // new ones go to scratch and replace the old in step 4 (after every robot has read them).
+  const float kappa = p.consensus_gain;
   for (int i = 0; i < n_robots; ++i) {
     const std::int64_t at = i * b + k0;
     const float* __restrict ex = s.estimate_x.data() + at;
@@ -133,46 +229,30 @@ namespace {
         const Estimate diff = estimate_difference({jx[k], jy[k], jt[k]}, {ex[k], ey[k], et[k]});
         sx[k] += diff.x;
         sy[k] += diff.y;
-      }
-#pragma GCC ivdep
-      for (std::int64_t k = 0; k < len; ++k) {
-        st[k] += estimate_difference({jx[k], jy[k], jt[k]}, {ex[k], ey[k], et[k]}).theta;
+        st[k] += diff.theta;
       }
     }
     const float gain_i = model.informed_gain[static_cast<std::size_t>(i)];
-    const float kappa = p.consensus_gain;
-    float* __restrict nx = io.next_estimate_x + at;
-    float* __restrict ny = io.next_estimate_y + at;
-    float* __restrict nt = io.next_estimate_theta + at;
-    // One loop per component (the compiler drops the other two components' arithmetic):
-    // fewer live pointers, no spills.
+    float* __restrict nx = row(kFixedRows + 3 * i + 0);
+    float* __restrict ny = row(kFixedRows + 3 * i + 1);
+    float* __restrict nt = row(kFixedRows + 3 * i + 2);
 #pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) {
       const ReferencePoint ref{rx[k], ry[k], rt[k], rvx[k], rvy[k], rw[k]};
-      nx[k] =
-          consensus_finish({ex[k], ey[k], et[k]}, {sx[k], sy[k], st[k]}, gain_i, ref, kappa, dt).x;
-    }
-#pragma GCC ivdep
-    for (std::int64_t k = 0; k < len; ++k) {
-      const ReferencePoint ref{rx[k], ry[k], rt[k], rvx[k], rvy[k], rw[k]};
-      ny[k] =
-          consensus_finish({ex[k], ey[k], et[k]}, {sx[k], sy[k], st[k]}, gain_i, ref, kappa, dt).y;
-    }
-#pragma GCC ivdep
-    for (std::int64_t k = 0; k < len; ++k) {
-      const ReferencePoint ref{rx[k], ry[k], rt[k], rvx[k], rvy[k], rw[k]};
-      nt[k] = consensus_finish({ex[k], ey[k], et[k]}, {sx[k], sy[k], st[k]}, gain_i, ref, kappa, dt)
-                  .theta;
+      const Estimate next =
+          consensus_finish({ex[k], ey[k], et[k]}, {sx[k], sy[k], st[k]}, gain_i, ref, kappa, dt);
+      nx[k] = next.x;
+      ny[k] = next.y;
+      nt[k] = next.theta;
     }
   }
 
-  // 3. Errors and the first six observation fields of every agent.
+  // 4. Per robot: the new estimate into the state, desired point, errors, the first six
+  // observation fields, reward and return.
 #pragma GCC ivdep
   for (std::int64_t k = 0; k < len; ++k) {
     sum_e[k] = 0.0F;
     sum_axle[k] = 0.0F;
-    min_d2[k] = INFINITY;
-    pairs_col[k] = 0;
   }
   for (int i = 0; i < n_robots; ++i) {
     const std::int64_t at = i * b + k0;
@@ -182,106 +262,45 @@ namespace {
     const float* __restrict sn = s.robot_sin.data() + at;
     const float* __restrict lax = s.last_action_x.data() + at;
     const float* __restrict lay = s.last_action_y.data() + at;
-    const float* __restrict nx = io.next_estimate_x + at;
-    const float* __restrict ny = io.next_estimate_y + at;
-    const float* __restrict nt = io.next_estimate_theta + at;
-    float* __restrict err = row(num_float_rows + i);
-    std::int32_t* __restrict close = counts + static_cast<std::int64_t>(i) * io.block_size;
+    const float* __restrict nx = row(kFixedRows + 3 * i + 0);
+    const float* __restrict ny = row(kFixedRows + 3 * i + 1);
+    const float* __restrict nt = row(kFixedRows + 3 * i + 2);
+    float* __restrict ex = s.estimate_x.data() + at;
+    float* __restrict ey = s.estimate_y.data() + at;
+    float* __restrict et = s.estimate_theta.data() + at;
+    const std::int32_t* __restrict close = counts + static_cast<std::int64_t>(i) * stride;
     float* __restrict o = next_obs + (i * obs_dim) * b + k0;
+    float* __restrict rew = io.rewards + at;
+    float* __restrict ret = s.episode_return.data() + at;
     const Vec2 f = p.offsets[static_cast<std::size_t>(i)];
-    float* __restrict pdx = row(desired_x);
-    float* __restrict pdy = row(desired_y);
 #pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) {
+      ex[k] = nx[k];
+      ey[k] = ny[k];
+      et[k] = nt[k];
       const Vec2 desired = desired_position({nx[k], ny[k], nt[k]}, f);
-      pdx[k] = desired.x;
-      pdy[k] = desired.y;
-    }
-#pragma GCC ivdep
-    for (std::int64_t k = 0; k < len; ++k) {
       const Vec2 hand = hand_point(x[k], y[k], cs[k], sn[k], d);
-      const Vec2 desired{pdx[k], pdy[k]};
-      const float ex = desired.x - hand.x;
-      const float ey = desired.y - hand.y;
-      const float e = std::sqrt(ex * ex + ey * ey);
-      err[k] = e;
+      const float err_x = desired.x - hand.x;
+      const float err_y = desired.y - hand.y;
+      const float e = std::sqrt(err_x * err_x + err_y * err_y);
       sum_e[k] += e;
-      o[0 * b + k] = ex;
-      o[1 * b + k] = ey;
-    }
-#pragma GCC ivdep
-    for (std::int64_t k = 0; k < len; ++k) {
-      const float px = pdx[k] - x[k];
-      const float py = pdy[k] - y[k];
+      const float px = desired.x - x[k];
+      const float py = desired.y - y[k];
       sum_axle[k] += std::sqrt(px * px + py * py);
-    }
-#pragma GCC ivdep
-    for (std::int64_t k = 0; k < len; ++k) {
-      close[k] = 0;
+      o[0 * b + k] = err_x;
+      o[1 * b + k] = err_y;
       o[2 * b + k] = cs[k];
       o[3 * b + k] = sn[k];
       o[4 * b + k] = lax[k];
       o[5 * b + k] = lay[k];
-    }
-  }
-
-  // 4. Pairs: safety-zone counts, collisions, minimum distance, relative-position fields.
-  const float r_safe2 = p.r_safe * p.r_safe;
-  const float r_col2 = p.r_col * p.r_col;
-  const float sensing = p.sensing_radius;
-  for (int i = 0; i < n_robots; ++i) {
-    for (int j = i + 1; j < n_robots; ++j) {
-      const float* __restrict xi = s.robot_x.data() + i * b + k0;
-      const float* __restrict yi = s.robot_y.data() + i * b + k0;
-      const float* __restrict xj = s.robot_x.data() + j * b + k0;
-      const float* __restrict yj = s.robot_y.data() + j * b + k0;
-      std::int32_t* __restrict close_i = counts + static_cast<std::int64_t>(i) * io.block_size;
-      std::int32_t* __restrict close_j = counts + static_cast<std::int64_t>(j) * io.block_size;
-      // Field of j in i's observation and of i in j's (others in increasing index order).
-      float* __restrict oij = next_obs + (i * obs_dim + 6 + 2 * (j - 1)) * b + k0;
-      float* __restrict oji = next_obs + (j * obs_dim + 6 + 2 * i) * b + k0;
-#pragma GCC ivdep
-      for (std::int64_t k = 0; k < len; ++k) {
-        const float dx = xj[k] - xi[k];
-        const float dy = yj[k] - yi[k];
-        const float d2 = dx * dx + dy * dy;
-        const std::int32_t in_zone = d2 < r_safe2 ? 1 : 0;
-        close_i[k] += in_zone;
-        close_j[k] += in_zone;
-        pairs_col[k] += d2 < r_col2 ? 1 : 0;
-        min_d2[k] = d2 < min_d2[k] ? d2 : min_d2[k];
-      }
-#pragma GCC ivdep
-      for (std::int64_t k = 0; k < len; ++k) {
-        const Vec2 seen_by_i = sensed_offset(xi[k], yi[k], xj[k], yj[k], sensing);
-        const Vec2 seen_by_j = sensed_offset(xj[k], yj[k], xi[k], yi[k], sensing);
-        oij[k] = seen_by_i.x;
-        oij[b + k] = seen_by_i.y;
-        oji[k] = seen_by_j.x;
-        oji[b + k] = seen_by_j.y;
-      }
-    }
-  }
-
-  // 5. Rewards and episode returns.
-  for (int i = 0; i < n_robots; ++i) {
-    const std::int64_t at = i * b + k0;
-    const float* __restrict err = row(num_float_rows + i);
-    const std::int32_t* __restrict close = counts + static_cast<std::int64_t>(i) * io.block_size;
-    const float* __restrict lax = s.last_action_x.data() + at;
-    const float* __restrict lay = s.last_action_y.data() + at;
-    float* __restrict rew = io.rewards + at;
-    float* __restrict ret = s.episode_return.data() + at;
-#pragma GCC ivdep
-    for (std::int64_t k = 0; k < len; ++k) {
-      const float r = agent_reward(err[k], close[k], {lax[k], lay[k]}, p.error_weight,
+      const float r = agent_reward(e, close[k], {lax[k], lay[k]}, p.error_weight,
                                    p.collision_weight, p.control_weight);
       rew[k] = r;
       ret[k] += r;
     }
   }
 
-  // 6. Per-formation outputs and episode bookkeeping.
+  // 5. Per-formation outputs and episode bookkeeping.
   const float inv_n = 1.0F / static_cast<float>(n_robots);
   const float threshold = p.formation_threshold;
   const std::int32_t horizon = p.horizon;
@@ -326,6 +345,24 @@ namespace {
       }
     }
   }
+  *any_end_out = static_cast<std::uint8_t>(*any_end_out | any_end);
+  return nonfinite;
+}
+
+[[gnu::always_inline]] inline void step_block_body(const StepBlockData& io, std::int64_t block,
+                                                   const float* actions, float* next_obs) {
+  alignas(64) float scratch[kScratchFloats];
+  alignas(64) std::int32_t counts[kScratchFloats];
+  const std::int64_t stride = chunk_length(io.model->num_robots);
+  const std::int64_t begin = block * io.block_size;
+  const std::int64_t end = std::min<std::int64_t>(begin + io.block_size, io.num_formations);
+  std::uint64_t nonfinite = 0;
+  std::uint8_t any_end = 0;
+  for (std::int64_t k0 = begin; k0 < end; k0 += stride) {
+    const std::int64_t len = std::min(stride, end - k0);
+    nonfinite += step_chunk(io, k0, len, stride, actions, next_obs, scratch, counts, &any_end);
+  }
+  io.block_nonfinite[static_cast<std::size_t>(block)] = nonfinite;
   io.block_any_end[static_cast<std::size_t>(block)] = any_end;
 }
 

@@ -182,8 +182,6 @@ class FormationBatch {
   std::uint64_t seed_ = 0;
   rng::Stream stream_ = rng::Stream::initial_state;
   FormationState state_;
-  // Estimates of the step in progress (the consensus update reads every robot's old estimate).
-  std::vector<float> next_estimate_x_, next_estimate_y_, next_estimate_theta_;
   std::vector<float> observation_buffers_[3];
   int current_obs_ = 0;  // index of the buffer observations() returns
   int next_obs_ = 1;     // index of the buffer next_observations() returns
@@ -198,8 +196,6 @@ class FormationBatch {
   std::vector<std::uint64_t> block_nonfinite_;  // per block, summed in block order after a step
   std::vector<std::uint64_t> block_fallbacks_;
   std::vector<std::uint8_t> block_any_end_;
-  std::vector<float> block_scratch_;        // per block workspace, floats
-  std::vector<std::int32_t> block_counts_;  // per block workspace, counts
 };
 
 }  // namespace formation::envs

@@ -1,0 +1,85 @@
+// BM_EnvStepRoofline: the memory system's ceiling for BM_EnvStep. It moves exactly the bytes
+// one batched step moves per formation (the same structure-of-arrays rows of B floats, the same
+// blocks of 256 formations through par::Executor) and does no arithmetic worth the name, so
+// its items_per_second (formations per second) is the most any step with this data layout can
+// reach on this machine, and bytes_per_second is the bandwidth it gets.
+//
+// Bytes per formation-step of FormationBatch::step for N = 4 (observation 12 floats per agent),
+// counted from step_kernel_body.h, as the program reads and writes them:
+//   read only     actions 8 floats                                               32 B
+//   read + write  x, y, theta, cos, sin, estimate x/y/theta, episode_return:
+//                 9 per robot = 36 floats; episode_step, min distance, time to
+//                 formation (3 x 4 B) + collided (1 B) per formation            157 B each way
+//   write only    last action x/y, last v/omega (16 floats), observations
+//                 (48 floats), rewards (4 floats); formation error, collision
+//                 pairs (2 x 4 B), terminal, episode_end (2 x 1 B)              282 B
+//   total         189 B read + 439 B written = 628 B
+// (a write-allocating cache also reads the 282 write-only bytes before writing them; the
+// roofline pays that the same way the step does.) The model below uses whole floats:
+// 8 read-only + 39 read-write + 71 write-only = 188 B read + 440 B written = 628 B.
+//
+//   build/release/bench/envs/bench_envs --benchmark_filter=Roofline
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <vector>
+
+#include "formation/lib/parallel.h"
+
+namespace formation::envs {
+namespace {
+
+constexpr int kReadOnlyRows = 8;
+constexpr int kReadWriteRows = 39;
+constexpr int kWriteOnlyRows = 71;
+constexpr int kBytesPerFormation = 4 * (kReadOnlyRows + 2 * kReadWriteRows + kWriteOnlyRows);
+constexpr std::int64_t kBlock = 256;
+
+void BM_EnvStepRoofline(benchmark::State& state) {
+  const std::int64_t b = state.range(0);
+  const int threads = static_cast<int>(state.range(1));
+  std::vector<float> read_only(static_cast<std::size_t>(kReadOnlyRows * b), 1.0F);
+  std::vector<float> read_write(static_cast<std::size_t>(kReadWriteRows * b), 0.0F);
+  std::vector<float> write_only(static_cast<std::size_t>(kWriteOnlyRows * b), 0.0F);
+  const par::Executor executor({threads, par::Backend::tbb});
+  const std::int64_t blocks = par::num_blocks_for(b, kBlock);
+  const auto pass = [&] {
+    executor.for_each_block(blocks, [&](std::int64_t block) {
+      const std::int64_t k0 = block * kBlock;
+      const std::int64_t len = std::min(kBlock, b - k0);
+      const float* __restrict in = read_only.data() + k0;
+      float* __restrict rw = read_write.data() + k0;
+      float* __restrict out = write_only.data() + k0;
+      for (int r = 0; r < kReadWriteRows; ++r) {
+        float* __restrict row = rw + r * b;
+        const float* __restrict src = in + (r % kReadOnlyRows) * b;
+#pragma GCC ivdep
+        for (std::int64_t k = 0; k < len; ++k) row[k] += src[k];
+      }
+      for (int r = 0; r < kWriteOnlyRows; ++r) {
+        float* __restrict row = out + r * b;
+        const float* __restrict src = rw + (r % kReadWriteRows) * b;
+#pragma GCC ivdep
+        for (std::int64_t k = 0; k < len; ++k) row[k] = src[k];
+      }
+    });
+  };
+  for (int t = 0; t < 3; ++t) pass();
+  for (auto _ : state) {
+    pass();
+    benchmark::ClobberMemory();
+  }
+  benchmark::DoNotOptimize(write_only.data());
+  state.SetItemsProcessed(state.iterations() * b);
+  state.SetBytesProcessed(state.iterations() * b * kBytesPerFormation);
+  state.counters["bytes_per_formation"] = kBytesPerFormation;
+  state.counters["threads"] = threads;
+}
+BENCHMARK(BM_EnvStepRoofline)
+    ->ArgNames({"B", "threads"})
+    ->ArgsProduct({{1024, 16384, 262144}, {1, 2}})
+    ->UseRealTime()
+    ->MeasureProcessCPUTime();
+
+}  // namespace
+}  // namespace formation::envs

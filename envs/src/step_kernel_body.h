@@ -20,11 +20,11 @@
 namespace formation::envs::detail {
 namespace {
 
-// Scratch of one chunk: kScratchFloats floats and as many int32 (64 KiB each). The chunk length
-// shrinks for large N so that 3N + kFixedRows rows fit; it stays a multiple of 16 (a whole
-// number of AVX-512 vectors).
+// Scratch of one chunk: kScratchFloats floats and as many int32 (32 KiB each, 64 KiB of stack
+// in all). The chunk length shrinks for large N so that kFixedRows + 3N float rows and N + 2
+// count rows fit; it stays a multiple of 16 (a whole number of AVX-512 vectors).
 constexpr int kChunk = 256;
-constexpr int kScratchFloats = 16384;
+constexpr int kScratchFloats = 8192;
 enum ChunkRow : int {
   ref_x = 0,
   ref_y,
@@ -40,6 +40,9 @@ enum ChunkRow : int {
   min_distance2,
   kFixedRows  // then the new estimates: 3 rows per robot (x, y, theta)
 };
+
+constexpr int kMaxRobots = 64;  // validate()'s bound on num_robots
+static_assert(kScratchFloats / (kFixedRows + 3 * kMaxRobots) >= 16);
 
 inline std::int64_t chunk_length(int num_robots) {
   const std::int64_t rows = std::max<std::int64_t>(kFixedRows + 3 * num_robots, num_robots + 2);

@@ -602,3 +602,60 @@ TEST(FormationBatch, InitialMinDistanceIsIndependentOfTheRewardZone) {
 
 }  // namespace
 }  // namespace formation::envs
+
+namespace formation::envs {
+namespace {
+
+// Many robots: the step splits a block into several chunks (the chunk shrinks with N so that
+// its scratch fits), and the last chunk is partial. Still the scalar reference, bit for bit.
+TEST(FormationBatch, ManyRobotsChunkedBlockMatchesTheReference) {
+  FormationParams params;
+  params.num_robots = 40;
+  params.offsets = circle_offsets(40, 6.0F);
+  params.initial_half_width = 20.0F;
+  params.horizon = 30;
+  const int b = 150;
+  FormationBatch batch(params, b, 3, rng::Stream::initial_state, /*block_size=*/150);
+  const FormationModel& model = batch.model();
+  const int n = model.num_robots;
+  const int od = model.observation_dim;
+  std::vector<ReferenceFormation> ref(b);
+  std::vector<std::uint64_t> episode(b, 0);
+  for (int k = 0; k < b; ++k) {
+    reference_initial_state(model, 3, rng::Stream::initial_state, k, 0, ref[k]);
+  }
+  const par::Executor executor({2, par::Backend::tbb});
+  std::vector<float> act(static_cast<std::size_t>(batch.action_size()));
+  for (int step = 0; step < 40; ++step) {  // crosses the reset at T = 30
+    fill_actions(act, n, b, step);
+    batch.step(executor, act);
+    for (int k = 0; k < b; ++k) {
+      const std::vector<float> a = formation_actions(act, n, b, k);
+      const ReferenceStepResult r = reference_step(model, ref[k], a.data());
+      expect_same_bits(formation_observations(batch.next_observations(), n, od, b, k),
+                       r.observations, "next observations");
+      for (int i = 0; i < n; ++i) {
+        const auto at = static_cast<std::size_t>(i * b + k);
+        ASSERT_EQ(bits(batch.rewards()[at]), bits(r.rewards[i])) << step << " " << k << " " << i;
+      }
+      ASSERT_EQ(bits(batch.formation_error()[k]), bits(r.formation_error)) << step << " " << k;
+      ASSERT_EQ(batch.collision_pairs()[k], r.collision_pairs);
+      ASSERT_EQ(batch.episode_end()[k] != 0, r.episode_end);
+      if (r.episode_end) {
+        ++episode[k];
+        reference_initial_state(model, 3, rng::Stream::initial_state, k, episode[k], ref[k]);
+      }
+      for (int i = 0; i < n; ++i) {
+        const auto at = static_cast<std::size_t>(i * b + k);
+        ASSERT_EQ(bits(batch.state().robot_x[at]), bits(ref[k].robots[i].pose.x));
+        ASSERT_EQ(bits(batch.state().robot_theta[at]), bits(ref[k].robots[i].pose.theta));
+        ASSERT_EQ(bits(batch.state().estimate_x[at]), bits(ref[k].robots[i].estimate.x));
+        ASSERT_EQ(bits(batch.state().estimate_theta[at]), bits(ref[k].robots[i].estimate.theta));
+      }
+    }
+  }
+  EXPECT_EQ(episode[0], 1U);
+}
+
+}  // namespace
+}  // namespace formation::envs

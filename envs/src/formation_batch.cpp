@@ -84,13 +84,16 @@ FormationBatch::FormationBatch(const FormationParams& params, int num_formations
 #if FORMATION_ENVS_X86_KERNELS
     case KernelIsa::avx2:
       step_kernel_ = detail::step_block_avx2;
+      observe_kernel_ = detail::observe_block_avx2;
       break;
     case KernelIsa::avx512:
       step_kernel_ = detail::step_block_avx512;
+      observe_kernel_ = detail::observe_block_avx512;
       break;
 #endif
     default:
       step_kernel_ = detail::step_block_baseline;
+      observe_kernel_ = detail::observe_block_baseline;
       break;
   }
   if (num_formations < 1 || num_formations > kMaxFormations) {
@@ -264,7 +267,8 @@ void FormationBatch::step(const par::Executor& executor, std::span<const float> 
   // Some formation ended: post-reset observations go to the third buffer.
   const int reset = 3 - current_obs_ - next;
   float* obs = observation_buffers_[reset].data();
-  executor.for_each_block(blocks, [&](std::int64_t block) { finish_block(block, next_obs, obs); });
+  executor.for_each_block(blocks,
+                          [&](std::int64_t block) { finish_block(data, block, next_obs, obs); });
   for (std::int64_t block = 0; block < blocks; ++block) {
     state_.initial_state_fallbacks += block_fallbacks_[static_cast<std::size_t>(block)];
   }
@@ -294,21 +298,36 @@ detail::StepBlockData FormationBatch::step_data() {
   return d;
 }
 
-void FormationBatch::finish_block(std::int64_t block, const float* next_obs, float* obs) {
+void FormationBatch::finish_block(const detail::StepBlockData& data, std::int64_t block,
+                                  const float* next_obs, float* obs) {
   const std::int64_t b = num_formations_;
   const std::int64_t k0 = block * block_size_;
   const std::int64_t len = std::min<std::int64_t>(block_size_, b - k0);
-  const std::int64_t rows = static_cast<std::int64_t>(model_.num_robots) * model_.observation_dim;
-  for (std::int64_t r = 0; r < rows; ++r) {
-    std::memcpy(obs + r * b + k0, next_obs + r * b + k0,
-                static_cast<std::size_t>(len) * sizeof(float));
+  std::uint8_t all_ended = 1;
+  for (std::int64_t k = k0; k < k0 + len; ++k) {
+    all_ended = static_cast<std::uint8_t>(all_ended & episode_end_[static_cast<std::size_t>(k)]);
   }
   std::uint64_t fallbacks = 0;
-  for (std::int64_t k = k0; k < k0 + len; ++k) {
-    if (episode_end_[static_cast<std::size_t>(k)] == 0) continue;
-    ++state_.episode_index[static_cast<std::size_t>(k)];
-    if (!start_episode(static_cast<int>(k))) ++fallbacks;
-    write_observations_of(static_cast<int>(k), obs);
+  if (all_ended != 0) {
+    // The usual case (formations that started together end together): new starts, then every
+    // observation of the block from the state in vectorized loops; nothing to copy.
+    for (std::int64_t k = k0; k < k0 + len; ++k) {
+      ++state_.episode_index[static_cast<std::size_t>(k)];
+      if (!start_episode(static_cast<int>(k))) ++fallbacks;
+    }
+    observe_kernel_(data, block, obs);
+  } else {
+    const std::int64_t rows = static_cast<std::int64_t>(model_.num_robots) * model_.observation_dim;
+    for (std::int64_t r = 0; r < rows; ++r) {
+      std::memcpy(obs + r * b + k0, next_obs + r * b + k0,
+                  static_cast<std::size_t>(len) * sizeof(float));
+    }
+    for (std::int64_t k = k0; k < k0 + len; ++k) {
+      if (episode_end_[static_cast<std::size_t>(k)] == 0) continue;
+      ++state_.episode_index[static_cast<std::size_t>(k)];
+      if (!start_episode(static_cast<int>(k))) ++fallbacks;
+      write_observations_of(static_cast<int>(k), obs);
+    }
   }
   block_fallbacks_[static_cast<std::size_t>(block)] = fallbacks;
 }

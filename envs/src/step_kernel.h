@@ -39,14 +39,19 @@ struct StepBlockData {
   std::uint8_t* block_any_end = nullptr;
 };
 
-// One entry point per compiled instruction set (same signature: StepBlockFn).
+// Entry points per compiled instruction set. step_block_*: one step of one block.
+// observe_block_*: every observation field of one block from the state (after a reset of every
+// formation of the block).
 void step_block_baseline(const StepBlockData& d, std::int64_t block, const float* actions,
                          float* next_obs);
+void observe_block_baseline(const StepBlockData& d, std::int64_t block, float* obs);
 #if FORMATION_ENVS_X86_KERNELS
 void step_block_avx2(const StepBlockData& d, std::int64_t block, const float* actions,
                      float* next_obs);
 void step_block_avx512(const StepBlockData& d, std::int64_t block, const float* actions,
                        float* next_obs);
+void observe_block_avx2(const StepBlockData& d, std::int64_t block, float* obs);
+void observe_block_avx512(const StepBlockData& d, std::int64_t block, float* obs);
 #endif
 
 }  // namespace formation::envs::detail

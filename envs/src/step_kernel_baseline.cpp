@@ -8,4 +8,9 @@ namespace formation::envs::detail {
   step_block_body(io, block, actions, next_obs);
 }
 
+[[gnu::flatten]] void observe_block_baseline(const StepBlockData& io, std::int64_t block,
+                                             float* obs) {
+  observe_body(io, block, obs);
+}
+
 }  // namespace formation::envs::detail

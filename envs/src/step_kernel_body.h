@@ -369,5 +369,67 @@ inline std::int64_t chunk_length(int num_robots) {
   io.block_any_end[static_cast<std::size_t>(block)] = any_end;
 }
 
+// Writes every observation field of formations [k0, k0 + len) from the state (after a reset of
+// all of them): the same robot_model.h functions as FormationBatch::write_observations_of, in
+// loops over formations. robot_cos/robot_sin hold fastmath::sincos(robot_theta), the value
+// write_observations_of computes.
+[[gnu::always_inline]] inline void observe_body(const StepBlockData& io, std::int64_t block,
+                                                float* obs) {
+  const FormationModel& model = *io.model;
+  const FormationParams& p = model.params;
+  const int n_robots = model.num_robots;
+  const std::int64_t b = io.num_formations;
+  const std::int64_t obs_dim = model.observation_dim;
+  const FormationState& s = *io.state;
+  const std::int64_t k0 = block * io.block_size;
+  const std::int64_t len = std::min<std::int64_t>(io.block_size, b - k0);
+  const float d = p.hand_offset;
+  for (int i = 0; i < n_robots; ++i) {
+    const std::int64_t at = i * b + k0;
+    const float* __restrict x = s.robot_x.data() + at;
+    const float* __restrict y = s.robot_y.data() + at;
+    const float* __restrict cs = s.robot_cos.data() + at;
+    const float* __restrict sn = s.robot_sin.data() + at;
+    const float* __restrict lax = s.last_action_x.data() + at;
+    const float* __restrict lay = s.last_action_y.data() + at;
+    const float* __restrict ex = s.estimate_x.data() + at;
+    const float* __restrict ey = s.estimate_y.data() + at;
+    const float* __restrict et = s.estimate_theta.data() + at;
+    float* __restrict o = obs + (i * obs_dim) * b + k0;
+    const Vec2 f = p.offsets[static_cast<std::size_t>(i)];
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const Vec2 desired = desired_position({ex[k], ey[k], et[k]}, f);
+      const Vec2 hand = hand_point(x[k], y[k], cs[k], sn[k], d);
+      o[0 * b + k] = desired.x - hand.x;
+      o[1 * b + k] = desired.y - hand.y;
+      o[2 * b + k] = cs[k];
+      o[3 * b + k] = sn[k];
+      o[4 * b + k] = lax[k];
+      o[5 * b + k] = lay[k];
+    }
+  }
+  const float sensing = p.sensing_radius;
+  for (int i = 0; i < n_robots; ++i) {
+    for (int j = i + 1; j < n_robots; ++j) {
+      const float* __restrict xi = s.robot_x.data() + i * b + k0;
+      const float* __restrict yi = s.robot_y.data() + i * b + k0;
+      const float* __restrict xj = s.robot_x.data() + j * b + k0;
+      const float* __restrict yj = s.robot_y.data() + j * b + k0;
+      float* __restrict oij = obs + (i * obs_dim + 6 + 2 * (j - 1)) * b + k0;
+      float* __restrict oji = obs + (j * obs_dim + 6 + 2 * i) * b + k0;
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
+        const Vec2 seen_by_i = sensed_offset(xi[k], yi[k], xj[k], yj[k], sensing);
+        const Vec2 seen_by_j = sensed_offset(xj[k], yj[k], xi[k], yi[k], sensing);
+        oij[k] = seen_by_i.x;
+        oij[b + k] = seen_by_i.y;
+        oji[k] = seen_by_j.x;
+        oji[b + k] = seen_by_j.y;
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace formation::envs::detail

@@ -1,4 +1,4 @@
-# The AVX2/AVX-512 copies of the step must define nothing but their entry point: an out-of-line
+# The AVX2/AVX-512 copies of the step must define nothing but their entry points: an out-of-line
 # copy of an inline function (robot_model.h, fastmath.h, the standard library) compiled with
 # -mavx2 could be the one the linker keeps for the baseline code too, which would then crash
 # with an illegal instruction on a CPU without AVX2. [[gnu::flatten]] on the entry points
@@ -20,7 +20,7 @@ foreach(obj IN LISTS objects)
     # Global (upper-case type letter), weak (W/V) or unique (u) symbols are shared at link time.
     if(line MATCHES "^[0-9a-fA-F]* ([A-Zu]) (.*)$")
       set(name ${CMAKE_MATCH_2})
-      if(NOT name MATCHES "step_block_${isa}")
+      if(NOT name MATCHES "(step|observe)_block_${isa}")
         message(FATAL_ERROR "${obj} defines the link-visible symbol ${name} (type "
                             "${CMAKE_MATCH_1}): an ${isa} copy of a shared function")
       endif()

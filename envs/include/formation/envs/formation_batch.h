@@ -169,7 +169,8 @@ class FormationBatch {
   bool start_episode(int k);
   void write_observations_of(int k, float* obs) const;
   detail::StepBlockData step_data();
-  void finish_block(std::int64_t block, const float* next_obs, float* obs);
+  void finish_block(const detail::StepBlockData& data, std::int64_t block, const float* next_obs,
+                    float* obs);
 
   using StepKernel = void (*)(const detail::StepBlockData&, std::int64_t block,
                               const float* actions, float* next_obs);
@@ -177,6 +178,7 @@ class FormationBatch {
   FormationModel model_;
   KernelIsa kernel_isa_ = KernelIsa::baseline;
   StepKernel step_kernel_ = nullptr;
+  void (*observe_kernel_)(const detail::StepBlockData&, std::int64_t block, float* obs) = nullptr;
   int num_formations_ = 0;
   int block_size_ = 0;
   std::uint64_t seed_ = 0;

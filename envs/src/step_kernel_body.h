@@ -257,6 +257,11 @@ inline std::int64_t chunk_length(int num_robots) {
     sum_e[k] = 0.0F;
     sum_axle[k] = 0.0F;
   }
+  // Locals, not p.*: a store through a float pointer may alias params, which would make GCC
+  // reload every weight in every iteration.
+  const float error_weight = p.error_weight;
+  const float collision_weight = p.collision_weight;
+  const float control_weight = p.control_weight;
   for (int i = 0; i < n_robots; ++i) {
     const std::int64_t at = i * b + k0;
     const float* __restrict x = s.robot_x.data() + at;
@@ -296,8 +301,8 @@ inline std::int64_t chunk_length(int num_robots) {
       o[3 * b + k] = sn[k];
       o[4 * b + k] = lax[k];
       o[5 * b + k] = lay[k];
-      const float r = agent_reward(e, close[k], {lax[k], lay[k]}, p.error_weight,
-                                   p.collision_weight, p.control_weight);
+      const float r = agent_reward(e, close[k], {lax[k], lay[k]}, error_weight, collision_weight,
+                                   control_weight);
       rew[k] = r;
       ret[k] += r;
     }

@@ -1,0 +1,437 @@
+// The loops of one block step (see step_kernel.h). Included only by the step_kernel_<isa>.cpp
+// files: the body has internal linkage, and each entry point is [[gnu::flatten]] so that every
+// robot_model.h / fastmath function it calls is inlined into it and compiled with that file's
+// instruction set. No out-of-line copy of an inline function is emitted from an AVX file (the
+// linker would otherwise be free to pick that copy for the baseline code too: an illegal
+// instruction on an older CPU); the test envs_kernel_symbols checks the object files for that.
+//
+// A block is stepped in chunks of at most kChunk formations whose scratch rows live on the
+// stack (hot in L1/L2 whatever B is). Every loop is elementwise over the formations of a chunk,
+// so chunking, like the vector width, changes no result.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include "formation/envs/robot_model.h"
+#include "step_kernel.h"
+
+namespace formation::envs::detail {
+namespace {
+
+// Scratch of one chunk: kScratchFloats floats and as many int32 (32 KiB each, 64 KiB of stack
+// in all). The chunk length shrinks for large N so that kFixedRows + 3N float rows and N + 2
+// count rows fit; it stays a multiple of 16 (a whole number of AVX-512 vectors).
+constexpr int kChunk = 256;
+constexpr int kScratchFloats = 8192;
+enum ChunkRow : int {
+  ref_x = 0,
+  ref_y,
+  ref_theta,
+  ref_vx,
+  ref_vy,
+  ref_omega,
+  sum_x,
+  sum_y,
+  sum_theta,
+  sum_error,
+  sum_axle_error,
+  min_distance2,
+  kFixedRows  // then the new estimates: 3 rows per robot (x, y, theta)
+};
+
+constexpr int kMaxRobots = 64;  // validate()'s bound on num_robots
+static_assert(kScratchFloats / (kFixedRows + 3 * kMaxRobots) >= 16);
+
+inline std::int64_t chunk_length(int num_robots) {
+  const std::int64_t rows = std::max<std::int64_t>(kFixedRows + 3 * num_robots, num_robots + 2);
+  const std::int64_t fit = (kScratchFloats / rows) & ~std::int64_t{15};
+  return std::min<std::int64_t>(kChunk, std::max<std::int64_t>(16, fit));
+}
+
+// Steps formations [k0, k0 + len) (len <= chunk_length), all inside one block. Returns the
+// number of non-finite agent-actions; sets *any_end when some formation's episode ended.
+[[gnu::always_inline]] inline std::uint64_t step_chunk(const StepBlockData& io, std::int64_t k0,
+                                                       std::int64_t len, std::int64_t stride,
+                                                       const float* actions, float* next_obs,
+                                                       float* scratch, std::int32_t* counts,
+                                                       std::uint8_t* any_end_out) {
+  const FormationModel& model = *io.model;
+  const FormationParams& p = model.params;
+  const int n_robots = model.num_robots;
+  const std::int64_t b = io.num_formations;
+  const std::int64_t obs_dim = model.observation_dim;
+  FormationState& s = *io.state;
+  const auto row = [&](int r) { return scratch + static_cast<std::int64_t>(r) * stride; };
+  float* __restrict rx = row(ref_x);
+  float* __restrict ry = row(ref_y);
+  float* __restrict rt = row(ref_theta);
+  float* __restrict rvx = row(ref_vx);
+  float* __restrict rvy = row(ref_vy);
+  float* __restrict rw = row(ref_omega);
+  float* __restrict sum_e = row(sum_error);
+  float* __restrict sum_axle = row(sum_axle_error);
+  float* __restrict min_d2 = row(min_distance2);
+  // counts: close_i (N rows), non-finite flags, collision pairs.
+  std::int32_t* __restrict flags = counts + static_cast<std::int64_t>(n_robots) * stride;
+  std::int32_t* __restrict pairs_col = flags + stride;
+
+  const float dt = p.dt;
+  const float d = p.hand_offset;
+  const float v_max = p.v_max;
+  const float omega_max = p.omega_max;
+
+  // The reference at each formation's current episode step. Formations that started together
+  // stay in step (same horizon), so usually the whole chunk shares one step: a broadcast then
+  // replaces the gather (slow on every x86 we have).
+  const std::int32_t* __restrict steps_now = s.episode_step.data() + k0;
+  std::int32_t differ = 0;
+  for (std::int64_t k = 0; k < len; ++k) differ |= steps_now[k] ^ steps_now[0];
+  if (differ == 0) {
+    const ReferencePoint ref = model.reference_table[static_cast<std::size_t>(steps_now[0])];
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      rx[k] = ref.x;
+      ry[k] = ref.y;
+      rt[k] = ref.theta;
+      rvx[k] = ref.vx;
+      rvy[k] = ref.vy;
+      rw[k] = ref.omega;
+    }
+  } else {
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const ReferencePoint& ref = model.reference_table[static_cast<std::size_t>(steps_now[k])];
+      rx[k] = ref.x;
+      ry[k] = ref.y;
+      rt[k] = ref.theta;
+      rvx[k] = ref.vx;
+      rvy[k] = ref.vy;
+      rw[k] = ref.omega;
+    }
+  }
+
+  // 1. Limits, conversion to (v, omega), exact unicycle integration, the new heading's sincos.
+  std::uint64_t nonfinite = 0;
+  for (int i = 0; i < n_robots; ++i) {
+    const std::int64_t at = i * b + k0;
+    const float* __restrict ax = actions + (i * 2 + 0) * b + k0;
+    const float* __restrict ay = actions + (i * 2 + 1) * b + k0;
+    float* __restrict x = s.robot_x.data() + at;
+    float* __restrict y = s.robot_y.data() + at;
+    float* __restrict th = s.robot_theta.data() + at;
+    float* __restrict cs = s.robot_cos.data() + at;
+    float* __restrict sn = s.robot_sin.data() + at;
+    float* __restrict lax = s.last_action_x.data() + at;
+    float* __restrict lay = s.last_action_y.data() + at;
+    float* __restrict lv = s.last_v.data() + at;
+    float* __restrict lw = s.last_omega.data() + at;
+    // Non-finite flags go to a scratch row (an in-loop counter would keep the loop scalar).
+    // Four short loops rather than one: one loop over everything runs out of SSE/AVX2
+    // registers and spills (measured slower with 16 registers; no faster with AVX-512's 32).
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      flags[k] = action_is_finite(ax[k], ay[k]) ? 0 : 1;
+      const Vec2 a = applied_action(ax[k], ay[k], v_max);
+      lax[k] = a.x;
+      lay[k] = a.y;
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const Twist u = limited_twist({lax[k], lay[k]}, cs[k], sn[k], d, omega_max);
+      lv[k] = u.v;
+      lw[k] = u.omega;
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const Pose moved = integrate_unicycle({x[k], y[k], th[k]}, cs[k], sn[k], {lv[k], lw[k]}, dt);
+      x[k] = moved.x;
+      y[k] = moved.y;
+      th[k] = moved.theta;
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const fastmath::SinCos heading = fastmath::sincos(th[k]);
+      cs[k] = heading.cos;
+      sn[k] = heading.sin;
+    }
+    std::int32_t bad = 0;
+    for (std::int64_t k = 0; k < len; ++k) bad += flags[k];
+    nonfinite += static_cast<std::uint64_t>(bad);
+  }
+
+  // 2. Pairs (they need only the new positions): safety-zone counts, collisions, minimum
+  // distance, relative-position fields of the observations.
+#pragma GCC ivdep
+  for (std::int64_t k = 0; k < len; ++k) {
+    min_d2[k] = INFINITY;
+    pairs_col[k] = 0;
+  }
+  for (int i = 0; i < n_robots; ++i) {
+    std::int32_t* __restrict close = counts + static_cast<std::int64_t>(i) * stride;
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) close[k] = 0;
+  }
+  const float r_safe2 = p.r_safe * p.r_safe;
+  const float r_col2 = p.r_col * p.r_col;
+  const float sensing = p.sensing_radius;
+  for (int i = 0; i < n_robots; ++i) {
+    for (int j = i + 1; j < n_robots; ++j) {
+      const float* __restrict xi = s.robot_x.data() + i * b + k0;
+      const float* __restrict yi = s.robot_y.data() + i * b + k0;
+      const float* __restrict xj = s.robot_x.data() + j * b + k0;
+      const float* __restrict yj = s.robot_y.data() + j * b + k0;
+      std::int32_t* __restrict close_i = counts + static_cast<std::int64_t>(i) * stride;
+      std::int32_t* __restrict close_j = counts + static_cast<std::int64_t>(j) * stride;
+      // Field of j in i's observation and of i in j's (others in increasing index order).
+      float* __restrict oij = next_obs + (i * obs_dim + 6 + 2 * (j - 1)) * b + k0;
+      float* __restrict oji = next_obs + (j * obs_dim + 6 + 2 * i) * b + k0;
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
+        const float dx = xj[k] - xi[k];
+        const float dy = yj[k] - yi[k];
+        const float d2 = dx * dx + dy * dy;
+        const std::int32_t in_zone = d2 < r_safe2 ? 1 : 0;
+        close_i[k] += in_zone;
+        close_j[k] += in_zone;
+        pairs_col[k] += d2 < r_col2 ? 1 : 0;
+        min_d2[k] = d2 < min_d2[k] ? d2 : min_d2[k];
+        const Vec2 seen_by_i = sensed_offset(xi[k], yi[k], xj[k], yj[k], sensing);
+        const Vec2 seen_by_j = sensed_offset(xj[k], yj[k], xi[k], yi[k], sensing);
+        oij[k] = seen_by_i.x;
+        oij[b + k] = seen_by_i.y;
+        oji[k] = seen_by_j.x;
+        oji[b + k] = seen_by_j.y;
+      }
+    }
+  }
+
+  // 3. Consensus (Jacobi): every robot reads its neighbours' old estimates from the state; the
+  // new ones go to scratch and replace the old in step 4 (after every robot has read them).
+  const float kappa = p.consensus_gain;
+  for (int i = 0; i < n_robots; ++i) {
+    const std::int64_t at = i * b + k0;
+    const float* __restrict ex = s.estimate_x.data() + at;
+    const float* __restrict ey = s.estimate_y.data() + at;
+    const float* __restrict et = s.estimate_theta.data() + at;
+    float* __restrict sx = row(sum_x);
+    float* __restrict sy = row(sum_y);
+    float* __restrict st = row(sum_theta);
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) sx[k] = sy[k] = st[k] = 0.0F;
+    const int first = model.neighbour_begin[static_cast<std::size_t>(i)];
+    const int last = model.neighbour_begin[static_cast<std::size_t>(i) + 1];
+    for (int m = first; m < last; ++m) {
+      const std::int64_t jat = model.neighbours[static_cast<std::size_t>(m)] * b + k0;
+      const float* __restrict jx = s.estimate_x.data() + jat;
+      const float* __restrict jy = s.estimate_y.data() + jat;
+      const float* __restrict jt = s.estimate_theta.data() + jat;
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
+        const Estimate diff = estimate_difference({jx[k], jy[k], jt[k]}, {ex[k], ey[k], et[k]});
+        sx[k] += diff.x;
+        sy[k] += diff.y;
+        st[k] += diff.theta;
+      }
+    }
+    const float gain_i = model.informed_gain[static_cast<std::size_t>(i)];
+    float* __restrict nx = row(kFixedRows + 3 * i + 0);
+    float* __restrict ny = row(kFixedRows + 3 * i + 1);
+    float* __restrict nt = row(kFixedRows + 3 * i + 2);
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const ReferencePoint ref{rx[k], ry[k], rt[k], rvx[k], rvy[k], rw[k]};
+      const Estimate next =
+          consensus_finish({ex[k], ey[k], et[k]}, {sx[k], sy[k], st[k]}, gain_i, ref, kappa, dt);
+      nx[k] = next.x;
+      ny[k] = next.y;
+      nt[k] = next.theta;
+    }
+  }
+
+  // 4. Per robot: the new estimate into the state, desired point, errors, the first six
+  // observation fields, reward and return.
+#pragma GCC ivdep
+  for (std::int64_t k = 0; k < len; ++k) {
+    sum_e[k] = 0.0F;
+    sum_axle[k] = 0.0F;
+  }
+  // Locals, not p.*: a store through a float pointer may alias params, which would make GCC
+  // reload every weight in every iteration.
+  const RewardWeights weights = reward_weights(p);
+  for (int i = 0; i < n_robots; ++i) {
+    const std::int64_t at = i * b + k0;
+    const float* __restrict x = s.robot_x.data() + at;
+    const float* __restrict y = s.robot_y.data() + at;
+    const float* __restrict cs = s.robot_cos.data() + at;
+    const float* __restrict sn = s.robot_sin.data() + at;
+    const float* __restrict lax = s.last_action_x.data() + at;
+    const float* __restrict lay = s.last_action_y.data() + at;
+    const float* __restrict nx = row(kFixedRows + 3 * i + 0);
+    const float* __restrict ny = row(kFixedRows + 3 * i + 1);
+    const float* __restrict nt = row(kFixedRows + 3 * i + 2);
+    float* __restrict ex = s.estimate_x.data() + at;
+    float* __restrict ey = s.estimate_y.data() + at;
+    float* __restrict et = s.estimate_theta.data() + at;
+    const std::int32_t* __restrict close = counts + static_cast<std::int64_t>(i) * stride;
+    float* __restrict o = next_obs + (i * obs_dim) * b + k0;
+    float* __restrict rew = io.rewards + at;
+    float* __restrict ret = s.episode_return.data() + at;
+    const Vec2 f = p.offsets[static_cast<std::size_t>(i)];
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      ex[k] = nx[k];
+      ey[k] = ny[k];
+      et[k] = nt[k];
+      const Vec2 desired = desired_position({nx[k], ny[k], nt[k]}, f);
+      const Vec2 hand = hand_point(x[k], y[k], cs[k], sn[k], d);
+      const float err_x = desired.x - hand.x;
+      const float err_y = desired.y - hand.y;
+      const float e = std::sqrt(err_x * err_x + err_y * err_y);
+      sum_e[k] += e;
+      const float px = desired.x - x[k];
+      const float py = desired.y - y[k];
+      sum_axle[k] += std::sqrt(px * px + py * py);
+      o[0 * b + k] = err_x;
+      o[1 * b + k] = err_y;
+      o[2 * b + k] = cs[k];
+      o[3 * b + k] = sn[k];
+      o[4 * b + k] = lax[k];
+      o[5 * b + k] = lay[k];
+      const float r = agent_reward(e, close[k], {lax[k], lay[k]}, weights);
+      rew[k] = r;
+      ret[k] += r;
+    }
+  }
+
+  // 5. Per-formation outputs and episode bookkeeping.
+  const float inv_n = 1.0F / static_cast<float>(n_robots);
+  const float threshold = p.formation_threshold;
+  const std::int32_t horizon = p.horizon;
+  float* __restrict error_out = io.formation_error + k0;
+  std::int32_t* __restrict pairs_out = io.collision_pairs + k0;
+  std::int32_t* __restrict steps_of = s.episode_step.data() + k0;
+  float* __restrict min_dist = s.episode_min_distance.data() + k0;
+  std::uint8_t* __restrict collided = s.episode_collided.data() + k0;
+  float* __restrict ttf = s.episode_time_to_formation.data() + k0;
+  std::uint8_t* __restrict terminal = io.terminal + k0;
+  std::uint8_t* __restrict ends = io.episode_end + k0;
+#pragma GCC ivdep
+  for (std::int64_t k = 0; k < len; ++k) {
+    const float mean_error = sum_e[k] * inv_n;
+    error_out[k] = mean_error;
+    pairs_out[k] = pairs_col[k];
+    const std::int32_t steps = steps_of[k] + 1;
+    steps_of[k] = steps;
+    const float distance = std::sqrt(min_d2[k]);
+    min_dist[k] = distance < min_dist[k] ? distance : min_dist[k];
+    collided[k] = static_cast<std::uint8_t>(collided[k] | (pairs_col[k] > 0 ? 1 : 0));
+    const bool first_in_formation = ttf[k] < 0.0F && mean_error < threshold;
+    ttf[k] = first_in_formation ? static_cast<float>(steps) * dt : ttf[k];
+    terminal[k] = 0;
+    ends[k] = steps >= horizon ? 1 : 0;
+  }
+  std::uint8_t any_end = 0;
+  for (std::int64_t k = 0; k < len; ++k) any_end = static_cast<std::uint8_t>(any_end | ends[k]);
+  if (any_end != 0) {
+    for (std::int64_t k = 0; k < len; ++k) {
+      if (ends[k] == 0) continue;
+      const auto kk = static_cast<std::size_t>(k0 + k);
+      io.completed_final_error[kk] = error_out[k];
+      io.completed_final_axle_error[kk] = sum_axle[k] * inv_n;
+      io.completed_min_distance[kk] = min_dist[k];
+      io.completed_collided[kk] = collided[k];
+      io.completed_time_to_formation[kk] = ttf[k];
+      io.completed_episode_index[kk] = s.episode_index[kk];
+      for (int i = 0; i < n_robots; ++i) {
+        const auto at = static_cast<std::size_t>(i * b) + kk;
+        io.completed_return[at] = s.episode_return[at];
+      }
+    }
+  }
+  *any_end_out = static_cast<std::uint8_t>(*any_end_out | any_end);
+  return nonfinite;
+}
+
+[[gnu::always_inline]] inline void step_block_body(const StepBlockData& io, std::int64_t block,
+                                                   const float* actions, float* next_obs) {
+  alignas(64) float scratch[kScratchFloats];
+  alignas(64) std::int32_t counts[kScratchFloats];
+  const std::int64_t stride = chunk_length(io.model->num_robots);
+  const std::int64_t begin = block * io.block_size;
+  const std::int64_t end = std::min<std::int64_t>(begin + io.block_size, io.num_formations);
+  std::uint64_t nonfinite = 0;
+  std::uint8_t any_end = 0;
+  for (std::int64_t k0 = begin; k0 < end; k0 += stride) {
+    const std::int64_t len = std::min(stride, end - k0);
+    nonfinite += step_chunk(io, k0, len, stride, actions, next_obs, scratch, counts, &any_end);
+  }
+  io.block_nonfinite[static_cast<std::size_t>(block)] = nonfinite;
+  io.block_any_end[static_cast<std::size_t>(block)] = any_end;
+}
+
+// Writes every observation field of formations [k0, k0 + len) from the state (after a reset of
+// all of them): the same robot_model.h functions as FormationBatch::write_observations_of, in
+// loops over formations. robot_cos/robot_sin hold fastmath::sincos(robot_theta), the value
+// write_observations_of computes.
+[[gnu::always_inline]] inline void observe_body(const StepBlockData& io, std::int64_t block,
+                                                float* obs) {
+  const FormationModel& model = *io.model;
+  const FormationParams& p = model.params;
+  const int n_robots = model.num_robots;
+  const std::int64_t b = io.num_formations;
+  const std::int64_t obs_dim = model.observation_dim;
+  const FormationState& s = *io.state;
+  const std::int64_t k0 = block * io.block_size;
+  const std::int64_t len = std::min<std::int64_t>(io.block_size, b - k0);
+  const float d = p.hand_offset;
+  for (int i = 0; i < n_robots; ++i) {
+    const std::int64_t at = i * b + k0;
+    const float* __restrict x = s.robot_x.data() + at;
+    const float* __restrict y = s.robot_y.data() + at;
+    const float* __restrict cs = s.robot_cos.data() + at;
+    const float* __restrict sn = s.robot_sin.data() + at;
+    const float* __restrict lax = s.last_action_x.data() + at;
+    const float* __restrict lay = s.last_action_y.data() + at;
+    const float* __restrict ex = s.estimate_x.data() + at;
+    const float* __restrict ey = s.estimate_y.data() + at;
+    const float* __restrict et = s.estimate_theta.data() + at;
+    float* __restrict o = obs + (i * obs_dim) * b + k0;
+    const Vec2 f = p.offsets[static_cast<std::size_t>(i)];
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const Vec2 desired = desired_position({ex[k], ey[k], et[k]}, f);
+      const Vec2 hand = hand_point(x[k], y[k], cs[k], sn[k], d);
+      o[0 * b + k] = desired.x - hand.x;
+      o[1 * b + k] = desired.y - hand.y;
+      o[2 * b + k] = cs[k];
+      o[3 * b + k] = sn[k];
+      o[4 * b + k] = lax[k];
+      o[5 * b + k] = lay[k];
+    }
+  }
+  const float sensing = p.sensing_radius;
+  for (int i = 0; i < n_robots; ++i) {
+    for (int j = i + 1; j < n_robots; ++j) {
+      const float* __restrict xi = s.robot_x.data() + i * b + k0;
+      const float* __restrict yi = s.robot_y.data() + i * b + k0;
+      const float* __restrict xj = s.robot_x.data() + j * b + k0;
+      const float* __restrict yj = s.robot_y.data() + j * b + k0;
+      float* __restrict oij = obs + (i * obs_dim + 6 + 2 * (j - 1)) * b + k0;
+      float* __restrict oji = obs + (j * obs_dim + 6 + 2 * i) * b + k0;
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
+        const Vec2 seen_by_i = sensed_offset(xi[k], yi[k], xj[k], yj[k], sensing);
+        const Vec2 seen_by_j = sensed_offset(xj[k], yj[k], xi[k], yi[k], sensing);
+        oij[k] = seen_by_i.x;
+        oij[b + k] = seen_by_i.y;
+        oji[k] = seen_by_j.x;
+        oji[b + k] = seen_by_j.y;
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace formation::envs::detail

@@ -324,6 +324,31 @@ TEST(FormationBatch, ErrorRewardTermAlone) {
   EXPECT_NEAR(batch.formation_error()[0], mean, 1e-6);
 }
 
+TEST(FormationBatch, PrecisionRewardTermAlone) {
+  FormationParams p;
+  p.collision_weight = 0.0F;
+  p.control_weight = 0.0F;
+  p.error_weight = 0.0F;
+  p.precision_weight = 3.0F;
+  p.precision_radius = 0.6F;
+  // Hand points 0.25 m * (i + 1) from their slots: robots 0 and 1 inside the radius, 2 and 3
+  // beyond it, where the term stays at w_p * rho.
+  float x[4], y[4], th[4];
+  for (int i = 0; i < 4; ++i) {
+    x[i] = p.offsets[i].x - 0.6F - 0.25F * static_cast<float>(i + 1);
+    y[i] = p.offsets[i].y;
+    th[i] = 0.0F;
+  }
+  FormationBatch batch = still_formation(p, x, y, th);
+  const par::Executor executor;
+  const std::vector<float> zero(static_cast<std::size_t>(batch.action_size()), 0.0F);
+  batch.step(executor, zero);
+  EXPECT_NEAR(batch.rewards()[0], -3.0 * 0.25, 1e-6);
+  EXPECT_NEAR(batch.rewards()[1], -3.0 * 0.5, 1e-6);
+  EXPECT_NEAR(batch.rewards()[2], -3.0 * 0.6, 1e-6);
+  EXPECT_NEAR(batch.rewards()[3], -3.0 * 0.6, 1e-6);
+}
+
 TEST(FormationBatch, CollisionRewardTermAlone) {
   FormationParams p;
   p.error_weight = 0.0F;

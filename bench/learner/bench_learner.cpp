@@ -1,6 +1,9 @@
 // Learner benchmarks (Google Benchmark; run with --benchmark_format=json). Arg = threads.
 //   BM_GemmReference      the matrix-multiply peak on a batch-1024 64x64 layer's shape
 //                         (Y = X W, 1024x64 * 64x64, Eigen), one independent product per thread
+//   BM_GemmMlpLayers      the issue's BM_Gemm: exactly the matrix products of one forward +
+//                         backward of the batch-1024 critic {56, 64, 64, 1} (net 0) or actor
+//                         {12, 64, 64, 2} (net 1), each in its best Eigen form, one copy per thread
 //   BM_MlpForwardBackward forward + backward (weight gradients, block sums, fixed-tree reduce) of
 //                         the 4-agent critic {56, 64, 64, 1} over a batch of 1024 in blocks of 128
 //   BM_MaddpgUpdate/<mode> one full update (args: threads, gradient block size) of 4 agents,
@@ -74,6 +77,92 @@ BENCHMARK(BM_GemmReference)
     ->ArgsProduct({{1, 2}, {0, 1}, {0}})
     ->ArgsProduct({{1}, {0}, {1, 2}})
     ->ArgNames({"threads", "tbb", "kind"})
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+
+// The matrix products of one forward + backward of an MLP over a batch, each in its best Eigen
+// form, as the issue defines BM_Gemm ("the layer shapes of a batch-1024 64x64 MLP"): per layer
+// Y_l = X_l W_l, the weight gradient dW_l = X_l^T D_l and, for every layer but the first, the
+// input gradient D_{l-1} = D_l W_l^T (backward_flops' set). One-column factors are Eigen vectors
+// (matrix-vector and outer products instead of a GEMM with a dimension of 1). No bias, activation
+// or other elementwise work: the products only. With 2 threads each thread runs its own copy.
+struct MlpProducts {
+  std::vector<nn::Matrix<float>> x;   // x[l]: rows x sizes[l], input of layer l
+  std::vector<nn::Matrix<float>> w;   // in x out
+  std::vector<nn::Matrix<float>> d;   // d[l]: rows x sizes[l+1], gradient of layer l's output
+  std::vector<nn::Matrix<float>> dw;  // in x out
+  std::vector<nn::Matrix<float>> y;   // rows x out
+  std::vector<nn::Matrix<float>> dx;  // rows x in
+};
+
+MlpProducts make_products(const MlpShape& shape, int rows, std::uint32_t seed) {
+  MlpProducts p;
+  for (int l = 0; l < shape.num_layers(); ++l) {
+    const int in = shape.sizes[static_cast<std::size_t>(l)];
+    const int out = shape.sizes[static_cast<std::size_t>(l) + 1];
+    const auto k = seed * 100 + static_cast<std::uint32_t>(l) * 4;
+    p.x.push_back(random_matrix(rows, in, k));
+    p.w.push_back(random_matrix(in, out, k + 1));
+    p.d.push_back(random_matrix(rows, out, k + 2));
+    p.dw.push_back(nn::Matrix<float>::Zero(in, out));
+    p.y.push_back(nn::Matrix<float>::Zero(rows, out));
+    p.dx.push_back(nn::Matrix<float>::Zero(rows, in));
+  }
+  return p;
+}
+
+void run_products(MlpProducts& p) {
+  using Vector = Eigen::Matrix<float, Eigen::Dynamic, 1>;
+  using MapVector = Eigen::Map<Vector>;
+  using ConstMapVector = Eigen::Map<const Vector>;
+  using ConstMapRow = Eigen::Map<const Eigen::Matrix<float, 1, Eigen::Dynamic>>;
+  for (std::size_t l = 0; l < p.x.size(); ++l) {
+    const auto& x = p.x[l];
+    const auto& w = p.w[l];
+    const auto& d = p.d[l];
+    if (w.cols() == 1) {
+      const ConstMapVector wv(w.data(), w.rows());
+      const ConstMapVector dv(d.data(), d.rows());
+      MapVector(p.y[l].data(), x.rows()).noalias() = x * wv;
+      MapVector(p.dw[l].data(), w.rows()).noalias() = x.transpose() * dv;
+      if (l > 0) p.dx[l].noalias() = dv * ConstMapRow(w.data(), w.rows());
+    } else {
+      p.y[l].noalias() = x * w;
+      p.dw[l].noalias() = x.transpose() * d;
+      if (l > 0) p.dx[l].noalias() = d * w.transpose();
+    }
+  }
+}
+
+// Args: threads, tbb, net (0: the 4-agent critic {56, 64, 64, 1}, 1: the actor {12, 64, 64, 2}).
+void BM_GemmMlpLayers(benchmark::State& state) {
+  const auto threads = static_cast<int>(state.range(0));
+  par::Executor ex({threads, backend_arg(state, 1)});
+  const MlpShape shape = state.range(2) == 0
+                             ? nn::make_shape(56, {64, 64}, 1, Activation::relu, Activation::linear)
+                             : nn::make_shape(12, {64, 64}, 2, Activation::relu, Activation::tanh);
+  const int rows = 1024;
+  std::vector<MlpProducts> copies;
+  for (int t = 0; t < threads; ++t) {
+    copies.push_back(make_products(shape, rows, static_cast<std::uint32_t>(t)));
+  }
+  for (auto _ : state) {
+    ex.for_each_block(threads,
+                      [&](std::int64_t t) { run_products(copies[static_cast<std::size_t>(t)]); });
+    for (const MlpProducts& p : copies) {
+      benchmark::DoNotOptimize(p.y.back().data());
+      benchmark::DoNotOptimize(p.dw.front().data());
+    }
+    benchmark::ClobberMemory();
+  }
+  set_counters(state,
+               static_cast<double>(threads) * static_cast<double>(nn::forward_flops(shape, rows) +
+                                                                  nn::backward_flops(shape, rows)));
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * threads);
+}
+BENCHMARK(BM_GemmMlpLayers)
+    ->ArgsProduct({{1, 2}, {0, 1}, {0, 1}})
+    ->ArgNames({"threads", "tbb", "net"})
     ->UseRealTime()
     ->Unit(benchmark::kMicrosecond);
 

@@ -41,16 +41,36 @@ double tree_sum(const std::vector<double>& v) {
 }
 
 // The minibatch gradient (tree sum of the block rows into row 0), clip, Adam, then Polyak of the
-// target: one task per network, so the whole optimizer step costs no extra parallel region.
+// target: one task per network, so the whole optimizer step costs no extra parallel region. The
+// tree's last addition is fused with the norm's sum of squares (index order, as
+// nn::clip_grad_norm), and clipping, Adam and Polyak are one pass: the bits of
+// par::tree_reduce_range, nn::clip_grad_norm, nn::adam_step and nn::polyak_update in turn.
 double reduce_and_step(TrainedNet& net, float* block_grads, std::int64_t num_blocks, float lr,
                        float clip, float tau) {
   const auto n = static_cast<std::int64_t>(net.params.size());
-  par::tree_reduce_range(block_grads, n, n, 0, num_blocks);
-  const double norm = nn::clip_grad_norm(block_grads, n, static_cast<double>(clip));
+  double sum = 0.0;
+  if (num_blocks == 1) {
+    for (std::int64_t k = 0; k < n; ++k) {
+      const auto g = static_cast<double>(block_grads[k]);
+      sum += g * g;
+    }
+  } else {
+    const std::int64_t mid = num_blocks / 2;
+    par::tree_reduce_range(block_grads, n, n, 0, mid);
+    par::tree_reduce_range(block_grads, n, n, mid, num_blocks);
+    const float* right = block_grads + mid * n;
+    for (std::int64_t k = 0; k < n; ++k) {
+      const float g = block_grads[k] + right[k];
+      block_grads[k] = g;
+      sum += static_cast<double>(g) * static_cast<double>(g);
+    }
+  }
+  const double norm = std::sqrt(sum);
   nn::AdamConfig adam;
   adam.lr = lr;
-  nn::adam_step(adam, net.adam, net.params.data(), block_grads, n);
-  nn::polyak_update(net.target.data(), net.params.data(), n, tau);
+  nn::scaled_adam_polyak_step(adam, net.adam, net.params.data(), block_grads, n,
+                              nn::clip_scale(norm, static_cast<double>(clip)), net.target.data(),
+                              tau);
   return norm;
 }
 

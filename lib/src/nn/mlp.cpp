@@ -1,5 +1,6 @@
 #include "formation/lib/nn/mlp.h"
 
+#include <bit>
 #include <cmath>
 #include <stdexcept>
 #include <type_traits>
@@ -50,6 +51,54 @@ void activation_backward(Activation activation, const ConstMatrixView<T>& y, Mat
   }
 }
 
+// Whether Y = X W + 1 b^T can be computed as "Y = 1 b^T; Y += X W" with the bits of the robots'
+// definition (core/mlp_layer.h: "Y = X W; Y += 1 b^T"), saving the zero-fill of Y and one pass
+// over it. Eigen's GEMM and GEMV kernels accumulate every coefficient in a register starting from
+// +0 over the whole depth and add it to the destination once, as acc * alpha + dst with alpha = 1:
+// the robots get (acc + 0) + b, this gets acc + b, and the two are equal because a sum started at
+// +0 is never -0. That holds when the product takes the GEMM/GEMV path (Eigen evaluates products
+// with rows + cols + depth < 20 coefficient-wise, without the +0), with more than one row (a 1-row
+// X goes through the row-major GEMV), and when the depth is one pass: GEMV splits depths >= 128
+// into column blocks and GEMM's depth block kc is ~680 here (>= 300 for any L1 of 16 KiB and
+// more). tests/learner/test_nn_inference checks the bits against MlpInference.
+bool bias_first_is_exact(int in, std::int64_t rows, int out) {
+  return rows >= 8 && in < 128 && in + rows + out >= 20;
+}
+
+// d = act'(y) * (0 + g w^T): the input gradient of a one-output layer (g = dL/dz, n x 1; w its
+// in x 1 weights) fused with the activation gradient of the layer below. Eigen runs g w^T as a
+// depth-1 GEMM: a zero-fill, acc = 0 + g_k w_c, dst = acc * 1 + 0, then our pass over d for the
+// activation; this loop gives the same bits (0 + g_k w_c is not -0, so "+ 0" and "* 1" are exact)
+// in one pass. Same preconditions as the GEMM path (1 + n + in >= 20, n >= 2).
+template <class T>
+void outer_product_backward(Activation activation, const T* g, const T* w,
+                            const ConstMatrixView<T>& y, MatrixView<T>& d) {
+  using Bits = std::conditional_t<std::is_same_v<T, float>, std::uint32_t, std::uint64_t>;
+  const Eigen::Index n = d.rows();
+  for (Eigen::Index c = 0; c < d.cols(); ++c) {
+    const T* yc = y.data() + c * y.outerStride();
+    T* dc = d.data() + c * d.outerStride();
+    const T wc = w[c];
+    switch (activation) {
+      case Activation::linear:
+        for (Eigen::Index k = 0; k < n; ++k) dc[k] = T(0) + g[k] * wc;
+        break;
+      case Activation::relu:
+        // The select on the bits: a floating-point "y > 0 ? 0 + g w : 0" stays a scalar branch
+        // (GCC may not speculate the multiply under -ftrapping-math); v & 0 is +0, as the select.
+        for (Eigen::Index k = 0; k < n; ++k) {
+          const T v = T(0) + g[k] * wc;
+          const Bits mask = yc[k] > T(0) ? ~Bits{0} : Bits{0};
+          dc[k] = std::bit_cast<T>(static_cast<Bits>(std::bit_cast<Bits>(v) & mask));
+        }
+        break;
+      case Activation::tanh:
+        for (Eigen::Index k = 0; k < n; ++k) dc[k] = (T(0) + g[k] * wc) * (T(1) - yc[k] * yc[k]);
+        break;
+    }
+  }
+}
+
 }  // namespace
 
 template <class T>
@@ -70,8 +119,19 @@ template <class T>
 void layer_forward(const MlpShape& shape, const T* params, int layer, const ConstMatrixView<T>& x,
                    MatrixView<T> y) {
   if constexpr (std::is_same_v<T, float>) {
-    // The robots' definition (formation/core/mlp_layer.h): training and inference share bits.
-    mlp_forward_layer(shape, params, layer, x, y);
+    const auto l = static_cast<std::size_t>(layer);
+    const int out = shape.sizes[l + 1];
+    if (bias_first_is_exact(shape.sizes[l], x.rows(), out)) {
+      // The robots' definition (formation/core/mlp_layer.h) with the bias written first, with
+      // the same bits (see bias_first_is_exact).
+      const auto b = bias(shape, params, layer);
+      for (Eigen::Index c = 0; c < out; ++c) y.col(c).setConstant(b(c));
+      y.noalias() += x * weight(shape, params, layer);
+      mlp_layer_activate(shape.activations[l], y);
+    } else {
+      // The robots' definition: training and inference share bits.
+      mlp_forward_layer(shape, params, layer, x, y);
+    }
   } else {
     // The same sequence of operations in double, for the gradient checks.
     y.noalias() = x * weight(shape, params, layer);
@@ -109,11 +169,15 @@ template <class T>
 void mlp_backward(const MlpShape& shape, const T* params, const ConstMatrixView<T>& x,
                   MlpWorkspace<T>& ws, std::int64_t row, std::int64_t n, T* param_grad,
                   MatrixView<T>* input_grad, int input_col) {
+  bool delta_ready = false;  // delta[l] already holds dL/dZ (fused into the layer above)
   for (int l = shape.num_layers() - 1; l >= 0; --l) {
     const auto li = static_cast<std::size_t>(l);
     MatrixView<T> d = workspace_rows(ws.delta[li], row, n);
-    activation_backward(shape.activations[li], workspace_rows(std::as_const(ws.out[li]), row, n),
-                        d);
+    if (!delta_ready) {
+      activation_backward(shape.activations[li], workspace_rows(std::as_const(ws.out[li]), row, n),
+                          d);
+    }
+    delta_ready = false;
     const ConstMatrixView<T> dz = workspace_rows(std::as_const(ws.delta[li]), row, n);
     const ConstMatrixView<T> in =
         l == 0 ? ConstMatrixView<T>(x.data(), n, x.cols(), Eigen::OuterStride<>(x.outerStride()))
@@ -127,7 +191,12 @@ void mlp_backward(const MlpShape& shape, const T* params, const ConstMatrixView<
           g + static_cast<std::int64_t>(in_size) * out_size, out_size) = dz.colwise().sum();
     }
     const auto w = weight(shape, params, l);
-    if (l > 0) {
+    if (l > 0 && shape.sizes[li + 1] == 1 && n >= 2 && 1 + n + shape.sizes[li] >= 20) {
+      MatrixView<T> d_below = workspace_rows(ws.delta[li - 1], row, n);
+      outer_product_backward(shape.activations[li - 1], dz.data(), w.data(),
+                             workspace_rows(std::as_const(ws.out[li - 1]), row, n), d_below);
+      delta_ready = true;
+    } else if (l > 0) {
       workspace_rows(ws.delta[li - 1], row, n).noalias() = dz * w.transpose();
     } else if (input_grad != nullptr) {
       input_grad->noalias() = dz * w.middleRows(input_col, input_grad->cols()).transpose();

@@ -37,6 +37,15 @@ void adam_step(const AdamConfig& config, AdamState& state, float* params, const 
 // sequential double sum in index order. Returns the norm before clipping.
 double clip_grad_norm(float* grad, std::int64_t n, double max_norm);
 
+// The factor clip_grad_norm scales by for a gradient of Euclidean norm `norm`: 1 if max_norm <= 0
+// or norm <= max_norm, else max_norm / norm.
+float clip_scale(double norm, double max_norm);
+
+// clip_grad_norm's scaling by grad_scale (in place), adam_step and polyak_update(target, params)
+// fused into one pass over the parameters, with the same bits as the three calls in turn.
+void scaled_adam_polyak_step(const AdamConfig& config, AdamState& state, float* params, float* grad,
+                             std::int64_t n, float grad_scale, float* target, float tau);
+
 // target = (1 - tau) target + tau source, element by element.
 void polyak_update(float* target, const float* source, std::int64_t n, float tau);
 

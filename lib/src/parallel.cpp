@@ -1,12 +1,12 @@
 #include "formation/lib/parallel.h"
 
+#include <omp.h>
+
 #include <algorithm>
 
 namespace formation::par {
 
-std::string_view to_string(Backend backend) {
-  return backend == Backend::openmp ? "omp" : "tbb";
-}
+std::string_view to_string(Backend backend) { return backend == Backend::openmp ? "omp" : "tbb"; }
 
 Backend backend_from_string(std::string_view name) {
   if (name == "omp" || name == "openmp") return Backend::openmp;
@@ -23,10 +23,17 @@ Executor::Executor(ExecutorConfig config) : config_(config) {
   arena_ = std::make_unique<oneapi::tbb::task_arena>(config_.threads);
 }
 
+int Executor::worker_index() const {
+  if (config_.threads == 1) return 0;
+  if (config_.backend == Backend::openmp) return omp_get_thread_num();
+  const int index = oneapi::tbb::this_task_arena::current_thread_index();
+  return index < 0 ? 0 : index;  // outside the arena: the caller running a serial loop
+}
+
 namespace {
 template <class T>
-void tree_reduce_range_impl(T* partials, std::int64_t stride, std::int64_t len,
-                            std::int64_t begin, std::int64_t end) {
+void tree_reduce_range_impl(T* partials, std::int64_t stride, std::int64_t len, std::int64_t begin,
+                            std::int64_t end) {
   if (end - begin <= 1) return;
   const std::int64_t mid = begin + (end - begin) / 2;
   tree_reduce_range_impl(partials, stride, len, begin, mid);
@@ -37,13 +44,13 @@ void tree_reduce_range_impl(T* partials, std::int64_t stride, std::int64_t len,
 }
 }  // namespace
 
-void tree_reduce_range(float* partials, std::int64_t stride, std::int64_t len,
-                       std::int64_t begin, std::int64_t end) {
+void tree_reduce_range(float* partials, std::int64_t stride, std::int64_t len, std::int64_t begin,
+                       std::int64_t end) {
   tree_reduce_range_impl(partials, stride, len, begin, end);
 }
 
-void tree_reduce_range(double* partials, std::int64_t stride, std::int64_t len,
-                       std::int64_t begin, std::int64_t end) {
+void tree_reduce_range(double* partials, std::int64_t stride, std::int64_t len, std::int64_t begin,
+                       std::int64_t end) {
   tree_reduce_range_impl(partials, stride, len, begin, end);
 }
 

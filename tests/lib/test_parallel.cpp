@@ -52,6 +52,33 @@ TEST(Executor, ForEachBlockVisitsEveryBlockOnce) {
   }
 }
 
+// Bodies that run at the same time must see different worker indices, all in [0, threads):
+// every body marks its index busy for a while and fails if another body holds it.
+TEST(Executor, WorkerIndexIsInRangeAndNotSharedByConcurrentBodies) {
+  for (Backend backend : {Backend::openmp, Backend::tbb}) {
+    for (int threads : {1, 2, 3, 8}) {
+      Executor ex({threads, backend});
+      std::vector<std::atomic<int>> busy(static_cast<std::size_t>(threads));
+      std::atomic<int> out_of_range{0};
+      std::atomic<int> shared{0};
+      ex.for_each_block(64, [&](std::int64_t) {
+        const int w = ex.worker_index();
+        if (w < 0 || w >= threads) {
+          out_of_range.fetch_add(1);
+          return;
+        }
+        if (busy[static_cast<std::size_t>(w)].fetch_add(1) != 0) shared.fetch_add(1);
+        volatile double x = 0.0;
+        for (int k = 0; k < 20000; ++k) x = x + 1.0;
+        busy[static_cast<std::size_t>(w)].fetch_sub(1);
+      });
+      EXPECT_EQ(out_of_range.load(), 0) << to_string(backend) << " threads " << threads;
+      EXPECT_EQ(shared.load(), 0) << to_string(backend) << " threads " << threads;
+      EXPECT_EQ(ex.worker_index(), 0);
+    }
+  }
+}
+
 TEST(Executor, ReduceBlocksHasTheSameBitsForEveryThreadCountAndBackend) {
   for (std::int64_t n : {1, 2, 3, 7, 60, 1000, 1023}) {
     const std::vector<float> v = awkward_values(n);
@@ -72,8 +99,9 @@ TEST(Executor, ReduceBlocksHasTheSameBitsForEveryThreadCountAndBackend) {
 TEST(Executor, ReduceBlocksIsTheBisectionTree) {
   // For 3 leaves the tree is a + (b + c): different from the serial (a + b) + c here.
   const std::vector<float> v = {1.0F, 1e8F, -1e8F};
-  const float got = Executor({2, Backend::tbb}).reduce_blocks<float>(
-      3, [&](std::int64_t b) { return v[static_cast<std::size_t>(b)]; });
+  const float got = Executor({2, Backend::tbb}).reduce_blocks<float>(3, [&](std::int64_t b) {
+    return v[static_cast<std::size_t>(b)];
+  });
   EXPECT_EQ(got, 1.0F + (1e8F + -1e8F));
   EXPECT_NE(got, (1.0F + 1e8F) + -1e8F);
 }
@@ -84,8 +112,10 @@ TEST(TreeReduce, RowsMatchScalarTreeForEveryThreadCount) {
   const std::vector<float> base = awkward_values(blocks * len);
   std::vector<float> want(static_cast<std::size_t>(len));
   for (std::int64_t i = 0; i < len; ++i) {
-    want[static_cast<std::size_t>(i)] = Executor({1, Backend::openmp}).reduce_blocks<float>(
-        blocks, [&](std::int64_t b) { return base[static_cast<std::size_t>(b * len + i)]; });
+    want[static_cast<std::size_t>(i)] =
+        Executor({1, Backend::openmp}).reduce_blocks<float>(blocks, [&](std::int64_t b) {
+          return base[static_cast<std::size_t>(b * len + i)];
+        });
   }
   for (Backend backend : {Backend::openmp, Backend::tbb}) {
     for (int threads : {1, 2, 3, 8}) {

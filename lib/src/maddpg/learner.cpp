@@ -1,4 +1,5 @@
 // Construction of the learner: shapes, seeded initialization, every workspace.
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 
@@ -75,16 +76,7 @@ MaddpgLearner make_learner(const MaddpgConfig& config) {
   work->agents.resize(static_cast<std::size_t>(n_agents));
   for (int i = 0; i < n_agents; ++i) {
     AgentWork& w = work->agents[static_cast<std::size_t>(i)];
-    w.critic_in = nn::Matrix<float>::Zero(batch, layout.input_size());
-    w.critic_next_in = nn::Matrix<float>::Zero(batch, layout.input_size());
-    w.actor_critic_in = nn::Matrix<float>::Zero(batch, layout.input_size());
     w.target_action = nn::Matrix<float>::Zero(batch, config.act_dim);
-    w.action_grad = nn::Matrix<float>::Zero(batch, config.act_dim);
-    w.critic = nn::make_workspace<float>(critic, batch, true);
-    w.target_critic = nn::make_workspace<float>(critic, batch, false);
-    w.actor = nn::make_workspace<float>(actor, batch, true);
-    w.critic_of_actor = nn::make_workspace<float>(critic, batch, true);
-    w.target_actor = nn::make_workspace<float>(actor, batch, false);
     w.act = nn::make_workspace<float>(actor, config.max_act_batch, false);
     w.critic_grad.assign(blocks * static_cast<std::size_t>(param_count(critic)), 0.0F);
     w.actor_grad.assign(blocks * static_cast<std::size_t>(param_count(actor)), 0.0F);
@@ -92,26 +84,49 @@ MaddpgLearner make_learner(const MaddpgConfig& config) {
     w.actor_loss.assign(blocks, 0.0);
     w.distance.assign(blocks, 0.0);
     if (inferred) {
-      w.approx.resize(static_cast<std::size_t>(n_agents));
-      w.target_approx.resize(static_cast<std::size_t>(n_agents));
       w.approx_head.resize(static_cast<std::size_t>(n_agents));
+      w.target_approx_action.resize(static_cast<std::size_t>(n_agents));
       w.approx_grad.resize(static_cast<std::size_t>(n_agents));
       w.approx_loss.resize(static_cast<std::size_t>(n_agents));
       for (int j = 0; j < n_agents; ++j) {
         if (j == i) continue;
         const auto sj = static_cast<std::size_t>(j);
-        w.approx[sj] = nn::make_workspace<float>(approx, batch, true);
-        w.target_approx[sj] = nn::make_workspace<float>(approx, batch, false);
         w.approx_head[sj] = nn::Matrix<float>::Zero(batch, 2 * config.act_dim);
+        w.target_approx_action[sj] = nn::Matrix<float>::Zero(batch, config.act_dim);
         w.approx_grad[sj].assign(blocks * static_cast<std::size_t>(param_count(approx)), 0.0F);
         w.approx_loss[sj].assign(blocks, 0.0);
         work->approx_pairs.emplace_back(i, j);
       }
     }
   }
+  work->actor_shape = actor;
+  work->critic_shape = critic;
+  work->approx_shape = approx;
+  work->scratch.push_back(make_block_scratch(config, layout, actor, critic, approx));
   learner.agent_metrics.assign(static_cast<std::size_t>(n_agents), AgentMetrics{});
   learner.work = std::move(work);
   return learner;
+}
+
+BlockScratch make_block_scratch(const MaddpgConfig& config, const CriticLayout& layout,
+                                const MlpShape& actor, const MlpShape& critic,
+                                const MlpShape& approx) {
+  const int rows = std::min(config.block_size, config.batch_size);
+  BlockScratch s;
+  s.critic_in = nn::Matrix<float>::Zero(rows, layout.input_size());
+  s.critic_next_in = nn::Matrix<float>::Zero(rows, layout.input_size());
+  s.actor_critic_in = nn::Matrix<float>::Zero(rows, layout.input_size());
+  s.action_grad = nn::Matrix<float>::Zero(rows, config.act_dim);
+  s.critic = nn::make_workspace<float>(critic, rows, true);
+  s.target_critic = nn::make_workspace<float>(critic, rows, false);
+  s.actor = nn::make_workspace<float>(actor, rows, true);
+  s.critic_of_actor = nn::make_workspace<float>(critic, rows, true);
+  s.target_actor = nn::make_workspace<float>(actor, rows, false);
+  if (config.policy_knowledge == PolicyKnowledge::inferred && config.num_agents > 1) {
+    s.approx = nn::make_workspace<float>(approx, rows, true);
+    s.target_approx = nn::make_workspace<float>(approx, rows, false);
+  }
+  return s;
 }
 
 const MlpShape& actor_shape(const MaddpgLearner& learner, int agent) {

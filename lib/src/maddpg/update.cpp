@@ -106,6 +106,17 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     return nn::const_rows(base + static_cast<std::int64_t>(agent) * od * ld, ld, row, n, od);
   };
 
+  // Per-worker scratch (workspaces.h): grown here once for an executor with more threads.
+  while (work.scratch.size() < static_cast<std::size_t>(executor.threads())) {
+    work.scratch.push_back(
+        make_block_scratch(config, layout, work.actor_shape, work.critic_shape, work.approx_shape));
+  }
+  const auto scratch = [&]() -> BlockScratch& {
+    const auto slot = static_cast<std::size_t>(executor.worker_index());
+    if (slot >= work.scratch.size()) throw std::logic_error("maddpg.update: worker index");
+    return work.scratch[slot];
+  };
+
   // ---- 1. target actions and the approximation step
   const float std_min = config.approx_std_min;
   const float std_half_range = 0.5F * (config.approx_std_max - config.approx_std_min);
@@ -116,14 +127,15 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
   executor.for_each_block(tasks_per_block * nb, [&](std::int64_t task) {
     const std::int64_t b = task / tasks_per_block;
     const std::int64_t r = task % tasks_per_block;
+    BlockScratch& s = scratch();
     if (r < n_agents) {
       const auto j = static_cast<int>(r);
       const auto [row, n] = block_rows(b);
       const TrainedNet& actor = learner.agents[static_cast<std::size_t>(j)].actor;
       AgentWork& w = work.agents[static_cast<std::size_t>(j)];
       nn::mlp_forward<float>(actor.shape, actor.target.data(), obs_of(mb.next_obs, j, row, n),
-                             w.target_actor, row);
-      nn::rows(w.target_action, row, n) = scale * nn::output_rows(w.target_actor, row, n);
+                             s.target_actor, 0);
+      nn::rows(w.target_action, row, n) = scale * nn::output_rows(s.target_actor, 0, n);
       return;
     }
     const auto [i, j] = work.approx_pairs[static_cast<std::size_t>(r - n_agents)];
@@ -132,12 +144,12 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     const auto sj = static_cast<std::size_t>(j);
     const TrainedNet& net = learner.agents[si].approx[sj];
     AgentWork& w = work.agents[si];
-    nn::MlpWorkspace<float>& ws = w.approx[sj];
+    nn::MlpWorkspace<float>& ws = s.approx;
     const nn::ConstMatrixView<float> x = obs_of(mb.obs, j, row, n);
-    nn::mlp_forward<float>(net.shape, net.params.data(), x, ws, row);
+    nn::mlp_forward<float>(net.shape, net.params.data(), x, ws, 0);
     nn::MatrixView<float> head = nn::rows(w.approx_head[sj], row, n);
-    head.array() = nn::output_rows(ws, row, n).array().tanh();
-    nn::MatrixView<float> delta = nn::output_grad_rows(ws, row, n);
+    head.array() = nn::output_rows(ws, 0, n).array().tanh();
+    nn::MatrixView<float> delta = nn::output_grad_rows(ws, 0, n);
     double loss = 0.0;
     for (int c = 0; c < ad; ++c) {
       const float* a = mb.act + (static_cast<std::int64_t>(j) * ad + c) * ld + row;
@@ -157,13 +169,13 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     }
     w.approx_loss[sj][static_cast<std::size_t>(b)] = loss;
     nn::mlp_backward<float>(
-        net.shape, net.params.data(), x, ws, row, n,
+        net.shape, net.params.data(), x, ws, 0, n,
         w.approx_grad[sj].data() + b * static_cast<std::int64_t>(net.params.size()));
     // Target means for a'_j in agent i's critic target (eq. 13).
     nn::mlp_forward<float>(net.shape, net.target.data(), obs_of(mb.next_obs, j, row, n),
-                           w.target_approx[sj], row);
-    nn::rows(w.critic_next_in, row, n).middleCols(layout.act_col(i, j), ad).array() =
-        scale * nn::output_rows(w.target_approx[sj], row, n).leftCols(ad).array().tanh();
+                           s.target_approx, 0);
+    nn::rows(w.target_approx_action[sj], row, n).array() =
+        scale * nn::output_rows(s.target_approx, 0, n).leftCols(ad).array().tanh();
   });
   double approx_loss = 0.0;
   if (inferred && num_pairs > 0) {
@@ -184,27 +196,28 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     const auto [row, n] = block_rows(b);
     const auto si = static_cast<std::size_t>(i);
     AgentWork& w = work.agents[si];
+    BlockScratch& s = scratch();
     const TrainedNet& critic = learner.agents[si].critic;
-    const std::int64_t cld = w.critic_in.rows();
+    const std::int64_t cld = s.critic_in.rows();
     for (int j = 0; j < n_agents; ++j) {
       if (!layout.sees(i, j)) continue;
-      copy_cols(mb.obs, ld, j * od, w.critic_in.data(), cld, layout.obs_col(i, j), od, row, n);
-      copy_cols(mb.act, ld, j * ad, w.critic_in.data(), cld, layout.act_col(i, j), ad, row, n);
-      copy_cols(mb.next_obs, ld, j * od, w.critic_next_in.data(), cld, layout.obs_col(i, j), od,
-                row, n);
-      if (!inferred || j == i) {
-        const AgentWork& wj = work.agents[static_cast<std::size_t>(j)];
-        copy_cols(wj.target_action.data(), batch, 0, w.critic_next_in.data(), cld,
-                  layout.act_col(i, j), ad, row, n);
-      }
+      copy_cols(mb.obs + row, ld, j * od, s.critic_in.data(), cld, layout.obs_col(i, j), od, 0, n);
+      copy_cols(mb.act + row, ld, j * ad, s.critic_in.data(), cld, layout.act_col(i, j), ad, 0, n);
+      copy_cols(mb.next_obs + row, ld, j * od, s.critic_next_in.data(), cld, layout.obs_col(i, j),
+                od, 0, n);
+      const nn::Matrix<float>& next_action =
+          inferred && j != i ? w.target_approx_action[static_cast<std::size_t>(j)]
+                             : work.agents[static_cast<std::size_t>(j)].target_action;
+      copy_cols(next_action.data() + row, batch, 0, s.critic_next_in.data(), cld,
+                layout.act_col(i, j), ad, 0, n);
     }
     nn::mlp_forward<float>(critic.shape, critic.target.data(),
-                           nn::const_rows(w.critic_next_in, row, n), w.target_critic, row);
-    const nn::ConstMatrixView<float> x = nn::const_rows(w.critic_in, row, n);
-    nn::mlp_forward<float>(critic.shape, critic.params.data(), x, w.critic, row);
-    const nn::ConstMatrixView<float> q_next = nn::output_rows(w.target_critic, row, n);
-    const nn::ConstMatrixView<float> q = nn::output_rows(w.critic, row, n);
-    nn::MatrixView<float> delta = nn::output_grad_rows(w.critic, row, n);
+                           nn::const_rows(s.critic_next_in, 0, n), s.target_critic, 0);
+    const nn::ConstMatrixView<float> x = nn::const_rows(s.critic_in, 0, n);
+    nn::mlp_forward<float>(critic.shape, critic.params.data(), x, s.critic, 0);
+    const nn::ConstMatrixView<float> q_next = nn::output_rows(s.target_critic, 0, n);
+    const nn::ConstMatrixView<float> q = nn::output_rows(s.critic, 0, n);
+    nn::MatrixView<float> delta = nn::output_grad_rows(s.critic, 0, n);
     const float* r = mb.reward + static_cast<std::int64_t>(i) * ld + row;
     const float* terminal = mb.terminal + row;
     double loss = 0.0;
@@ -216,7 +229,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     }
     w.critic_loss[static_cast<std::size_t>(b)] = loss;
     nn::mlp_backward<float>(
-        critic.shape, critic.params.data(), x, w.critic, row, n,
+        critic.shape, critic.params.data(), x, s.critic, 0, n,
         w.critic_grad.data() + b * static_cast<std::int64_t>(critic.params.size()));
   });
   // Optimizer steps of the critics and of the approximations (their target means were used in
@@ -243,24 +256,35 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     const auto [row, n] = block_rows(b);
     const auto si = static_cast<std::size_t>(i);
     AgentWork& w = work.agents[si];
+    BlockScratch& s = scratch();
     const TrainedNet& actor = learner.agents[si].actor;
     const TrainedNet& critic = learner.agents[si].critic;
     const nn::ConstMatrixView<float> x = obs_of(mb.obs, i, row, n);
-    nn::mlp_forward<float>(actor.shape, actor.params.data(), x, w.actor, row);
-    const nn::ConstMatrixView<float> mu = nn::output_rows(w.actor, row, n);
+    nn::mlp_forward<float>(actor.shape, actor.params.data(), x, s.actor, 0);
+    const nn::ConstMatrixView<float> mu = nn::output_rows(s.actor, 0, n);
     const int own_col = layout.act_col(i, i);
-    nn::MatrixView<float> xa = nn::rows(w.actor_critic_in, row, n);
-    xa = nn::const_rows(w.critic_in, row, n);
+    // Critic input (o, a) as in phase 2, with a_i = mu_i(o_i).
+    const std::int64_t cld = s.actor_critic_in.rows();
+    for (int j = 0; j < n_agents; ++j) {
+      if (!layout.sees(i, j)) continue;
+      copy_cols(mb.obs + row, ld, j * od, s.actor_critic_in.data(), cld, layout.obs_col(i, j), od,
+                0, n);
+      if (j != i) {
+        copy_cols(mb.act + row, ld, j * ad, s.actor_critic_in.data(), cld, layout.act_col(i, j), ad,
+                  0, n);
+      }
+    }
+    nn::MatrixView<float> xa = nn::rows(s.actor_critic_in, 0, n);
     xa.middleCols(own_col, ad) = scale * mu;
-    const nn::ConstMatrixView<float> xa_const = nn::const_rows(w.actor_critic_in, row, n);
-    nn::mlp_forward<float>(critic.shape, critic.params.data(), xa_const, w.critic_of_actor, row);
-    const nn::ConstMatrixView<float> q = nn::output_rows(w.critic_of_actor, row, n);
+    const nn::ConstMatrixView<float> xa_const = nn::const_rows(s.actor_critic_in, 0, n);
+    nn::mlp_forward<float>(critic.shape, critic.params.data(), xa_const, s.critic_of_actor, 0);
+    const nn::ConstMatrixView<float> q = nn::output_rows(s.critic_of_actor, 0, n);
     double loss = 0.0;
     for (std::int64_t k = 0; k < n; ++k) loss -= static_cast<double>(q(k, 0));
     w.actor_loss[static_cast<std::size_t>(b)] = loss;
-    nn::output_grad_rows(w.critic_of_actor, row, n).setConstant(-inv_batch);
-    nn::MatrixView<float> action_grad = nn::rows(w.action_grad, row, n);
-    nn::mlp_backward<float>(critic.shape, critic.params.data(), xa_const, w.critic_of_actor, row, n,
+    nn::output_grad_rows(s.critic_of_actor, 0, n).setConstant(-inv_batch);
+    nn::MatrixView<float> action_grad = nn::rows(s.action_grad, 0, n);
+    nn::mlp_backward<float>(critic.shape, critic.params.data(), xa_const, s.critic_of_actor, 0, n,
                             nullptr, &action_grad, own_col);
     if (inferred) {
       // How far the other agents' approximations of agent i are from mu_i, on this block.
@@ -279,9 +303,9 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
       }
       w.distance[static_cast<std::size_t>(b)] = distance;
     }
-    nn::output_grad_rows(w.actor, row, n) = scale * action_grad;
+    nn::output_grad_rows(s.actor, 0, n) = scale * action_grad;
     nn::mlp_backward<float>(
-        actor.shape, actor.params.data(), x, w.actor, row, n,
+        actor.shape, actor.params.data(), x, s.actor, 0, n,
         w.actor_grad.data() + b * static_cast<std::int64_t>(actor.params.size()));
   });
   executor.for_each_block(n_agents, [&](std::int64_t i) {

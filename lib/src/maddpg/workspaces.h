@@ -34,19 +34,12 @@ struct CriticLayout {
 
 CriticLayout critic_layout(const MaddpgConfig& config);
 
+// Per-agent arrays that outlive one task: results a later phase reads, block gradients, per-block
+// sums. Sized for the whole minibatch.
 struct AgentWork {
-  nn::Matrix<float> critic_in;              // batch x critic input: o, stored a
-  nn::Matrix<float> critic_next_in;         // batch x critic input: o', target a'
-  nn::Matrix<float> actor_critic_in;        // batch x critic input: o, a with a_i = mu_i(o_i)
-  nn::Matrix<float> target_action;          // batch x act_dim: action_scale * target actor_i(o'_i)
-  nn::Matrix<float> action_grad;            // batch x act_dim: dLoss/da_i in the actor update
-  nn::MlpWorkspace<float> critic;           // critic update (with backward)
-  nn::MlpWorkspace<float> target_critic;    // forward only
-  nn::MlpWorkspace<float> actor;            // actor update (with backward)
-  nn::MlpWorkspace<float> critic_of_actor;  // critic in the actor update (with backward)
-  nn::MlpWorkspace<float> target_actor;     // forward only
-  nn::MlpWorkspace<float> act;              // act(): max_act_batch rows, forward only
-  std::vector<float> critic_grad;           // num_blocks x critic params, then row 0 = the sum
+  nn::Matrix<float> target_action;  // batch x act_dim: action_scale * target actor_i(o'_i)
+  nn::MlpWorkspace<float> act;      // act(): max_act_batch rows, forward only
+  std::vector<float> critic_grad;   // num_blocks x critic params, then row 0 = the sum
   std::vector<float> actor_grad;
   std::vector<double> critic_loss;  // per block
   std::vector<double> actor_loss;
@@ -54,12 +47,35 @@ struct AgentWork {
   double critic_norm = 0.0;
   double actor_norm = 0.0;
   // Inferred mode, indexed by the approximated agent j (entry i unused).
-  std::vector<nn::MlpWorkspace<float>> approx;         // with backward
-  std::vector<nn::MlpWorkspace<float>> target_approx;  // forward only
   std::vector<nn::Matrix<float>> approx_head;  // batch x 2*act_dim: tanh of mean and std heads
+  std::vector<nn::Matrix<float>> target_approx_action;  // batch x act_dim: target means (eq. 13)
   std::vector<std::vector<float>> approx_grad;
   std::vector<std::vector<double>> approx_loss;  // per block
 };
+
+// Everything one (agent, block) task computes and consumes within itself: network activations and
+// deltas and the critics' inputs, for one block of rows (row 0 .. n). One per worker thread
+// (par::Executor::worker_index), so the memory an update streams through is a few hundred KiB per
+// thread that stays in its L2 cache, instead of full-batch buffers of every agent and network
+// (~18 MB for 4 agents, refetched from L3 by every update). All agents' networks of one role have
+// the same shape, so one workspace per role serves every agent.
+struct BlockScratch {
+  nn::Matrix<float> critic_in;              // block x critic input: o, stored a
+  nn::Matrix<float> critic_next_in;         // block x critic input: o', target a'
+  nn::Matrix<float> actor_critic_in;        // block x critic input: o, a with a_i = mu_i(o_i)
+  nn::Matrix<float> action_grad;            // block x act_dim: dLoss/da_i in the actor update
+  nn::MlpWorkspace<float> critic;           // critic update (with backward)
+  nn::MlpWorkspace<float> target_critic;    // forward only
+  nn::MlpWorkspace<float> actor;            // actor update (with backward)
+  nn::MlpWorkspace<float> critic_of_actor;  // critic in the actor update (with backward)
+  nn::MlpWorkspace<float> target_actor;     // forward only
+  nn::MlpWorkspace<float> approx;           // inferred: with backward
+  nn::MlpWorkspace<float> target_approx;    // inferred: forward only
+};
+
+BlockScratch make_block_scratch(const MaddpgConfig& config, const CriticLayout& layout,
+                                const MlpShape& actor, const MlpShape& critic,
+                                const MlpShape& approx);
 
 struct Workspaces {
   int batch = 0;
@@ -68,6 +84,12 @@ struct Workspaces {
   CriticLayout layout{};
   std::vector<AgentWork> agents;
   std::vector<std::pair<int, int>> approx_pairs;  // (i, j), j != i, inferred mode
+  // One per worker thread. make_learner makes one; update() adds more for an executor with more
+  // threads on its first call (the only allocation an update can make: at the warm-up).
+  std::vector<BlockScratch> scratch;
+  MlpShape actor_shape;
+  MlpShape critic_shape;
+  MlpShape approx_shape;
 };
 
 }  // namespace formation::maddpg

@@ -52,6 +52,11 @@ class Executor {
   template <class Body>
   void for_each_block(std::int64_t num_blocks, const Body& body) const;
 
+  // The index in [0, threads()) of the thread running the current for_each_block body (0 when
+  // called outside one). Bodies running at the same time get different indices, so a body may
+  // use per-worker scratch memory indexed by it; its results must not depend on which it gets.
+  int worker_index() const;
+
   // Fixed-tree sum of leaf(block) over [0, num_blocks) for a scalar type T (double, float,
   // int64). The tree is the same for every thread count and both backends.
   template <class T, class Leaf>
@@ -67,10 +72,10 @@ class Executor {
 // The sum over blocks [begin, end) in the fixed tree, computed in place: afterwards
 // partials[begin*stride .. begin*stride+len) holds the node's value; other slots are clobbered.
 // Serial; used per element range.
-void tree_reduce_range(float* partials, std::int64_t stride, std::int64_t len,
-                       std::int64_t begin, std::int64_t end);
-void tree_reduce_range(double* partials, std::int64_t stride, std::int64_t len,
-                       std::int64_t begin, std::int64_t end);
+void tree_reduce_range(float* partials, std::int64_t stride, std::int64_t len, std::int64_t begin,
+                       std::int64_t end);
+void tree_reduce_range(double* partials, std::int64_t stride, std::int64_t len, std::int64_t begin,
+                       std::int64_t end);
 
 // Sums num_blocks rows of length len (row b starts at partials + b*stride) into row 0 with the
 // fixed tree. Columns are split across threads in fixed chunks; each element's order of
@@ -91,8 +96,7 @@ std::vector<TreeNode> tree_nodes_of_range(std::int64_t num_blocks, std::int64_t 
 // Given the values of a cover of [0, num_blocks) by tree nodes (as produced for consecutive
 // ranges by tree_nodes_of_range), sums them in the tree's order. value(i) returns node i's value.
 template <class T, class NodeValue>
-T tree_finish(std::int64_t num_blocks, const std::vector<TreeNode>& nodes,
-              const NodeValue& value);
+T tree_finish(std::int64_t num_blocks, const std::vector<TreeNode>& nodes, const NodeValue& value);
 
 // Number of blocks of `block_size` items covering `items` items.
 inline std::int64_t num_blocks_for(std::int64_t items, std::int64_t block_size) {
@@ -169,16 +173,16 @@ T Executor::reduce_blocks(std::int64_t num_blocks, const Leaf& leaf) const {
   if (config_.threads > 1) {
     // Leaves in parallel into a small buffer, then the tree serially.
     std::vector<T> leaves(static_cast<std::size_t>(num_blocks));
-    for_each_block(num_blocks, [&](std::int64_t b) { leaves[static_cast<std::size_t>(b)] = leaf(b); });
-    return detail::bisection_sum<T>(0, num_blocks,
-                                    [&](std::int64_t b) { return leaves[static_cast<std::size_t>(b)]; });
+    for_each_block(num_blocks,
+                   [&](std::int64_t b) { leaves[static_cast<std::size_t>(b)] = leaf(b); });
+    return detail::bisection_sum<T>(
+        0, num_blocks, [&](std::int64_t b) { return leaves[static_cast<std::size_t>(b)]; });
   }
   return detail::bisection_sum<T>(0, num_blocks, leaf);
 }
 
 template <class T, class NodeValue>
-T tree_finish(std::int64_t num_blocks, const std::vector<TreeNode>& nodes,
-              const NodeValue& value) {
+T tree_finish(std::int64_t num_blocks, const std::vector<TreeNode>& nodes, const NodeValue& value) {
   // Walk the tree; a node present in the cover is a leaf of this walk.
   struct Walker {
     const std::vector<TreeNode>& nodes;

@@ -2,7 +2,8 @@
 //
 // Phases, each one parallel region over independent tasks that write only their own slots:
 //   1. target actions a'_j for every (agent, block); in inferred mode also the approximation
-//      step of every (i, j != i, block) and its target means, written into agent i's x'.
+//      step of every (i, j != i, block) and its target means (eq. 13). Empty for ddpg, whose
+//      local critic tasks compute their own agent's target action.
 //   2. critic loss eq. 11-12 (eq. 13) and its block gradients per (agent, block); then one
 //      optimizer task per critic and per approximation.
 //   3. actor loss eq. 10 (through the updated critic) per (agent, block); one optimizer task per
@@ -10,7 +11,11 @@
 // An optimizer task sums its network's block gradients in the fixed tree
 // (par::tree_reduce_range: the same order of additions as par::tree_reduce_rows), clips, takes
 // the Adam step and Polyak-averages the target. So the result does not depend on the thread
-// count or backend, and an update has five parallel regions in every mode.
+// count or backend; an update has five parallel regions (four for ddpg).
+//
+// A task keeps everything it computes and consumes itself (activations, deltas, critic inputs)
+// in its worker's BlockScratch (workspaces.h), rows 0 .. n of one block; only results read by a
+// later phase or summed over blocks live in the per-agent AgentWork arrays.
 
 #include <cmath>
 #include <stdexcept>
@@ -123,12 +128,16 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
   const float lambda = config.entropy_lambda;
   // Tasks are ordered block-major (every block's target actions, then its approximation
   // steps) so that OpenMP's static split gives each thread the same mix of work.
-  const std::int64_t tasks_per_block = n_agents + num_pairs;
+  // Local critics (ddpg) need only their own agent's target action: the critic task computes it
+  // (phase 2), and this phase has no tasks at all.
+  const bool local_critics = !layout.centralized;
+  const std::int64_t actor_tasks = local_critics ? 0 : n_agents;
+  const std::int64_t tasks_per_block = actor_tasks + num_pairs;
   executor.for_each_block(tasks_per_block * nb, [&](std::int64_t task) {
     const std::int64_t b = task / tasks_per_block;
     const std::int64_t r = task % tasks_per_block;
     BlockScratch& s = scratch();
-    if (r < n_agents) {
+    if (r < actor_tasks) {
       const auto j = static_cast<int>(r);
       const auto [row, n] = block_rows(b);
       const TrainedNet& actor = learner.agents[static_cast<std::size_t>(j)].actor;
@@ -138,7 +147,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
       nn::rows(w.target_action, row, n) = scale * nn::output_rows(s.target_actor, 0, n);
       return;
     }
-    const auto [i, j] = work.approx_pairs[static_cast<std::size_t>(r - n_agents)];
+    const auto [i, j] = work.approx_pairs[static_cast<std::size_t>(r - actor_tasks)];
     const auto [row, n] = block_rows(b);
     const auto si = static_cast<std::size_t>(i);
     const auto sj = static_cast<std::size_t>(j);
@@ -205,6 +214,14 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
       copy_cols(mb.act + row, ld, j * ad, s.critic_in.data(), cld, layout.act_col(i, j), ad, 0, n);
       copy_cols(mb.next_obs + row, ld, j * od, s.critic_next_in.data(), cld, layout.obs_col(i, j),
                 od, 0, n);
+      if (local_critics) {
+        const TrainedNet& actor = learner.agents[si].actor;
+        nn::mlp_forward<float>(actor.shape, actor.target.data(), obs_of(mb.next_obs, i, row, n),
+                               s.target_actor, 0);
+        nn::rows(s.critic_next_in, 0, n).middleCols(layout.act_col(i, i), ad) =
+            scale * nn::output_rows(s.target_actor, 0, n);
+        continue;
+      }
       const nn::Matrix<float>& next_action =
           inferred && j != i ? w.target_approx_action[static_cast<std::size_t>(j)]
                              : work.agents[static_cast<std::size_t>(j)].target_action;

@@ -103,6 +103,8 @@ MaddpgLearner make_learner(const MaddpgConfig& config) {
   work->critic_shape = critic;
   work->approx_shape = approx;
   work->scratch.push_back(make_block_scratch(config, layout, actor, critic, approx));
+  work->blocks_done = std::vector<std::atomic<std::int64_t>>(
+      static_cast<std::size_t>(2 * n_agents) + work->approx_pairs.size());
   learner.agent_metrics.assign(static_cast<std::size_t>(n_agents), AgentMetrics{});
   learner.work = std::move(work);
   return learner;

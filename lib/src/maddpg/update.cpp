@@ -4,19 +4,19 @@
 //   1. target actions a'_j for every (agent, block); in inferred mode also the approximation
 //      step of every (i, j != i, block) and its target means (eq. 13). Empty for ddpg, whose
 //      local critic tasks compute their own agent's target action.
-//   2. critic loss eq. 11-12 (eq. 13) and its block gradients per (agent, block); then one
-//      optimizer task per critic and per approximation.
-//   3. actor loss eq. 10 (through the updated critic) per (agent, block); one optimizer task per
-//      actor.
-// An optimizer task sums its network's block gradients in the fixed tree
-// (par::tree_reduce_range: the same order of additions as par::tree_reduce_rows), clips, takes
-// the Adam step and Polyak-averages the target. So the result does not depend on the thread
-// count or backend; an update has five parallel regions (four for ddpg).
+//   2. critic loss eq. 11-12 (eq. 13) and its block gradients per (agent, block).
+//   3. actor loss eq. 10 (through the updated critic) per (agent, block).
+// The task that finishes a network's last block of a phase also runs the network's optimizer
+// step: it sums the block gradients in the fixed tree (par::tree_reduce_range: the same order of
+// additions as par::tree_reduce_rows), clips, takes the Adam step and Polyak-averages the target.
+// So the result does not depend on the thread count or backend; an update has three parallel
+// regions (two for ddpg), and optimizer steps overlap with other networks' blocks.
 //
 // A task keeps everything it computes and consumes itself (activations, deltas, critic inputs)
 // in its worker's BlockScratch (workspaces.h), rows 0 .. n of one block; only results read by a
 // later phase or summed over blocks live in the per-agent AgentWork arrays.
 
+#include <atomic>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -122,6 +122,18 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     return work.scratch[slot];
   };
 
+  // The task that finishes a network's last block runs its optimizer step (reduce_and_step) in
+  // the same region: by then every task that reads the network's parameters in this phase is
+  // done, the acq_rel counter makes their block gradients visible, and the step's bits do not
+  // depend on which thread runs it. Counters: critic i, actor n_agents + i, pair 2 n_agents + p.
+  for (auto& done : work.blocks_done) done.store(0, std::memory_order_relaxed);
+  const auto finishes_network = [&](std::int64_t counter) {
+    return work.blocks_done[static_cast<std::size_t>(counter)].fetch_add(
+               1, std::memory_order_acq_rel) +
+               1 ==
+           nb;
+  };
+
   // ---- 1. target actions and the approximation step
   const float std_min = config.approx_std_min;
   const float std_half_range = 0.5F * (config.approx_std_max - config.approx_std_min);
@@ -185,6 +197,10 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
                            s.target_approx, 0);
     nn::rows(w.target_approx_action[sj], row, n).array() =
         scale * nn::output_rows(s.target_approx, 0, n).leftCols(ad).array().tanh();
+    if (finishes_network(2 * n_agents + (r - actor_tasks))) {
+      reduce_and_step(learner.agents[si].approx[sj], w.approx_grad[sj].data(), nb, config.lr_approx,
+                      config.grad_clip, config.tau);
+    }
   });
   double approx_loss = 0.0;
   if (inferred && num_pairs > 0) {
@@ -248,24 +264,11 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     nn::mlp_backward<float>(
         critic.shape, critic.params.data(), x, s.critic, 0, n,
         w.critic_grad.data() + b * static_cast<std::int64_t>(critic.params.size()));
-  });
-  // Optimizer steps of the critics and of the approximations (their target means were used in
-  // phase 1): tasks of similar size.
-  executor.for_each_block(n_agents + num_pairs, [&](std::int64_t i) {
-    if (i >= n_agents) {
-      const auto [a, j] = work.approx_pairs[static_cast<std::size_t>(i - n_agents)];
-      reduce_and_step(
-          learner.agents[static_cast<std::size_t>(a)].approx[static_cast<std::size_t>(j)],
-          work.agents[static_cast<std::size_t>(a)].approx_grad[static_cast<std::size_t>(j)].data(),
-          nb, config.lr_approx, config.grad_clip, config.tau);
-      return;
+    if (finishes_network(i)) {
+      w.critic_norm = reduce_and_step(learner.agents[si].critic, w.critic_grad.data(), nb,
+                                      config.lr_critic, config.grad_clip, config.tau);
     }
-    AgentWork& w = work.agents[static_cast<std::size_t>(i)];
-    w.critic_norm =
-        reduce_and_step(learner.agents[static_cast<std::size_t>(i)].critic, w.critic_grad.data(),
-                        nb, config.lr_critic, config.grad_clip, config.tau);
   });
-
   // ---- 3. actors (eq. 10) through the updated critics
   executor.for_each_block(n_agents * nb, [&](std::int64_t task) {
     const auto i = static_cast<int>(task / nb);
@@ -324,12 +327,10 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     nn::mlp_backward<float>(
         actor.shape, actor.params.data(), x, s.actor, 0, n,
         w.actor_grad.data() + b * static_cast<std::int64_t>(actor.params.size()));
-  });
-  executor.for_each_block(n_agents, [&](std::int64_t i) {
-    AgentWork& w = work.agents[static_cast<std::size_t>(i)];
-    w.actor_norm =
-        reduce_and_step(learner.agents[static_cast<std::size_t>(i)].actor, w.actor_grad.data(), nb,
-                        config.lr_actor, config.grad_clip, config.tau);
+    if (finishes_network(n_agents + i)) {
+      w.actor_norm = reduce_and_step(learner.agents[si].actor, w.actor_grad.data(), nb,
+                                     config.lr_actor, config.grad_clip, config.tau);
+    }
   });
 
   // ---- metrics

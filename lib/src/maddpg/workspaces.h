@@ -2,6 +2,7 @@
 // lib/src/maddpg.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <vector>
 
@@ -87,6 +88,8 @@ struct Workspaces {
   // One per worker thread. make_learner makes one; update() adds more for an executor with more
   // threads on its first call (the only allocation an update can make: at the warm-up).
   std::vector<BlockScratch> scratch;
+  // Blocks finished per network in the running phase (update.cpp): 2 * num_agents + pairs.
+  std::vector<std::atomic<std::int64_t>> blocks_done;
   MlpShape actor_shape;
   MlpShape critic_shape;
   MlpShape approx_shape;

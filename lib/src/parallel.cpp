@@ -25,9 +25,13 @@ Executor::Executor(ExecutorConfig config) : config_(config) {
 
 int Executor::worker_index() const {
   if (config_.threads == 1) return 0;
-  if (config_.backend == Backend::openmp) return omp_get_thread_num();
-  const int index = oneapi::tbb::this_task_arena::current_thread_index();
-  return index < 0 ? 0 : index;  // outside the arena: the caller running a serial loop
+  // Bodies of a parallel loop run in this executor's OpenMP team or TBB arena, whose indices are
+  // 0 .. threads-1. Anything else is the caller running a loop serially (one block), possibly
+  // itself a thread of another team or arena: then no other body runs, and 0 is free.
+  const int index = config_.backend == Backend::openmp
+                        ? omp_get_thread_num()
+                        : oneapi::tbb::this_task_arena::current_thread_index();
+  return index < 0 || index >= config_.threads ? 0 : index;
 }
 
 namespace {

@@ -2,16 +2,21 @@
 //
 // Phases, each one parallel region over independent tasks that write only their own slots:
 //   1. target actions a'_j for every (agent, block); in inferred mode also the approximation
-//      step of every (i, j != i, block) and its target means, written into agent i's x'.
-//   2. critic loss eq. 11-12 (eq. 13) and its block gradients per (agent, block); then one
-//      optimizer task per critic and per approximation.
-//   3. actor loss eq. 10 (through the updated critic) per (agent, block); one optimizer task per
-//      actor.
-// An optimizer task sums its network's block gradients in the fixed tree
-// (par::tree_reduce_range: the same order of additions as par::tree_reduce_rows), clips, takes
-// the Adam step and Polyak-averages the target. So the result does not depend on the thread
-// count or backend, and an update has five parallel regions in every mode.
+//      step of every (i, j != i, block) and its target means (eq. 13). Empty for ddpg, whose
+//      local critic tasks compute their own agent's target action.
+//   2. critic loss eq. 11-12 (eq. 13) and its block gradients per (agent, block).
+//   3. actor loss eq. 10 (through the updated critic) per (agent, block).
+// The task that finishes a network's last block of a phase also runs the network's optimizer
+// step: it sums the block gradients in the fixed tree (par::tree_reduce_range: the same order of
+// additions as par::tree_reduce_rows), clips, takes the Adam step and Polyak-averages the target.
+// So the result does not depend on the thread count or backend; an update has three parallel
+// regions (two for ddpg), and optimizer steps overlap with other networks' blocks.
+//
+// A task keeps everything it computes and consumes itself (activations, deltas, critic inputs)
+// in its worker's BlockScratch (workspaces.h), rows 0 .. n of one block; only results read by a
+// later phase or summed over blocks live in the per-agent AgentWork arrays.
 
+#include <atomic>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -41,16 +46,36 @@ double tree_sum(const std::vector<double>& v) {
 }
 
 // The minibatch gradient (tree sum of the block rows into row 0), clip, Adam, then Polyak of the
-// target: one task per network, so the whole optimizer step costs no extra parallel region.
+// target: one task per network, so the whole optimizer step costs no extra parallel region. The
+// tree's last addition is fused with the norm's sum of squares (index order, as
+// nn::clip_grad_norm), and clipping, Adam and Polyak are one pass: the bits of
+// par::tree_reduce_range, nn::clip_grad_norm, nn::adam_step and nn::polyak_update in turn.
 double reduce_and_step(TrainedNet& net, float* block_grads, std::int64_t num_blocks, float lr,
                        float clip, float tau) {
   const auto n = static_cast<std::int64_t>(net.params.size());
-  par::tree_reduce_range(block_grads, n, n, 0, num_blocks);
-  const double norm = nn::clip_grad_norm(block_grads, n, static_cast<double>(clip));
+  double sum = 0.0;
+  if (num_blocks == 1) {
+    for (std::int64_t k = 0; k < n; ++k) {
+      const auto g = static_cast<double>(block_grads[k]);
+      sum += g * g;
+    }
+  } else {
+    const std::int64_t mid = num_blocks / 2;
+    par::tree_reduce_range(block_grads, n, n, 0, mid);
+    par::tree_reduce_range(block_grads, n, n, mid, num_blocks);
+    const float* right = block_grads + mid * n;
+    for (std::int64_t k = 0; k < n; ++k) {
+      const float g = block_grads[k] + right[k];
+      block_grads[k] = g;
+      sum += static_cast<double>(g) * static_cast<double>(g);
+    }
+  }
+  const double norm = std::sqrt(sum);
   nn::AdamConfig adam;
   adam.lr = lr;
-  nn::adam_step(adam, net.adam, net.params.data(), block_grads, n);
-  nn::polyak_update(net.target.data(), net.params.data(), n, tau);
+  nn::scaled_adam_polyak_step(adam, net.adam, net.params.data(), block_grads, n,
+                              nn::clip_scale(norm, static_cast<double>(clip)), net.target.data(),
+                              tau);
   return norm;
 }
 
@@ -86,38 +111,66 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     return nn::const_rows(base + static_cast<std::int64_t>(agent) * od * ld, ld, row, n, od);
   };
 
+  // Per-worker scratch (workspaces.h): grown here once for an executor with more threads.
+  while (work.scratch.size() < static_cast<std::size_t>(executor.threads())) {
+    work.scratch.push_back(
+        make_block_scratch(config, layout, work.actor_shape, work.critic_shape, work.approx_shape));
+  }
+  const auto scratch = [&]() -> BlockScratch& {
+    const auto slot = static_cast<std::size_t>(executor.worker_index());
+    if (slot >= work.scratch.size()) throw std::logic_error("maddpg.update: worker index");
+    return work.scratch[slot];
+  };
+
+  // The task that finishes a network's last block runs its optimizer step (reduce_and_step) in
+  // the same region: by then every task that reads the network's parameters in this phase is
+  // done, the acq_rel counter makes their block gradients visible, and the step's bits do not
+  // depend on which thread runs it. Counters: critic i, actor n_agents + i, pair 2 n_agents + p.
+  for (auto& done : work.blocks_done) done.store(0, std::memory_order_relaxed);
+  const auto finishes_network = [&](std::int64_t counter) {
+    return work.blocks_done[static_cast<std::size_t>(counter)].fetch_add(
+               1, std::memory_order_acq_rel) +
+               1 ==
+           nb;
+  };
+
   // ---- 1. target actions and the approximation step
   const float std_min = config.approx_std_min;
   const float std_half_range = 0.5F * (config.approx_std_max - config.approx_std_min);
   const float lambda = config.entropy_lambda;
   // Tasks are ordered block-major (every block's target actions, then its approximation
   // steps) so that OpenMP's static split gives each thread the same mix of work.
-  const std::int64_t tasks_per_block = n_agents + num_pairs;
+  // Local critics (ddpg) need only their own agent's target action: the critic task computes it
+  // (phase 2), and this phase has no tasks at all.
+  const bool local_critics = !layout.centralized;
+  const std::int64_t actor_tasks = local_critics ? 0 : n_agents;
+  const std::int64_t tasks_per_block = actor_tasks + num_pairs;
   executor.for_each_block(tasks_per_block * nb, [&](std::int64_t task) {
     const std::int64_t b = task / tasks_per_block;
     const std::int64_t r = task % tasks_per_block;
-    if (r < n_agents) {
+    BlockScratch& s = scratch();
+    if (r < actor_tasks) {
       const auto j = static_cast<int>(r);
       const auto [row, n] = block_rows(b);
       const TrainedNet& actor = learner.agents[static_cast<std::size_t>(j)].actor;
       AgentWork& w = work.agents[static_cast<std::size_t>(j)];
       nn::mlp_forward<float>(actor.shape, actor.target.data(), obs_of(mb.next_obs, j, row, n),
-                             w.target_actor, row);
-      nn::rows(w.target_action, row, n) = scale * nn::output_rows(w.target_actor, row, n);
+                             s.target_actor, 0);
+      nn::rows(w.target_action, row, n) = scale * nn::output_rows(s.target_actor, 0, n);
       return;
     }
-    const auto [i, j] = work.approx_pairs[static_cast<std::size_t>(r - n_agents)];
+    const auto [i, j] = work.approx_pairs[static_cast<std::size_t>(r - actor_tasks)];
     const auto [row, n] = block_rows(b);
     const auto si = static_cast<std::size_t>(i);
     const auto sj = static_cast<std::size_t>(j);
     const TrainedNet& net = learner.agents[si].approx[sj];
     AgentWork& w = work.agents[si];
-    nn::MlpWorkspace<float>& ws = w.approx[sj];
+    nn::MlpWorkspace<float>& ws = s.approx;
     const nn::ConstMatrixView<float> x = obs_of(mb.obs, j, row, n);
-    nn::mlp_forward<float>(net.shape, net.params.data(), x, ws, row);
+    nn::mlp_forward<float>(net.shape, net.params.data(), x, ws, 0);
     nn::MatrixView<float> head = nn::rows(w.approx_head[sj], row, n);
-    head.array() = nn::output_rows(ws, row, n).array().tanh();
-    nn::MatrixView<float> delta = nn::output_grad_rows(ws, row, n);
+    head.array() = nn::output_rows(ws, 0, n).array().tanh();
+    nn::MatrixView<float> delta = nn::output_grad_rows(ws, 0, n);
     double loss = 0.0;
     for (int c = 0; c < ad; ++c) {
       const float* a = mb.act + (static_cast<std::int64_t>(j) * ad + c) * ld + row;
@@ -137,13 +190,17 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     }
     w.approx_loss[sj][static_cast<std::size_t>(b)] = loss;
     nn::mlp_backward<float>(
-        net.shape, net.params.data(), x, ws, row, n,
+        net.shape, net.params.data(), x, ws, 0, n,
         w.approx_grad[sj].data() + b * static_cast<std::int64_t>(net.params.size()));
     // Target means for a'_j in agent i's critic target (eq. 13).
     nn::mlp_forward<float>(net.shape, net.target.data(), obs_of(mb.next_obs, j, row, n),
-                           w.target_approx[sj], row);
-    nn::rows(w.critic_next_in, row, n).middleCols(layout.act_col(i, j), ad).array() =
-        scale * nn::output_rows(w.target_approx[sj], row, n).leftCols(ad).array().tanh();
+                           s.target_approx, 0);
+    nn::rows(w.target_approx_action[sj], row, n).array() =
+        scale * nn::output_rows(s.target_approx, 0, n).leftCols(ad).array().tanh();
+    if (finishes_network(2 * n_agents + (r - actor_tasks))) {
+      reduce_and_step(learner.agents[si].approx[sj], w.approx_grad[sj].data(), nb, config.lr_approx,
+                      config.grad_clip, config.tau);
+    }
   });
   double approx_loss = 0.0;
   if (inferred && num_pairs > 0) {
@@ -164,27 +221,36 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     const auto [row, n] = block_rows(b);
     const auto si = static_cast<std::size_t>(i);
     AgentWork& w = work.agents[si];
+    BlockScratch& s = scratch();
     const TrainedNet& critic = learner.agents[si].critic;
-    const std::int64_t cld = w.critic_in.rows();
+    const std::int64_t cld = s.critic_in.rows();
     for (int j = 0; j < n_agents; ++j) {
       if (!layout.sees(i, j)) continue;
-      copy_cols(mb.obs, ld, j * od, w.critic_in.data(), cld, layout.obs_col(i, j), od, row, n);
-      copy_cols(mb.act, ld, j * ad, w.critic_in.data(), cld, layout.act_col(i, j), ad, row, n);
-      copy_cols(mb.next_obs, ld, j * od, w.critic_next_in.data(), cld, layout.obs_col(i, j), od,
-                row, n);
-      if (!inferred || j == i) {
-        const AgentWork& wj = work.agents[static_cast<std::size_t>(j)];
-        copy_cols(wj.target_action.data(), batch, 0, w.critic_next_in.data(), cld,
-                  layout.act_col(i, j), ad, row, n);
+      copy_cols(mb.obs + row, ld, j * od, s.critic_in.data(), cld, layout.obs_col(i, j), od, 0, n);
+      copy_cols(mb.act + row, ld, j * ad, s.critic_in.data(), cld, layout.act_col(i, j), ad, 0, n);
+      copy_cols(mb.next_obs + row, ld, j * od, s.critic_next_in.data(), cld, layout.obs_col(i, j),
+                od, 0, n);
+      if (local_critics) {
+        const TrainedNet& actor = learner.agents[si].actor;
+        nn::mlp_forward<float>(actor.shape, actor.target.data(), obs_of(mb.next_obs, i, row, n),
+                               s.target_actor, 0);
+        nn::rows(s.critic_next_in, 0, n).middleCols(layout.act_col(i, i), ad) =
+            scale * nn::output_rows(s.target_actor, 0, n);
+        continue;
       }
+      const nn::Matrix<float>& next_action =
+          inferred && j != i ? w.target_approx_action[static_cast<std::size_t>(j)]
+                             : work.agents[static_cast<std::size_t>(j)].target_action;
+      copy_cols(next_action.data() + row, batch, 0, s.critic_next_in.data(), cld,
+                layout.act_col(i, j), ad, 0, n);
     }
     nn::mlp_forward<float>(critic.shape, critic.target.data(),
-                           nn::const_rows(w.critic_next_in, row, n), w.target_critic, row);
-    const nn::ConstMatrixView<float> x = nn::const_rows(w.critic_in, row, n);
-    nn::mlp_forward<float>(critic.shape, critic.params.data(), x, w.critic, row);
-    const nn::ConstMatrixView<float> q_next = nn::output_rows(w.target_critic, row, n);
-    const nn::ConstMatrixView<float> q = nn::output_rows(w.critic, row, n);
-    nn::MatrixView<float> delta = nn::output_grad_rows(w.critic, row, n);
+                           nn::const_rows(s.critic_next_in, 0, n), s.target_critic, 0);
+    const nn::ConstMatrixView<float> x = nn::const_rows(s.critic_in, 0, n);
+    nn::mlp_forward<float>(critic.shape, critic.params.data(), x, s.critic, 0);
+    const nn::ConstMatrixView<float> q_next = nn::output_rows(s.target_critic, 0, n);
+    const nn::ConstMatrixView<float> q = nn::output_rows(s.critic, 0, n);
+    nn::MatrixView<float> delta = nn::output_grad_rows(s.critic, 0, n);
     const float* r = mb.reward + static_cast<std::int64_t>(i) * ld + row;
     const float* terminal = mb.terminal + row;
     double loss = 0.0;
@@ -196,26 +262,13 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     }
     w.critic_loss[static_cast<std::size_t>(b)] = loss;
     nn::mlp_backward<float>(
-        critic.shape, critic.params.data(), x, w.critic, row, n,
+        critic.shape, critic.params.data(), x, s.critic, 0, n,
         w.critic_grad.data() + b * static_cast<std::int64_t>(critic.params.size()));
-  });
-  // Optimizer steps of the critics and of the approximations (their target means were used in
-  // phase 1): tasks of similar size.
-  executor.for_each_block(n_agents + num_pairs, [&](std::int64_t i) {
-    if (i >= n_agents) {
-      const auto [a, j] = work.approx_pairs[static_cast<std::size_t>(i - n_agents)];
-      reduce_and_step(
-          learner.agents[static_cast<std::size_t>(a)].approx[static_cast<std::size_t>(j)],
-          work.agents[static_cast<std::size_t>(a)].approx_grad[static_cast<std::size_t>(j)].data(),
-          nb, config.lr_approx, config.grad_clip, config.tau);
-      return;
+    if (finishes_network(i)) {
+      w.critic_norm = reduce_and_step(learner.agents[si].critic, w.critic_grad.data(), nb,
+                                      config.lr_critic, config.grad_clip, config.tau);
     }
-    AgentWork& w = work.agents[static_cast<std::size_t>(i)];
-    w.critic_norm =
-        reduce_and_step(learner.agents[static_cast<std::size_t>(i)].critic, w.critic_grad.data(),
-                        nb, config.lr_critic, config.grad_clip, config.tau);
   });
-
   // ---- 3. actors (eq. 10) through the updated critics
   executor.for_each_block(n_agents * nb, [&](std::int64_t task) {
     const auto i = static_cast<int>(task / nb);
@@ -223,24 +276,35 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     const auto [row, n] = block_rows(b);
     const auto si = static_cast<std::size_t>(i);
     AgentWork& w = work.agents[si];
+    BlockScratch& s = scratch();
     const TrainedNet& actor = learner.agents[si].actor;
     const TrainedNet& critic = learner.agents[si].critic;
     const nn::ConstMatrixView<float> x = obs_of(mb.obs, i, row, n);
-    nn::mlp_forward<float>(actor.shape, actor.params.data(), x, w.actor, row);
-    const nn::ConstMatrixView<float> mu = nn::output_rows(w.actor, row, n);
+    nn::mlp_forward<float>(actor.shape, actor.params.data(), x, s.actor, 0);
+    const nn::ConstMatrixView<float> mu = nn::output_rows(s.actor, 0, n);
     const int own_col = layout.act_col(i, i);
-    nn::MatrixView<float> xa = nn::rows(w.actor_critic_in, row, n);
-    xa = nn::const_rows(w.critic_in, row, n);
+    // Critic input (o, a) as in phase 2, with a_i = mu_i(o_i).
+    const std::int64_t cld = s.actor_critic_in.rows();
+    for (int j = 0; j < n_agents; ++j) {
+      if (!layout.sees(i, j)) continue;
+      copy_cols(mb.obs + row, ld, j * od, s.actor_critic_in.data(), cld, layout.obs_col(i, j), od,
+                0, n);
+      if (j != i) {
+        copy_cols(mb.act + row, ld, j * ad, s.actor_critic_in.data(), cld, layout.act_col(i, j), ad,
+                  0, n);
+      }
+    }
+    nn::MatrixView<float> xa = nn::rows(s.actor_critic_in, 0, n);
     xa.middleCols(own_col, ad) = scale * mu;
-    const nn::ConstMatrixView<float> xa_const = nn::const_rows(w.actor_critic_in, row, n);
-    nn::mlp_forward<float>(critic.shape, critic.params.data(), xa_const, w.critic_of_actor, row);
-    const nn::ConstMatrixView<float> q = nn::output_rows(w.critic_of_actor, row, n);
+    const nn::ConstMatrixView<float> xa_const = nn::const_rows(s.actor_critic_in, 0, n);
+    nn::mlp_forward<float>(critic.shape, critic.params.data(), xa_const, s.critic_of_actor, 0);
+    const nn::ConstMatrixView<float> q = nn::output_rows(s.critic_of_actor, 0, n);
     double loss = 0.0;
     for (std::int64_t k = 0; k < n; ++k) loss -= static_cast<double>(q(k, 0));
     w.actor_loss[static_cast<std::size_t>(b)] = loss;
-    nn::output_grad_rows(w.critic_of_actor, row, n).setConstant(-inv_batch);
-    nn::MatrixView<float> action_grad = nn::rows(w.action_grad, row, n);
-    nn::mlp_backward<float>(critic.shape, critic.params.data(), xa_const, w.critic_of_actor, row, n,
+    nn::output_grad_rows(s.critic_of_actor, 0, n).setConstant(-inv_batch);
+    nn::MatrixView<float> action_grad = nn::rows(s.action_grad, 0, n);
+    nn::mlp_backward<float>(critic.shape, critic.params.data(), xa_const, s.critic_of_actor, 0, n,
                             nullptr, &action_grad, own_col);
     if (inferred) {
       // How far the other agents' approximations of agent i are from mu_i, on this block.
@@ -259,16 +323,14 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
       }
       w.distance[static_cast<std::size_t>(b)] = distance;
     }
-    nn::output_grad_rows(w.actor, row, n) = scale * action_grad;
+    nn::output_grad_rows(s.actor, 0, n) = scale * action_grad;
     nn::mlp_backward<float>(
-        actor.shape, actor.params.data(), x, w.actor, row, n,
+        actor.shape, actor.params.data(), x, s.actor, 0, n,
         w.actor_grad.data() + b * static_cast<std::int64_t>(actor.params.size()));
-  });
-  executor.for_each_block(n_agents, [&](std::int64_t i) {
-    AgentWork& w = work.agents[static_cast<std::size_t>(i)];
-    w.actor_norm =
-        reduce_and_step(learner.agents[static_cast<std::size_t>(i)].actor, w.actor_grad.data(), nb,
-                        config.lr_actor, config.grad_clip, config.tau);
+    if (finishes_network(n_agents + i)) {
+      w.actor_norm = reduce_and_step(learner.agents[si].actor, w.actor_grad.data(), nb,
+                                     config.lr_actor, config.grad_clip, config.tau);
+    }
   });
 
   // ---- metrics

@@ -327,6 +327,10 @@ envs::FormationParams TrainConfig::default_env() {
   // (docs/trainer.md); `formation eval --set initial-min-distance=0.6` evaluates on design.md's.
   e.initial_min_distance = 1.5F;
   e.collision_weight = 5.0F;
+  // A steeper error slope inside 0.3 m of the slot (docs/trainer.md, tuning round 4): without it
+  // the inferred mode ends 0.124 m off on average, with it 0.08-0.09 m.
+  e.precision_weight = 2.0F;
+  e.precision_radius = 0.3F;
   return e;
 }
 

@@ -22,7 +22,7 @@ struct RunSettings {
   std::uint64_t seed = 1;
   int threads = 2;
   par::Backend backend = par::Backend::openmp;
-  std::int64_t iterations = 16000;         // stop after this many iterations (may grow on --resume)
+  std::int64_t iterations = 24000;         // stop after this many iterations (may grow on --resume)
   int formations = 64;                     // B: formations stepped per iteration
   int updates_per_iteration = 2;           // U: gradient updates after each batch step
   std::int64_t warmup_iterations = 20;     // iterations of stepping before the first update

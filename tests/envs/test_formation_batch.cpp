@@ -300,12 +300,9 @@ FormationBatch still_formation(const FormationParams& params, const float* x, co
   return batch;
 }
 
-TEST(FormationBatch, ErrorRewardTermAlone) {
-  FormationParams p;
-  p.collision_weight = 0.0F;
-  p.control_weight = 0.0F;
-  p.error_weight = 2.0F;
-  // Robot i's hand point 0.25 m * (i + 1) to the left of its slot, heading +x.
+// Robot i's hand point 0.25 m * (i + 1) to the left of its slot, heading +x, after one step
+// with zero actions.
+FormationBatch hands_left_of_slots_after_one_step(const FormationParams& p) {
   float x[4], y[4], th[4];
   for (int i = 0; i < 4; ++i) {
     x[i] = p.offsets[i].x - 0.6F - 0.25F * static_cast<float>(i + 1);
@@ -316,6 +313,15 @@ TEST(FormationBatch, ErrorRewardTermAlone) {
   const par::Executor executor;
   const std::vector<float> zero(static_cast<std::size_t>(batch.action_size()), 0.0F);
   batch.step(executor, zero);
+  return batch;
+}
+
+TEST(FormationBatch, ErrorRewardTermAlone) {
+  FormationParams p;
+  p.collision_weight = 0.0F;
+  p.control_weight = 0.0F;
+  p.error_weight = 2.0F;
+  FormationBatch batch = hands_left_of_slots_after_one_step(p);
   double mean = 0;
   for (int i = 0; i < 4; ++i) {
     EXPECT_NEAR(batch.rewards()[i], -2.0 * 0.25 * (i + 1), 1e-6) << i;
@@ -331,18 +337,8 @@ TEST(FormationBatch, PrecisionRewardTermAlone) {
   p.error_weight = 0.0F;
   p.precision_weight = 3.0F;
   p.precision_radius = 0.6F;
-  // Hand points 0.25 m * (i + 1) from their slots: robots 0 and 1 inside the radius, 2 and 3
-  // beyond it, where the term stays at w_p * rho.
-  float x[4], y[4], th[4];
-  for (int i = 0; i < 4; ++i) {
-    x[i] = p.offsets[i].x - 0.6F - 0.25F * static_cast<float>(i + 1);
-    y[i] = p.offsets[i].y;
-    th[i] = 0.0F;
-  }
-  FormationBatch batch = still_formation(p, x, y, th);
-  const par::Executor executor;
-  const std::vector<float> zero(static_cast<std::size_t>(batch.action_size()), 0.0F);
-  batch.step(executor, zero);
+  // Robots 0 and 1 inside the radius, 2 and 3 beyond it, where the term stays at w_p * rho.
+  FormationBatch batch = hands_left_of_slots_after_one_step(p);
   EXPECT_NEAR(batch.rewards()[0], -3.0 * 0.25, 1e-6);
   EXPECT_NEAR(batch.rewards()[1], -3.0 * 0.5, 1e-6);
   EXPECT_NEAR(batch.rewards()[2], -3.0 * 0.6, 1e-6);

@@ -73,7 +73,8 @@ std::pair<double, double> approximation_error(const MaddpgLearner& learner, int 
   return {distance / n, std_sum / (2 * n)};
 }
 
-TEST(InferredPolicies, ApproximationsConvergeToAFixedKnownPolicy) {
+// Two agents with 3-d observations, small nets: the approximations are the part under test.
+MaddpgConfig two_agent_inferred_config() {
   MaddpgConfig c;
   c.num_agents = 2;
   c.obs_dim = 3;
@@ -85,6 +86,11 @@ TEST(InferredPolicies, ApproximationsConvergeToAFixedKnownPolicy) {
   c.policy_knowledge = PolicyKnowledge::inferred;
   c.lr_approx = 3e-3F;
   c.seed = 4;
+  return c;
+}
+
+TEST(InferredPolicies, ApproximationsConvergeToAFixedKnownPolicy) {
+  const MaddpgConfig c = two_agent_inferred_config();
   const float noise = 0.1F;
   MaddpgLearner learner = make_learner(c);
   par::Executor ex({1, par::Backend::openmp});
@@ -110,17 +116,7 @@ TEST(InferredPolicies, ApproximationsConvergeToAFixedKnownPolicy) {
 // minibatch: here the minibatch's actions are random noise and only the latest samples follow
 // agent j's policy, so they converge only because update() reads the latest samples.
 TEST(InferredPolicies, ApproximationsFitTheLatestSamplesWhenGiven) {
-  MaddpgConfig c;
-  c.num_agents = 2;
-  c.obs_dim = 3;
-  c.actor_hidden = {16};
-  c.critic_hidden = {16};
-  c.approx_hidden = {32, 32};
-  c.batch_size = 256;
-  c.block_size = 64;
-  c.policy_knowledge = PolicyKnowledge::inferred;
-  c.lr_approx = 3e-3F;
-  c.seed = 4;
+  const MaddpgConfig c = two_agent_inferred_config();
   MaddpgLearner with_latest = make_learner(c);
   MaddpgLearner without = make_learner(c);
   par::Executor ex({1, par::Backend::openmp});

@@ -11,14 +11,28 @@ AdamState make_adam_state(std::int64_t num_params) {
   return state;
 }
 
-void adam_step(const AdamConfig& config, AdamState& state, float* params, const float* grad,
-               std::int64_t n) {
+namespace {
+
+struct StepScalars {
+  float step_size;             // lr / (1 - beta1^t)
+  float inv_sqrt_correction2;  // 1 / sqrt(1 - beta2^t)
+};
+
+// Counts the step, advances the running beta powers (kept in the state, so a checkpoint
+// reproduces the step exactly) and returns the bias corrections of this step.
+StepScalars advance_step(const AdamConfig& config, AdamState& state) {
   state.step += 1;
   state.beta1_power *= static_cast<double>(config.beta1);
   state.beta2_power *= static_cast<double>(config.beta2);
-  const auto step_size =
-      static_cast<float>(static_cast<double>(config.lr) / (1.0 - state.beta1_power));
-  const auto inv_sqrt_correction2 = static_cast<float>(1.0 / std::sqrt(1.0 - state.beta2_power));
+  return {static_cast<float>(static_cast<double>(config.lr) / (1.0 - state.beta1_power)),
+          static_cast<float>(1.0 / std::sqrt(1.0 - state.beta2_power))};
+}
+
+}  // namespace
+
+void adam_step(const AdamConfig& config, AdamState& state, float* params, const float* grad,
+               std::int64_t n) {
+  const auto [step_size, inv_sqrt_correction2] = advance_step(config, state);
   const float b1 = config.beta1;
   const float b2 = config.beta2;
   const float one_minus_b1 = 1.0F - b1;
@@ -36,12 +50,7 @@ void adam_step(const AdamConfig& config, AdamState& state, float* params, const 
 
 void scaled_adam_polyak_step(const AdamConfig& config, AdamState& state, float* params, float* grad,
                              std::int64_t n, float grad_scale, float* target, float tau) {
-  state.step += 1;
-  state.beta1_power *= static_cast<double>(config.beta1);
-  state.beta2_power *= static_cast<double>(config.beta2);
-  const auto step_size =
-      static_cast<float>(static_cast<double>(config.lr) / (1.0 - state.beta1_power));
-  const auto inv_sqrt_correction2 = static_cast<float>(1.0 / std::sqrt(1.0 - state.beta2_power));
+  const auto [step_size, inv_sqrt_correction2] = advance_step(config, state);
   const float b1 = config.beta1;
   const float b2 = config.beta2;
   const float one_minus_b1 = 1.0F - b1;

@@ -176,19 +176,29 @@ void ReplayBuffer::add_batch(const TransitionBatch& batch) {
   total_added_ += static_cast<std::uint64_t>(b);
 }
 
+namespace {
+
+// out[k] uniform in [0, n) from philox_words(seed, stream, k / 4, counter)[k % 4], by Lemire's
+// multiply-shift (exact for n < 2^32: capacity <= 10^8).
+void uniform_below(std::uint64_t seed, rng::Stream stream, std::uint64_t counter, std::int64_t n,
+                   std::span<std::int64_t> out) {
+  const auto range = static_cast<std::uint64_t>(n);
+  for (std::size_t k = 0; k < out.size(); k += 4) {
+    const std::array<std::uint32_t, 4> words =
+        rng::philox_words(seed, stream, static_cast<std::uint32_t>(k / 4), counter);
+    const std::size_t m = std::min<std::size_t>(4, out.size() - k);
+    for (std::size_t j = 0; j < m; ++j) {
+      out[k + j] = static_cast<std::int64_t>((static_cast<std::uint64_t>(words[j]) * range) >> 32U);
+    }
+  }
+}
+
+}  // namespace
+
 void ReplayBuffer::sample_indices(std::uint64_t seed, std::uint64_t update_counter,
                                   std::span<std::int64_t> out) const {
   if (size_ == 0) throw std::logic_error("replay: sample_indices on an empty buffer");
-  const auto n = static_cast<std::uint64_t>(size_);
-  for (std::size_t k = 0; k < out.size(); k += 4) {
-    const std::array<std::uint32_t, 4> words = rng::philox_words(
-        seed, rng::Stream::minibatch, static_cast<std::uint32_t>(k / 4), update_counter);
-    const std::size_t m = std::min<std::size_t>(4, out.size() - k);
-    for (std::size_t j = 0; j < m; ++j) {
-      // Lemire's multiply-shift: uniform in [0, n) for n < 2^32 (capacity <= 10^8).
-      out[k + j] = static_cast<std::int64_t>((static_cast<std::uint64_t>(words[j]) * n) >> 32U);
-    }
-  }
+  uniform_below(seed, rng::Stream::minibatch, update_counter, size_, out);
 }
 
 void ReplayBuffer::sample_recent_indices(std::uint64_t seed, std::uint64_t update_counter,
@@ -198,21 +208,12 @@ void ReplayBuffer::sample_recent_indices(std::uint64_t seed, std::uint64_t updat
     throw std::invalid_argument("replay: window " + std::to_string(window) +
                                 " is outside the valid range 0.. (0 = the whole buffer)");
   }
-  const std::int64_t span = window == 0 ? size_ : std::min(window, size_);
-  const auto n = static_cast<std::uint64_t>(span);
+  // Offsets back from the newest transition, which sits just before the cursor.
+  uniform_below(seed, rng::Stream::approx_minibatch, update_counter,
+                window == 0 ? size_ : std::min(window, size_), out);
   const std::int64_t capacity = layout_.capacity;
-  // The newest transition sits just before the cursor; the ring holds size_ of them.
   const std::int64_t newest = (cursor_ + capacity - 1) % capacity;
-  for (std::size_t k = 0; k < out.size(); k += 4) {
-    const std::array<std::uint32_t, 4> words = rng::philox_words(
-        seed, rng::Stream::approx_minibatch, static_cast<std::uint32_t>(k / 4), update_counter);
-    const std::size_t m = std::min<std::size_t>(4, out.size() - k);
-    for (std::size_t j = 0; j < m; ++j) {
-      const auto back =
-          static_cast<std::int64_t>((static_cast<std::uint64_t>(words[j]) * n) >> 32U);
-      out[k + j] = (newest - back + capacity) % capacity;
-    }
-  }
+  for (std::int64_t& back : out) back = (newest - back + capacity) % capacity;
 }
 
 void ReplayBuffer::gather(std::span<const std::int64_t> indices, const par::Executor& executor,

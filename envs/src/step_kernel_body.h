@@ -36,7 +36,6 @@ enum ChunkRow : int {
   sum_y,
   sum_theta,
   sum_error,
-  sum_axle_error,
   min_distance2,
   kFixedRows  // then the new estimates: 3 rows per robot (x, y, theta)
 };
@@ -71,7 +70,6 @@ inline std::int64_t chunk_length(int num_robots) {
   float* __restrict rvy = row(ref_vy);
   float* __restrict rw = row(ref_omega);
   float* __restrict sum_e = row(sum_error);
-  float* __restrict sum_axle = row(sum_axle_error);
   float* __restrict min_d2 = row(min_distance2);
   // counts: close_i (N rows), non-finite flags, collision pairs.
   std::int32_t* __restrict flags = counts + static_cast<std::int64_t>(n_robots) * stride;
@@ -197,8 +195,11 @@ inline std::int64_t chunk_length(int num_robots) {
         close_j[k] += in_zone;
         pairs_col[k] += d2 < r_col2 ? 1 : 0;
         min_d2[k] = d2 < min_d2[k] ? d2 : min_d2[k];
-        const Vec2 seen_by_i = sensed_offset(xi[k], yi[k], xj[k], yj[k], sensing);
-        const Vec2 seen_by_j = sensed_offset(xj[k], yj[k], xi[k], yi[k], sensing);
+        // sensed_offset() both ways from one distance (the same float either way): the bits of
+        // sensed_offset(i, j) and sensed_offset(j, i) at half the multiplies and compares.
+        const bool seen = within_sensing(d2, sensing);
+        const Vec2 seen_by_i = sensed({dx, dy}, seen);
+        const Vec2 seen_by_j = sensed({xi[k] - xj[k], yi[k] - yj[k]}, seen);
         oij[k] = seen_by_i.x;
         oij[b + k] = seen_by_i.y;
         oji[k] = seen_by_j.x;
@@ -253,10 +254,7 @@ inline std::int64_t chunk_length(int num_robots) {
   // 4. Per robot: the new estimate into the state, desired point, errors, the first six
   // observation fields, reward and return.
 #pragma GCC ivdep
-  for (std::int64_t k = 0; k < len; ++k) {
-    sum_e[k] = 0.0F;
-    sum_axle[k] = 0.0F;
-  }
+  for (std::int64_t k = 0; k < len; ++k) sum_e[k] = 0.0F;
   // Locals, not p.*: a store through a float pointer may alias params, which would make GCC
   // reload every weight in every iteration.
   const RewardWeights weights = reward_weights(p);
@@ -290,9 +288,6 @@ inline std::int64_t chunk_length(int num_robots) {
       const float err_y = desired.y - hand.y;
       const float e = std::sqrt(err_x * err_x + err_y * err_y);
       sum_e[k] += e;
-      const float px = desired.x - x[k];
-      const float py = desired.y - y[k];
-      sum_axle[k] += std::sqrt(px * px + py * py);
       o[0 * b + k] = err_x;
       o[1 * b + k] = err_y;
       o[2 * b + k] = cs[k];
@@ -339,7 +334,21 @@ inline std::int64_t chunk_length(int num_robots) {
       if (ends[k] == 0) continue;
       const auto kk = static_cast<std::size_t>(k0 + k);
       io.completed_final_error[kk] = error_out[k];
-      io.completed_final_axle_error[kk] = sum_axle[k] * inv_n;
+      // The axle-centre error is reported only at an episode's end, so it is computed only
+      // then: the desired points again from the new estimates (still in scratch), summed over
+      // the robots in index order as the per-robot error is.
+      float sum_axle = 0.0F;
+      for (int i = 0; i < n_robots; ++i) {
+        const std::int64_t at = i * b + k0 + k;
+        const Vec2 desired =
+            desired_position({row(kFixedRows + 3 * i + 0)[k], row(kFixedRows + 3 * i + 1)[k],
+                              row(kFixedRows + 3 * i + 2)[k]},
+                             p.offsets[static_cast<std::size_t>(i)]);
+        const float px = desired.x - s.robot_x[static_cast<std::size_t>(at)];
+        const float py = desired.y - s.robot_y[static_cast<std::size_t>(at)];
+        sum_axle += std::sqrt(px * px + py * py);
+      }
+      io.completed_final_axle_error[kk] = sum_axle * inv_n;
       io.completed_min_distance[kk] = min_dist[k];
       io.completed_collided[kk] = collided[k];
       io.completed_time_to_formation[kk] = ttf[k];

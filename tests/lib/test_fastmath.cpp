@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 
 namespace formation::fastmath {
 namespace {
@@ -12,8 +14,10 @@ TEST(FastMath, SinCosMatchesLibmOverWideRange) {
   for (int i = -2000000; i <= 2000000; ++i) {
     const float x = static_cast<float>(i) * 1e-5F;  // [-20, 20]
     const SinCos sc = sincos(x);
-    worst = std::max(worst, std::fabs(static_cast<double>(sc.sin) - std::sin(static_cast<double>(x))));
-    worst = std::max(worst, std::fabs(static_cast<double>(sc.cos) - std::cos(static_cast<double>(x))));
+    worst =
+        std::max(worst, std::fabs(static_cast<double>(sc.sin) - std::sin(static_cast<double>(x))));
+    worst =
+        std::max(worst, std::fabs(static_cast<double>(sc.cos) - std::cos(static_cast<double>(x))));
   }
   EXPECT_LT(worst, 3e-7);
 }
@@ -50,6 +54,30 @@ TEST(FastMath, WrapAngle) {
     EXPECT_GT(a, -pi);
     EXPECT_LE(a, pi);
   }
+}
+
+// wrap_angle_once promises wrap_angle's bits on |a| < 3 pi: checked on every float of that range
+// whose bit pattern is a multiple of 5, and on every float within 2^16 ulps of each boundary
+// where a correction starts or stops (+-pi, +-3 pi) and of +-2 pi.
+TEST(FastMath, WrapAngleOnceEqualsWrapAngleBelowThreePi) {
+  constexpr float pi = 3.14159265358979323846F;
+  const auto bits_of = [](float x) { return std::bit_cast<std::uint32_t>(x); };
+  const std::uint32_t limit = bits_of(std::nextafter(3.0F * pi, 0.0F));  // largest |a| < 3 pi
+  std::uint64_t mismatches = 0;
+  const auto check = [&](std::uint32_t magnitude_bits) {
+    for (const std::uint32_t sign : {0U, 0x80000000U}) {
+      const float a = std::bit_cast<float>(magnitude_bits | sign);
+      mismatches += bits_of(wrap_angle_once(a)) != bits_of(wrap_angle(a)) ? 1 : 0;
+    }
+  };
+  for (std::uint32_t m = 0; m <= limit; m += 5) check(m);
+  for (const float edge : {pi, 2.0F * pi}) {
+    for (std::uint32_t m = bits_of(edge) - 65536; m <= bits_of(edge) + 65536; ++m) check(m);
+  }
+  for (std::uint32_t m = limit - 65536; m <= limit; ++m) check(m);
+  EXPECT_EQ(mismatches, 0U);
+  EXPECT_EQ(wrap_angle_once(-pi), pi);
+  EXPECT_EQ(wrap_angle_once(2.0F * pi), 0.0F);
 }
 
 }  // namespace

@@ -102,7 +102,8 @@ inline float small_angle_cos(float u) {
 // heading (callers that already have them save a sincos). The robot moves along an arc whose
 // chord has length v dt sinc(h) and direction theta + h, h = omega dt / 2; this one formula
 // covers the straight line (omega = 0: sinc = 1, direction theta) without a branch.
-// Precondition: |omega| dt <= 2 (limited_twist() and validate() guarantee |omega| dt <= 1).
+// Preconditions: theta in [-pi, pi] and |omega| dt <= 2 (limited_twist() and validate()
+// guarantee |omega| dt <= 1), so the new heading needs one wrap correction at most.
 inline Pose integrate_unicycle(Pose p, float cos_theta, float sin_theta, Twist u, float dt) {
   const float half_turn = 0.5F * u.omega * dt;
   const float sinc_half = small_angle_sinc(half_turn);
@@ -113,7 +114,7 @@ inline Pose integrate_unicycle(Pose p, float cos_theta, float sin_theta, Twist u
   const float mid_cos = cos_theta * cos_half - sin_theta * sin_half;
   const float mid_sin = sin_theta * cos_half + cos_theta * sin_half;
   return {p.x + chord * mid_cos, p.y + chord * mid_sin,
-          fastmath::wrap_angle(p.theta + u.omega * dt)};
+          fastmath::wrap_angle_once(p.theta + u.omega * dt)};
 }
 
 inline Pose integrate_unicycle(Pose p, Twist u, float dt) {
@@ -123,9 +124,11 @@ inline Pose integrate_unicycle(Pose p, Twist u, float dt) {
 
 // ---- consensus on the formation reference ---------------------------------------------------
 
-// to ⊖ from: the component-wise difference with the heading wrapped to (-pi, pi].
+// to ⊖ from: the component-wise difference with the heading wrapped to (-pi, pi]. Both headings
+// lie in [-pi, pi] (estimates and the reference are kept wrapped), so their difference needs one
+// wrap correction at most.
 inline Estimate estimate_difference(Estimate to, Estimate from) {
-  return {to.x - from.x, to.y - from.y, fastmath::wrap_angle(to.theta - from.theta)};
+  return {to.x - from.x, to.y - from.y, fastmath::wrap_angle_once(to.theta - from.theta)};
 }
 
 // s_i <- s_i + dt (ds^r/dt + kappa sum_j (s_j ⊖ s_i) + kappa0 b_i (s^r ⊖ s_i)), heading wrapped.
@@ -182,14 +185,21 @@ inline int observation_dim(const FormationParams& params) {
   return observation_dim(params.num_robots);
 }
 
+// Whether two robots whose axle centres are sqrt(distance2) apart sense each other (both ways:
+// distance2 is the same float for p_j - p_i and p_i - p_j, since (-r)^2 = r^2 exactly).
+inline bool within_sensing(float distance2, float sensing_radius) {
+  return !(sensing_radius > 0.0F) || distance2 <= sensing_radius * sensing_radius;
+}
+
+// The offset r itself when the robots sense each other, else (0, 0).
+inline Vec2 sensed(Vec2 r, bool seen) { return {seen ? r.x : 0.0F, seen ? r.y : 0.0F}; }
+
 // p_j - p_i, or (0, 0) when sensing_radius > 0 and robot j is farther than it.
 inline Vec2 sensed_offset(float own_x, float own_y, float other_x, float other_y,
                           float sensing_radius) {
   const float rx = other_x - own_x;
   const float ry = other_y - own_y;
-  const bool seen =
-      !(sensing_radius > 0.0F) || rx * rx + ry * ry <= sensing_radius * sensing_radius;
-  return {seen ? rx : 0.0F, seen ? ry : 0.0F};
+  return sensed({rx, ry}, within_sensing(rx * rx + ry * ry, sensing_radius));
 }
 
 // Writes agent `agent`'s observation: feature f goes to out[f * out_stride]. Robot j's axle

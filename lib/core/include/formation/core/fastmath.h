@@ -32,7 +32,8 @@ inline SinCos sincos(float x) {
   const float y = static_cast<float>(j);
   const float r = ((ax - y * dp1) - y * dp2) - y * dp3;
   const float z = r * r;
-  const float sin_poly = ((-1.9515295891e-4F * z + 8.3321608736e-3F) * z - 1.6666654611e-1F) * z * r + r;
+  const float sin_poly =
+      ((-1.9515295891e-4F * z + 8.3321608736e-3F) * z - 1.6666654611e-1F) * z * r + r;
   const float cos_poly =
       ((2.443315711809948e-5F * z - 1.388731625493765e-3F) * z + 4.166664568298827e-2F) * z * z -
       0.5F * z + 1.0F;
@@ -86,6 +87,20 @@ inline float wrap_angle(float a) {
   a = a > pi ? a - two_pi : a;
   a = a > pi ? a - two_pi : a;
   a = a <= -pi ? a + two_pi : a;
+  a = a <= -pi ? a + two_pi : a;
+  return a;
+}
+
+// wrap_angle for |a| < 3 pi with one correction each way: the same bits as wrap_angle there,
+// at half its cost (the environment's hottest loops wrap about 20 angles per formation-step).
+// Why the same: for pi < a < 3 pi (float pi and 2 pi), a - 2 pi is exact (Sterbenz: a lies
+// within a factor 2 of 2 pi) and lands in (-pi, pi), so wrap_angle's second subtraction and both
+// additions do nothing; the same holds for -3 pi < a <= -pi. A difference of two wrapped angles,
+// or a wrapped angle plus a turn of at most 2 rad, is such an a.
+inline float wrap_angle_once(float a) {
+  constexpr float pi = 3.14159265358979323846F;
+  constexpr float two_pi = 6.28318530717958647692F;
+  a = a > pi ? a - two_pi : a;
   a = a <= -pi ? a + two_pi : a;
   return a;
 }

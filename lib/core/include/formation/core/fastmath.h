@@ -42,10 +42,16 @@ inline SinCos sincos(float x) {
   const bool swap = (q & 1) != 0;
   float s = swap ? cos_poly : sin_poly;
   float c = swap ? sin_poly : cos_poly;
-  const bool sin_negative = (q >= 2) != (x < 0.0F);
-  const bool cos_negative = (q == 1) || (q == 2);
-  s = sin_negative ? -s : s;
-  c = cos_negative ? -c : c;
+  // Signs as bit flips (exactly what negation does) rather than selects: sin is negative when
+  // (q >= 2) != (x < 0), that is bit 2 of j xor x < 0; cos is negative when q is 1 or 2, that is
+  // bit 1 of j xor bit 2 of j. Integer ops, so the loops that inline this spend fewer
+  // compare-and-blend pairs (which share the multiplier pipes on the CPUs we have).
+  const auto j_bits = static_cast<std::uint32_t>(j);
+  const std::uint32_t x_negative = x < 0.0F ? 0x80000000U : 0U;
+  const std::uint32_t sin_sign = ((j_bits << 29U) ^ x_negative) & 0x80000000U;
+  const std::uint32_t cos_sign = ((j_bits << 30U) ^ (j_bits << 29U)) & 0x80000000U;
+  s = std::bit_cast<float>(std::bit_cast<std::uint32_t>(s) ^ sin_sign);
+  c = std::bit_cast<float>(std::bit_cast<std::uint32_t>(c) ^ cos_sign);
   return {s, c};
 }
 

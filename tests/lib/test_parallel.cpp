@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <cstring>
+#include <thread>
 #include <vector>
 
 #include "formation/core/rng.h"
@@ -75,6 +77,59 @@ TEST(Executor, WorkerIndexIsInRangeAndNotSharedByConcurrentBodies) {
       EXPECT_EQ(out_of_range.load(), 0) << to_string(backend) << " threads " << threads;
       EXPECT_EQ(shared.load(), 0) << to_string(backend) << " threads " << threads;
       EXPECT_EQ(ex.worker_index(), 0);
+    }
+  }
+}
+
+TEST(Executor, ForEachTaskInOrderVisitsEveryTaskOnceWithDistinctWorkerIndices) {
+  for (Backend backend : {Backend::openmp, Backend::tbb}) {
+    for (int threads : {1, 2, 3, 8}) {
+      Executor ex({threads, backend});
+      std::vector<std::atomic<int>> hits(1000);
+      std::vector<std::atomic<int>> busy(static_cast<std::size_t>(threads));
+      std::atomic<int> bad_index{0};
+      ex.for_each_task_in_order(1000, [&](std::int64_t t) {
+        hits[static_cast<std::size_t>(t)]++;
+        const int w = ex.worker_index();
+        if (w < 0 || w >= threads || busy[static_cast<std::size_t>(w)].fetch_add(1) != 0) {
+          bad_index.fetch_add(1);
+          return;
+        }
+        volatile double x = 0.0;
+        for (int k = 0; k < 2000; ++k) x = x + 1.0;
+        busy[static_cast<std::size_t>(w)].fetch_sub(1);
+      });
+      for (auto& h : hits) ASSERT_EQ(h.load(), 1);
+      EXPECT_EQ(bad_index.load(), 0) << to_string(backend) << " threads " << threads;
+    }
+  }
+}
+
+// Tasks are handed to free threads lowest first: while task 0 waits for task 1 to start, another
+// thread takes task 1. A static split (task 1 in task 0's chunk) or a depth-first splitter (task 1
+// in the deque of task 0's thread) would leave it waiting forever; the wait gives up after 10 s.
+TEST(Executor, ForEachTaskInOrderHandsTheNextTaskToAFreeThread) {
+  for (Backend backend : {Backend::openmp, Backend::tbb}) {
+    for (int threads : {2, 3, 8}) {
+      Executor ex({threads, backend});
+      std::atomic<int> second_started{0};
+      std::atomic<int> gave_up{0};
+      std::vector<std::atomic<int>> hits(64);
+      ex.for_each_task_in_order(64, [&](std::int64_t t) {
+        hits[static_cast<std::size_t>(t)]++;
+        if (t == 1) second_started.store(1);
+        if (t != 0) return;
+        const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+        while (second_started.load() == 0) {
+          if (std::chrono::steady_clock::now() > deadline) {
+            gave_up.store(1);
+            return;
+          }
+          std::this_thread::yield();
+        }
+      });
+      EXPECT_EQ(gave_up.load(), 0) << to_string(backend) << " threads " << threads;
+      for (auto& h : hits) ASSERT_EQ(h.load(), 1);
     }
   }
 }

@@ -105,6 +105,9 @@ MaddpgLearner make_learner(const MaddpgConfig& config) {
   work->scratch.push_back(make_block_scratch(config, layout, actor, critic, approx));
   work->blocks_done = std::vector<std::atomic<std::int64_t>>(
       static_cast<std::size_t>(2 * n_agents) + work->approx_pairs.size());
+  work->critic_stepped = std::vector<std::atomic<int>>(static_cast<std::size_t>(n_agents));
+  work->target_action_state =
+      std::vector<std::atomic<int>>(static_cast<std::size_t>(n_agents) * blocks);
   learner.agent_metrics.assign(static_cast<std::size_t>(n_agents), AgentMetrics{});
   learner.work = std::move(work);
   return learner;

@@ -1,25 +1,36 @@
 // One MADDPG update of every agent (paper Algorithm 1, design.md §2).
 //
-// Phases, each one parallel region over independent tasks that write only their own slots:
-//   1. target actions a'_j for every (agent, block); in inferred mode also the approximation
-//      step of every (i, j != i, block) and its target means (eq. 13). Empty for ddpg, whose
-//      local critic tasks compute their own agent's target action.
-//   2. critic loss eq. 11-12 (eq. 13) and its block gradients per (agent, block).
-//   3. actor loss eq. 10 (through the updated critic) per (agent, block).
-// The task that finishes a network's last block of a phase also runs the network's optimizer
-// step: it sums the block gradients in the fixed tree (par::tree_reduce_range: the same order of
-// additions as par::tree_reduce_rows), clips, takes the Adam step and Polyak-averages the target.
-// So the result does not depend on the thread count or backend; an update has three parallel
-// regions (two for ddpg), and optimizer steps overlap with other networks' blocks.
+// One parallel region (par::Executor::for_each_task_in_order) over a fixed list of tasks, each
+// writing only its own slots, handed to free threads in list order:
+//   critic (agent i, block b), i-major: critic loss eq. 11-12 (eq. 13) and its block gradient.
+//       The target actions a'_j of block b it needs are computed by the first critic task that
+//       asks for them (a claim per (j, b)); in inferred mode the task computes its own agent's
+//       a'_i and the target means of agent i's approximations (eq. 13) itself.
+//   actor (i, b): actor loss eq. 10 through critic i once critic i's optimizer step is done.
+//   approximation (i, j != i, b), inferred mode only: the fit step of mu_hat_j^i.
+// The task that finishes a network's last block also runs the network's optimizer step: it sums
+// the block gradients in the fixed tree (par::tree_reduce_range: the same order of additions as
+// par::tree_reduce_rows), clips, takes the Adam step and Polyak-averages the target.
+// A task waits (spins) only for results of tasks before it in the list, which free threads took
+// before it and are running or have finished, so waiting cannot deadlock; the results and their
+// bits do not depend on which thread computes what, the thread count or the backend. The waits:
+//   - a claim of a'_j held by another task: it is computing it right now (claim, compute, mark
+//     done, no wait in between);
+//   - actor (i, b) for critic i's step (it reads the updated critic), and in inferred mode for
+//     a'_j of block b (distance metric);
+//   - the step of approximation (i, j) for critic i's step, which comes after every target mean
+//     of (i, j) of this update: its Polyak must not change the target they read.
+// A phase boundary costs only the dependent work's own wait, not a barrier of every thread.
 //
 // A task keeps everything it computes and consumes itself (activations, deltas, critic inputs)
-// in its worker's BlockScratch (workspaces.h), rows 0 .. n of one block; only results read by a
-// later phase or summed over blocks live in the per-agent AgentWork arrays.
+// in its worker's BlockScratch (workspaces.h), rows 0 .. n of one block; only results read by
+// other tasks or summed over blocks live in the per-agent AgentWork arrays.
 
 #include <atomic>
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <thread>
 
 #include "formation/core/fastmath.h"
 #include "formation/lib/maddpg/maddpg.h"
@@ -36,6 +47,20 @@ void copy_cols(const float* src, std::int64_t src_ld, int src_col, float* dst, s
     const float* s = src + (src_col + c) * src_ld + row;
     float* d = dst + (dst_col + c) * dst_ld + row;
     for (std::int64_t k = 0; k < n; ++k) d[k] = s[k];
+  }
+}
+
+// Spins until flag == value: a few pauses, then yields (the machine may have more runnable
+// threads than cores, and the awaited task may be one of them).
+void wait_for(const std::atomic<int>& flag, int value) {
+  for (int spins = 0; flag.load(std::memory_order_acquire) != value; ++spins) {
+    if (spins < 64) {
+#if defined(__x86_64__) || defined(__i386__)
+      __builtin_ia32_pause();
+#endif
+    } else {
+      std::this_thread::yield();
+    }
   }
 }
 
@@ -122,19 +147,25 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     return work.scratch[slot];
   };
 
-  // The task that finishes a network's last block runs its optimizer step (reduce_and_step) in
-  // the same region: by then every task that reads the network's parameters in this phase is
-  // done, the acq_rel counter makes their block gradients visible, and the step's bits do not
-  // depend on which thread runs it. Counters: critic i, actor n_agents + i, pair 2 n_agents + p.
+  // Per-task synchronization (workspaces.h), reset before the region starts (its fork
+  // publishes the stores). Blocks done per network: critic i, actor n_agents + i, pair
+  // 2 n_agents + p.
   for (auto& done : work.blocks_done) done.store(0, std::memory_order_relaxed);
+  for (auto& ready : work.critic_stepped) ready.store(0, std::memory_order_relaxed);
+  for (auto& state : work.target_action_state) state.store(0, std::memory_order_relaxed);
   const auto finishes_network = [&](std::int64_t counter) {
     return work.blocks_done[static_cast<std::size_t>(counter)].fetch_add(
                1, std::memory_order_acq_rel) +
                1 ==
            nb;
   };
+  const auto critic_stepped = [&](int i) -> std::atomic<int>& {
+    return work.critic_stepped[static_cast<std::size_t>(i)];
+  };
+  const auto target_action_state = [&](int j, std::int64_t b) -> std::atomic<int>& {
+    return work.target_action_state[static_cast<std::size_t>(j * nb + b)];
+  };
 
-  // ---- 1. target actions and the approximation step
   const bool own_fit_samples = mb.approx_obs != nullptr && mb.approx_act != nullptr;
   if (own_fit_samples && mb.approx_ld < batch) {
     throw std::invalid_argument("maddpg.update: approximation samples have leading dimension " +
@@ -147,94 +178,59 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
   const float std_min = config.approx_std_min;
   const float std_half_range = 0.5F * (config.approx_std_max - config.approx_std_min);
   const float lambda = config.entropy_lambda;
-  // Tasks are ordered block-major (every block's target actions, then its approximation
-  // steps) so that OpenMP's static split gives each thread the same mix of work.
-  // Local critics (ddpg) need only their own agent's target action: the critic task computes it
-  // (phase 2), and this phase has no tasks at all.
+  const float gamma = config.gamma;
   const bool local_critics = !layout.centralized;
-  const std::int64_t actor_tasks = local_critics ? 0 : n_agents;
-  const std::int64_t tasks_per_block = actor_tasks + num_pairs;
-  executor.for_each_block(tasks_per_block * nb, [&](std::int64_t task) {
-    const std::int64_t b = task / tasks_per_block;
-    const std::int64_t r = task % tasks_per_block;
-    BlockScratch& s = scratch();
-    if (r < actor_tasks) {
-      const auto j = static_cast<int>(r);
-      const auto [row, n] = block_rows(b);
-      const TrainedNet& actor = learner.agents[static_cast<std::size_t>(j)].actor;
-      AgentWork& w = work.agents[static_cast<std::size_t>(j)];
-      nn::mlp_forward<float>(actor.shape, actor.target.data(), obs_of(mb.next_obs, j, row, n),
-                             s.target_actor, 0);
-      nn::rows(w.target_action, row, n) = scale * nn::output_rows(s.target_actor, 0, n);
+
+  // a'_j = action_scale * target actor_j(o'_j) on block b, into agent j's target_action rows,
+  // by the task that claims (j, b) (state 0 free -> 1 being computed -> 2 done).
+  const auto claim_target_action = [&](int j, std::int64_t b, BlockScratch& s) {
+    std::atomic<int>& state = target_action_state(j, b);
+    int expected = 0;
+    if (state.load(std::memory_order_relaxed) != 0 ||
+        !state.compare_exchange_strong(expected, 1, std::memory_order_relaxed)) {
       return;
     }
-    const auto [i, j] = work.approx_pairs[static_cast<std::size_t>(r - actor_tasks)];
     const auto [row, n] = block_rows(b);
-    const auto si = static_cast<std::size_t>(i);
-    const auto sj = static_cast<std::size_t>(j);
-    const TrainedNet& net = learner.agents[si].approx[sj];
-    AgentWork& w = work.agents[si];
-    nn::MlpWorkspace<float>& ws = s.approx;
-    // Fitted to the latest samples when the trainer provides them (MinibatchView::approx_obs).
-    const nn::ConstMatrixView<float> x =
-        nn::const_rows(fit_obs + static_cast<std::int64_t>(j) * od * fit_ld, fit_ld, row, n, od);
-    nn::mlp_forward<float>(net.shape, net.params.data(), x, ws, 0);
-    nn::MatrixView<float> head = nn::rows(w.approx_head[sj], row, n);
-    head.array() = nn::output_rows(ws, 0, n).array().tanh();
-    nn::MatrixView<float> delta = nn::output_grad_rows(ws, 0, n);
-    double loss = 0.0;
-    for (int c = 0; c < ad; ++c) {
-      const float* a = fit_act + (static_cast<std::int64_t>(j) * ad + c) * fit_ld + row;
-      for (std::int64_t k = 0; k < n; ++k) {
-        const float tm = head(k, c);
-        const float ts = head(k, ad + c);
-        const float mean = scale * tm;
-        const float sigma = std_min + std_half_range * (ts + 1.0F);
-        const float inv_sigma = 1.0F / sigma;
-        const float u = (a[k] - mean) * inv_sigma;
-        const float log_sigma = fastmath::log(sigma);
-        loss += static_cast<double>(0.5F * u * u + (1.0F - lambda) * log_sigma);
-        delta(k, c) = -(u * inv_sigma) * inv_batch * scale * (1.0F - tm * tm);
-        delta(k, ad + c) =
-            (1.0F - u * u - lambda) * inv_sigma * inv_batch * std_half_range * (1.0F - ts * ts);
-      }
-    }
-    w.approx_loss[sj][static_cast<std::size_t>(b)] = loss;
-    nn::mlp_backward<float>(
-        net.shape, net.params.data(), x, ws, 0, n,
-        w.approx_grad[sj].data() + b * static_cast<std::int64_t>(net.params.size()));
-    // Target means for a'_j in agent i's critic target (eq. 13).
-    nn::mlp_forward<float>(net.shape, net.target.data(), obs_of(mb.next_obs, j, row, n),
-                           s.target_approx, 0);
-    nn::rows(w.target_approx_action[sj], row, n).array() =
-        scale * nn::output_rows(s.target_approx, 0, n).leftCols(ad).array().tanh();
-    if (finishes_network(2 * n_agents + (r - actor_tasks))) {
-      reduce_and_step(learner.agents[si].approx[sj], w.approx_grad[sj].data(), nb, lr_factor * config.lr_approx,
-                      config.grad_clip, config.tau);
-    }
-  });
-  double approx_loss = 0.0;
-  if (inferred && num_pairs > 0) {
-    for (const auto& [i, j] : work.approx_pairs) {
-      approx_loss += tree_sum(
-          work.agents[static_cast<std::size_t>(i)].approx_loss[static_cast<std::size_t>(j)]);
-    }
-    const double log_2pi = std::log(2.0 * 3.14159265358979323846);
-    approx_loss = approx_loss / static_cast<double>(batch * num_pairs) +
-                  ad * (0.5 * log_2pi - static_cast<double>(lambda) * 0.5 * (1.0 + log_2pi));
-  }
+    const TrainedNet& actor = learner.agents[static_cast<std::size_t>(j)].actor;
+    nn::mlp_forward<float>(actor.shape, actor.target.data(), obs_of(mb.next_obs, j, row, n),
+                           s.target_actor, 0);
+    nn::rows(work.agents[static_cast<std::size_t>(j)].target_action, row, n) =
+        scale * nn::output_rows(s.target_actor, 0, n);
+    state.store(2, std::memory_order_release);
+  };
 
-  // ---- 2. critics (eq. 11, 12; eq. 13 in inferred mode)
-  const float gamma = config.gamma;
-  executor.for_each_block(n_agents * nb, [&](std::int64_t task) {
-    const auto i = static_cast<int>(task / nb);
-    const std::int64_t b = task % nb;
+  // ---- critic (i, b): eq. 11, 12 (eq. 13 in inferred mode)
+  const auto critic_task = [&](int i, std::int64_t b, BlockScratch& s) {
     const auto [row, n] = block_rows(b);
     const auto si = static_cast<std::size_t>(i);
     AgentWork& w = work.agents[si];
-    BlockScratch& s = scratch();
     const TrainedNet& critic = learner.agents[si].critic;
     const std::int64_t cld = s.critic_in.rows();
+    if (!local_critics) {
+      // Every agent's a'_j (known) or only the own one (inferred: the others' come from the
+      // approximations), starting at the own agent so that tasks of one block running at the
+      // same time claim different ones; then wait for those another task is computing.
+      for (int k = 0; k < n_agents; ++k) {
+        const int j = (i + k) % n_agents;
+        if (!inferred || j == i) claim_target_action(j, b, s);
+      }
+      for (int j = 0; j < n_agents; ++j) {
+        if (!inferred || j == i) wait_for(target_action_state(j, b), 2);
+      }
+      if (inferred) {
+        // Target means of agent i's approximations for a'_j (eq. 13), with the targets of
+        // before this update (their Polyak waits for critic i's step).
+        for (int j = 0; j < n_agents; ++j) {
+          if (j == i) continue;
+          const auto sj = static_cast<std::size_t>(j);
+          const TrainedNet& net = learner.agents[si].approx[sj];
+          nn::mlp_forward<float>(net.shape, net.target.data(), obs_of(mb.next_obs, j, row, n),
+                                 s.target_approx, 0);
+          nn::rows(w.target_approx_action[sj], row, n).array() =
+              scale * nn::output_rows(s.target_approx, 0, n).leftCols(ad).array().tanh();
+        }
+      }
+    }
     for (int j = 0; j < n_agents; ++j) {
       if (!layout.sees(i, j)) continue;
       copy_cols(mb.obs + row, ld, j * od, s.critic_in.data(), cld, layout.obs_col(i, j), od, 0, n);
@@ -242,6 +238,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
       copy_cols(mb.next_obs + row, ld, j * od, s.critic_next_in.data(), cld, layout.obs_col(i, j),
                 od, 0, n);
       if (local_critics) {
+        // Only the own target action: computed here, never stored.
         const TrainedNet& actor = learner.agents[si].actor;
         nn::mlp_forward<float>(actor.shape, actor.target.data(), obs_of(mb.next_obs, i, row, n),
                                s.target_actor, 0);
@@ -277,25 +274,23 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
         w.critic_grad.data() + b * static_cast<std::int64_t>(critic.params.size()));
     if (finishes_network(i)) {
       w.critic_norm = reduce_and_step(learner.agents[si].critic, w.critic_grad.data(), nb,
-                                      lr_factor * config.lr_critic, config.grad_clip,
-                                      config.tau);
+                                      lr_factor * config.lr_critic, config.grad_clip, config.tau);
+      critic_stepped(i).store(1, std::memory_order_release);
     }
-  });
-  // ---- 3. actors (eq. 10) through the updated critics
-  executor.for_each_block(n_agents * nb, [&](std::int64_t task) {
-    const auto i = static_cast<int>(task / nb);
-    const std::int64_t b = task % nb;
+  };
+
+  // ---- actor (i, b): eq. 10 through the updated critic i
+  const auto actor_task = [&](int i, std::int64_t b, BlockScratch& s) {
     const auto [row, n] = block_rows(b);
     const auto si = static_cast<std::size_t>(i);
     AgentWork& w = work.agents[si];
-    BlockScratch& s = scratch();
     const TrainedNet& actor = learner.agents[si].actor;
     const TrainedNet& critic = learner.agents[si].critic;
     const nn::ConstMatrixView<float> x = obs_of(mb.obs, i, row, n);
     nn::mlp_forward<float>(actor.shape, actor.params.data(), x, s.actor, 0);
     const nn::ConstMatrixView<float> mu = nn::output_rows(s.actor, 0, n);
     const int own_col = layout.act_col(i, i);
-    // Critic input (o, a) as in phase 2, with a_i = mu_i(o_i).
+    // Critic input (o, a) as in the critic task, with a_i = mu_i(o_i).
     const std::int64_t cld = s.actor_critic_in.rows();
     for (int j = 0; j < n_agents; ++j) {
       if (!layout.sees(i, j)) continue;
@@ -309,6 +304,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     nn::MatrixView<float> xa = nn::rows(s.actor_critic_in, 0, n);
     xa.middleCols(own_col, ad) = scale * mu;
     const nn::ConstMatrixView<float> xa_const = nn::const_rows(s.actor_critic_in, 0, n);
+    wait_for(critic_stepped(i), 1);
     nn::mlp_forward<float>(critic.shape, critic.params.data(), xa_const, s.critic_of_actor, 0);
     const nn::ConstMatrixView<float> q = nn::output_rows(s.critic_of_actor, 0, n);
     double loss = 0.0;
@@ -324,7 +320,9 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
       double distance = 0.0;
       for (int j = 0; j < n_agents; ++j) {
         if (j == i || !layout.sees(i, j)) continue;
-        const nn::Matrix<float>& inferred_next = w.target_approx_action[static_cast<std::size_t>(j)];
+        wait_for(target_action_state(j, b), 2);
+        const nn::Matrix<float>& inferred_next =
+            w.target_approx_action[static_cast<std::size_t>(j)];
         const nn::Matrix<float>& true_next = work.agents[static_cast<std::size_t>(j)].target_action;
         for (std::int64_t k = 0; k < n; ++k) {
           float sq = 0.0F;
@@ -345,7 +343,79 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
       w.actor_norm = reduce_and_step(learner.agents[si].actor, w.actor_grad.data(), nb,
                                      lr_factor * config.lr_actor, config.grad_clip, config.tau);
     }
+  };
+
+  // ---- approximation (i, j, b): one fit step of mu_hat_j^i, -log N(a_j | mean, std) - lambda H
+  const auto approx_task = [&](std::int64_t p, std::int64_t b, BlockScratch& s) {
+    const auto [i, j] = work.approx_pairs[static_cast<std::size_t>(p)];
+    const auto [row, n] = block_rows(b);
+    const auto si = static_cast<std::size_t>(i);
+    const auto sj = static_cast<std::size_t>(j);
+    const TrainedNet& net = learner.agents[si].approx[sj];
+    AgentWork& w = work.agents[si];
+    nn::MlpWorkspace<float>& ws = s.approx;
+    // Fitted to the latest samples when the trainer provides them (MinibatchView::approx_obs).
+    const nn::ConstMatrixView<float> x =
+        nn::const_rows(fit_obs + static_cast<std::int64_t>(j) * od * fit_ld, fit_ld, row, n, od);
+    nn::mlp_forward<float>(net.shape, net.params.data(), x, ws, 0);
+    nn::MatrixView<float> head = nn::rows(w.approx_head[sj], row, n);
+    head.array() = nn::output_rows(ws, 0, n).array().tanh();
+    nn::MatrixView<float> delta = nn::output_grad_rows(ws, 0, n);
+    double loss = 0.0;
+    for (int c = 0; c < ad; ++c) {
+      const float* a = fit_act + (static_cast<std::int64_t>(j) * ad + c) * fit_ld + row;
+      for (std::int64_t k = 0; k < n; ++k) {
+        const float tm = head(k, c);
+        const float ts = head(k, ad + c);
+        const float mean = scale * tm;
+        const float sigma = std_min + std_half_range * (ts + 1.0F);
+        const float inv_sigma = 1.0F / sigma;
+        const float u = (a[k] - mean) * inv_sigma;
+        const float log_sigma = fastmath::log(sigma);
+        loss += static_cast<double>(0.5F * u * u + (1.0F - lambda) * log_sigma);
+        delta(k, c) = -(u * inv_sigma) * inv_batch * scale * (1.0F - tm * tm);
+        delta(k, ad + c) =
+            (1.0F - u * u - lambda) * inv_sigma * inv_batch * std_half_range * (1.0F - ts * ts);
+      }
+    }
+    w.approx_loss[sj][static_cast<std::size_t>(b)] = loss;
+    nn::mlp_backward<float>(
+        net.shape, net.params.data(), x, ws, 0, n,
+        w.approx_grad[sj].data() + b * static_cast<std::int64_t>(net.params.size()));
+    if (finishes_network(2 * n_agents + p)) {
+      // Critic i's step comes after every critic (i, b) task, so after every target mean of
+      // (i, j) this update: only then may the Polyak move the target.
+      wait_for(critic_stepped(i), 1);
+      reduce_and_step(learner.agents[si].approx[sj], w.approx_grad[sj].data(), nb,
+                      lr_factor * config.lr_approx, config.grad_clip, config.tau);
+    }
+  };
+
+  // The task list: critics, actors, approximations, each network's blocks consecutive (a
+  // network finishes early and its step overlaps with later tasks; the small approximation tasks
+  // last keep the region's tail short).
+  const std::int64_t agent_tasks = n_agents * nb;
+  executor.for_each_task_in_order(2 * agent_tasks + num_pairs * nb, [&](std::int64_t task) {
+    BlockScratch& s = scratch();
+    if (task < agent_tasks) {
+      critic_task(static_cast<int>(task / nb), task % nb, s);
+    } else if (task < 2 * agent_tasks) {
+      actor_task(static_cast<int>((task - agent_tasks) / nb), (task - agent_tasks) % nb, s);
+    } else {
+      approx_task((task - 2 * agent_tasks) / nb, (task - 2 * agent_tasks) % nb, s);
+    }
   });
+
+  double approx_loss = 0.0;
+  if (inferred && num_pairs > 0) {
+    for (const auto& [i, j] : work.approx_pairs) {
+      approx_loss += tree_sum(
+          work.agents[static_cast<std::size_t>(i)].approx_loss[static_cast<std::size_t>(j)]);
+    }
+    const double log_2pi = std::log(2.0 * 3.14159265358979323846);
+    approx_loss = approx_loss / static_cast<double>(batch * num_pairs) +
+                  ad * (0.5 * log_2pi - static_cast<double>(lambda) * 0.5 * (1.0 + log_2pi));
+  }
 
   // ---- metrics
   UpdateMetrics metrics;

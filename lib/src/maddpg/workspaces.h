@@ -88,8 +88,14 @@ struct Workspaces {
   // One per worker thread. make_learner makes one; update() adds more for an executor with more
   // threads on its first call (the only allocation an update can make: at the warm-up).
   std::vector<BlockScratch> scratch;
-  // Blocks finished per network in the running phase (update.cpp): 2 * num_agents + pairs.
+  // Task synchronization of one update (update.cpp), reset at its start. Blocks finished per
+  // network: 2 * num_agents + pairs.
   std::vector<std::atomic<std::int64_t>> blocks_done;
+  // Per agent: 1 once critic i's optimizer step of this update is done.
+  std::vector<std::atomic<int>> critic_stepped;
+  // Per (agent j, block b), at j * num_blocks + b: target action a'_j of block b is 0 not
+  // claimed, 1 being computed by the task that claimed it, 2 stored in target_action.
+  std::vector<std::atomic<int>> target_action_state;
   MlpShape actor_shape;
   MlpShape critic_shape;
   MlpShape approx_shape;

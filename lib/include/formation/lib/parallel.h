@@ -17,6 +17,8 @@
 #include <oneapi/tbb/partitioner.h>
 #include <oneapi/tbb/task_arena.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <stdexcept>
@@ -51,6 +53,15 @@ class Executor {
   // Calls body(block) once for every block in [0, num_blocks), in any order, in parallel.
   template <class Body>
   void for_each_block(std::int64_t num_blocks, const Body& body) const;
+
+  // Calls body(task) once for every task in [0, num_tasks), handed out in increasing order: a
+  // free thread takes the lowest task not yet taken and runs it to its end. So a task may wait
+  // (spin) for something only lower tasks produce without risking a deadlock: each of those was
+  // taken before it, by a thread that is running it or has finished it. Unlike for_each_block's
+  // static split, a thread slowed down by other jobs on the machine takes fewer tasks, and tasks
+  // of different phases can share one parallel region. worker_index() works in body as well.
+  template <class Body>
+  void for_each_task_in_order(std::int64_t num_tasks, const Body& body) const;
 
   // The index in [0, threads()) of the thread running the current for_each_block body (0 when
   // called outside one). Bodies running at the same time get different indices, so a body may
@@ -125,6 +136,25 @@ void Executor::for_each_block(std::int64_t num_blocks, const Body& body) const {
           oneapi::tbb::simple_partitioner());
     });
   }
+}
+
+template <class Body>
+void Executor::for_each_task_in_order(std::int64_t num_tasks, const Body& body) const {
+  if (num_tasks <= 0) return;
+  if (config_.threads == 1 || num_tasks == 1) {
+    for (std::int64_t t = 0; t < num_tasks; ++t) body(t);
+    return;
+  }
+  // One taker per thread. fetch_add on one atomic hands out 0, 1, 2, ... in its modification
+  // order, which is all the ordering needed: what a task publishes for later ones is the task's
+  // own business (acquire/release on its own flags).
+  std::atomic<std::int64_t> next{0};
+  for_each_block(std::min<std::int64_t>(config_.threads, num_tasks), [&](std::int64_t) {
+    for (std::int64_t t = next.fetch_add(1, std::memory_order_relaxed); t < num_tasks;
+         t = next.fetch_add(1, std::memory_order_relaxed)) {
+      body(t);
+    }
+  });
 }
 
 namespace detail {

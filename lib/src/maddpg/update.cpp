@@ -141,10 +141,10 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     work.scratch.push_back(
         make_block_scratch(config, layout, work.actor_shape, work.critic_shape, work.approx_shape));
   }
+  // worker_index() < threads() <= scratch.size(). Nothing in a task throws: a task that ended
+  // early would leave the tasks waiting for it spinning.
   const auto scratch = [&]() -> BlockScratch& {
-    const auto slot = static_cast<std::size_t>(executor.worker_index());
-    if (slot >= work.scratch.size()) throw std::logic_error("maddpg.update: worker index");
-    return work.scratch[slot];
+    return work.scratch[static_cast<std::size_t>(executor.worker_index())];
   };
 
   // Per-task synchronization (workspaces.h), reset before the region starts (its fork

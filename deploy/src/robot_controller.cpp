@@ -15,11 +15,18 @@ bool finite(const Pose2D& p) {
 bool finite(const ReferenceEstimate& e) {
   return std::isfinite(e.x) && std::isfinite(e.y) && std::isfinite(e.theta);
 }
+// A heading from outside (odometry, a peer's message) may be any finite angle: reduced exactly in
+// double first, since fastmath::wrap_angle is valid only within a few turns of (-pi, pi] and the
+// model's angle differences assume wrapped headings. Unchanged for |theta| <= pi; +-inf and NaN
+// stay non-finite (caught by the callers' checks).
+float wrap_external(double theta) {
+  return fastmath::wrap_angle(static_cast<float>(std::remainder(theta, 2.0 * M_PI)));
+}
+
 // Poses enter the float model here; a double beyond float range becomes inf, caught as
 // non-finite by the caller's check on the float value.
 envs::Pose to_model(const Pose2D& p) {
-  return {static_cast<float>(p.x), static_cast<float>(p.y),
-          fastmath::wrap_angle(static_cast<float>(p.theta))};
+  return {static_cast<float>(p.x), static_cast<float>(p.y), wrap_external(p.theta)};
 }
 bool finite(const envs::Pose& p) {
   return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.theta);
@@ -139,7 +146,7 @@ bool RobotController::on_peer(double now_s, int peer, const Pose2D& pose,
   const auto j = static_cast<std::size_t>(peer);
   const envs::Pose p = to_model(pose);
   const envs::Estimate e{static_cast<float>(estimate.x), static_cast<float>(estimate.y),
-                         fastmath::wrap_angle(static_cast<float>(estimate.theta))};
+                         wrap_external(estimate.theta)};
   const bool ok = finite(pose) && finite(estimate) && finite(p) && std::isfinite(e.x) &&
                   std::isfinite(e.y) && std::isfinite(e.theta);
   m.peer_seen[j] = 1;

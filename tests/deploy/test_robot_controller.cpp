@@ -259,6 +259,49 @@ TEST_F(ControllerTest, TickDoesNotAllocate) {
   EXPECT_EQ(formation::test::allocation_count() - before, 0);
 }
 
+// Headings arrive as any finite angle (odometry that counts turns, a misbehaving peer): the
+// controller acts on them as on the same heading wrapped to (-pi, pi]. Poses and estimates of
+// robot 0 and its peers are fed once wrapped and once whole turns away; the commands agree to
+// float rounding (the reduction of theta + 2 pi k in double leaves at most an ulp of difference).
+TEST_F(ControllerTest, HeadingsManyTurnsAwayActLikeTheirWrappedAngle) {
+  constexpr double kTwoPi = 2.0 * M_PI;
+  for (const double turns : {3.0, -5.0, 1000.0}) {
+    fd::RobotController wrapped(options());
+    fd::RobotController unwrapped(options());
+    const double shift = turns * kTwoPi;
+    for (int k = 0; k < 30; ++k) {
+      const double now = 0.1 * k;
+      const double spin = 0.05 * k;  // headings move so that every quadrant is crossed
+      const fd::Pose2D own{-2.0, 1.0, std::remainder(0.3 + spin, kTwoPi)};
+      const fd::Pose2D peers[3] = {{2.0, 2.0, std::remainder(1.0 - spin, kTwoPi)},
+                                   {2.0, -2.0, std::remainder(3.0 + spin, kTwoPi)},
+                                   {-2.0, -2.0, std::remainder(-3.0 - spin, kTwoPi)}};
+      const fd::ReferenceEstimate estimates[3] = {{0.1, 0.2, std::remainder(3.1 + spin, kTwoPi)},
+                                                  {0.0, -0.1, std::remainder(-3.1 - spin, kTwoPi)},
+                                                  {-0.2, 0.0, 0.1}};
+      wrapped.on_own_pose(now, own);
+      unwrapped.on_own_pose(now, {own.x, own.y, own.theta + shift});
+      for (int j = 0; j < 3; ++j) {
+        fd::Pose2D p = peers[j];
+        fd::ReferenceEstimate e = estimates[j];
+        wrapped.on_peer(now, j + 1, p, e);
+        p.theta += shift;
+        e.theta -= shift;
+        unwrapped.on_peer(now, j + 1, p, e);
+      }
+      const fd::TickResult a = wrapped.tick(now);
+      const fd::TickResult b = unwrapped.tick(now);
+      ASSERT_EQ(a.state, fd::GateState::running);
+      ASSERT_EQ(b.state, fd::GateState::running) << "turns " << turns << " tick " << k;
+      EXPECT_NEAR(a.v, b.v, 1e-4) << "turns " << turns << " tick " << k;
+      EXPECT_NEAR(a.omega, b.omega, 1e-4) << "turns " << turns << " tick " << k;
+    }
+    EXPECT_NEAR(std::remainder(wrapped.estimate().theta - unwrapped.estimate().theta, kTwoPi), 0.0,
+                1e-4)
+        << "turns " << turns;
+  }
+}
+
 TEST_F(ControllerTest, ConsensusMovesTheEstimateTowardsTheNeighbours) {
   fd::RobotController c(options(1));  // robot 2: not informed, neighbours 1 and 3 (1-based)
   c.on_own_pose(0.0, {0.0, 0.0, 0.0});

@@ -105,31 +105,32 @@ TEST(Executor, ForEachTaskInOrderVisitsEveryTaskOnceWithDistinctWorkerIndices) {
   }
 }
 
-// Tasks are handed to free threads lowest first: while task 0 waits for task 1 to start, another
-// thread takes task 1. A static split (task 1 in task 0's chunk) or a depth-first splitter (task 1
-// in the deque of task 0's thread) would leave it waiting forever; the wait gives up after 10 s.
-TEST(Executor, ForEachTaskInOrderHandsTheNextTaskToAFreeThread) {
+// The contract the update relies on: a task may wait for any lower task to finish, because
+// every lower task was handed out before it. Here every task t > 0 waits for task t - 1 to
+// finish; a hand-out in any other order (a static split, a reversed or shuffled list) leaves
+// some task waiting for one that no free thread will take, and the wait gives up after 10 s.
+TEST(Executor, ForEachTaskInOrderLetsATaskWaitForTheTaskBeforeIt) {
   for (Backend backend : {Backend::openmp, Backend::tbb}) {
-    for (int threads : {2, 3, 8}) {
+    for (int threads : {1, 2, 3, 8}) {
       Executor ex({threads, backend});
-      std::atomic<int> second_started{0};
+      constexpr std::int64_t kTasks = 1000;
+      std::vector<std::atomic<int>> finished(kTasks);
       std::atomic<int> gave_up{0};
-      std::vector<std::atomic<int>> hits(64);
-      ex.for_each_task_in_order(64, [&](std::int64_t t) {
-        hits[static_cast<std::size_t>(t)]++;
-        if (t == 1) second_started.store(1);
-        if (t != 0) return;
-        const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-        while (second_started.load() == 0) {
-          if (std::chrono::steady_clock::now() > deadline) {
-            gave_up.store(1);
-            return;
+      ex.for_each_task_in_order(kTasks, [&](std::int64_t t) {
+        if (t > 0) {
+          const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+          while (finished[static_cast<std::size_t>(t - 1)].load(std::memory_order_acquire) == 0) {
+            if (gave_up.load() != 0 || std::chrono::steady_clock::now() > deadline) {
+              gave_up.store(1);
+              break;
+            }
+            std::this_thread::yield();
           }
-          std::this_thread::yield();
         }
+        finished[static_cast<std::size_t>(t)].store(1, std::memory_order_release);
       });
       EXPECT_EQ(gave_up.load(), 0) << to_string(backend) << " threads " << threads;
-      for (auto& h : hits) ASSERT_EQ(h.load(), 1);
+      for (auto& f : finished) ASSERT_EQ(f.load(), 1);
     }
   }
 }

@@ -182,7 +182,9 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
   const bool local_critics = !layout.centralized;
 
   // a'_j = action_scale * target actor_j(o'_j) on block b, into agent j's target_action rows,
-  // by the task that claims (j, b) (state 0 free -> 1 being computed -> 2 done).
+  // by the task that claims (j, b) (state 0 free -> 1 being computed -> 2 done). A claim may be
+  // awaited by a task earlier in the list than the claimer, which is safe only because nothing
+  // between claim and publish waits: keep it so.
   const auto claim_target_action = [&](int j, std::int64_t b, BlockScratch& s) {
     std::atomic<int>& state = target_action_state(j, b);
     int expected = 0;
@@ -395,16 +397,19 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
   // network finishes early and its step overlaps with later tasks; the small approximation tasks
   // last keep the region's tail short).
   const std::int64_t agent_tasks = n_agents * nb;
-  executor.for_each_task_in_order(2 * agent_tasks + num_pairs * nb, [&](std::int64_t task) {
-    BlockScratch& s = scratch();
-    if (task < agent_tasks) {
-      critic_task(static_cast<int>(task / nb), task % nb, s);
-    } else if (task < 2 * agent_tasks) {
-      actor_task(static_cast<int>((task - agent_tasks) / nb), (task - agent_tasks) % nb, s);
-    } else {
-      approx_task((task - 2 * agent_tasks) / nb, (task - 2 * agent_tasks) % nb, s);
-    }
-  });
+  // noexcept: a task that threw would leave the tasks waiting for it spinning (TBB cancels the
+  // region, the waiters never see the flag); terminating names the exception instead.
+  executor.for_each_task_in_order(
+      2 * agent_tasks + num_pairs * nb, [&](std::int64_t task) noexcept {
+        BlockScratch& s = scratch();
+        if (task < agent_tasks) {
+          critic_task(static_cast<int>(task / nb), task % nb, s);
+        } else if (task < 2 * agent_tasks) {
+          actor_task(static_cast<int>((task - agent_tasks) / nb), (task - agent_tasks) % nb, s);
+        } else {
+          approx_task((task - 2 * agent_tasks) / nb, (task - 2 * agent_tasks) % nb, s);
+        }
+      });
 
   double approx_loss = 0.0;
   if (inferred && num_pairs > 0) {

@@ -49,6 +49,51 @@ inline std::int64_t chunk_length(int num_robots) {
   return std::min<std::int64_t>(kChunk, std::max<std::int64_t>(16, fit));
 }
 
+// One robot's consensus update over a chunk when it has exactly `kDegree` neighbours: the
+// neighbour sum stays in registers and consensus_finish follows in the same loop. The additions
+// are those of the generic path (from (0, 0, 0), neighbours in increasing index order), so the
+// bits are the same; only the scratch stores and reloads of the running sums are gone.
+template <int kDegree>
+[[gnu::always_inline]] inline void consensus_fused(const FormationState& s, std::int64_t b,
+                                                   std::int64_t k0, std::int64_t len,
+                                                   const int* neighbours, const float* self_x,
+                                                   const float* self_y, const float* self_t,
+                                                   const float* const* ref_rows, float gain,
+                                                   float kappa, float dt, float* __restrict nx,
+                                                   float* __restrict ny, float* __restrict nt) {
+  const float* jx[kDegree];
+  const float* jy[kDegree];
+  const float* jt[kDegree];
+  for (int m = 0; m < kDegree; ++m) {
+    const std::int64_t jat = neighbours[m] * b + k0;
+    jx[m] = s.estimate_x.data() + jat;
+    jy[m] = s.estimate_y.data() + jat;
+    jt[m] = s.estimate_theta.data() + jat;
+  }
+  const float* __restrict rx = ref_rows[0];
+  const float* __restrict ry = ref_rows[1];
+  const float* __restrict rt = ref_rows[2];
+  const float* __restrict rvx = ref_rows[3];
+  const float* __restrict rvy = ref_rows[4];
+  const float* __restrict rw = ref_rows[5];
+#pragma GCC ivdep
+  for (std::int64_t k = 0; k < len; ++k) {
+    const Estimate self{self_x[k], self_y[k], self_t[k]};
+    Estimate sum{0.0F, 0.0F, 0.0F};
+    for (int m = 0; m < kDegree; ++m) {
+      const Estimate diff = estimate_difference({jx[m][k], jy[m][k], jt[m][k]}, self);
+      sum.x += diff.x;
+      sum.y += diff.y;
+      sum.theta += diff.theta;
+    }
+    const ReferencePoint ref{rx[k], ry[k], rt[k], rvx[k], rvy[k], rw[k]};
+    const Estimate next = consensus_finish(self, sum, gain, ref, kappa, dt);
+    nx[k] = next.x;
+    ny[k] = next.y;
+    nt[k] = next.theta;
+  }
+}
+
 // Steps formations [k0, k0 + len) (len <= chunk_length), all inside one block. Returns the
 // number of non-finite agent-actions; sets *any_end when some formation's episode ended.
 [[gnu::always_inline]] inline std::uint64_t step_chunk(const StepBlockData& io, std::int64_t k0,
@@ -216,13 +261,37 @@ inline std::int64_t chunk_length(int num_robots) {
     const float* __restrict ex = s.estimate_x.data() + at;
     const float* __restrict ey = s.estimate_y.data() + at;
     const float* __restrict et = s.estimate_theta.data() + at;
+    const int first = model.neighbour_begin[static_cast<std::size_t>(i)];
+    const int last = model.neighbour_begin[static_cast<std::size_t>(i) + 1];
+    const float gain_i = model.informed_gain[static_cast<std::size_t>(i)];
+    float* __restrict nx = row(kFixedRows + 3 * i + 0);
+    float* __restrict ny = row(kFixedRows + 3 * i + 1);
+    float* __restrict nt = row(kFixedRows + 3 * i + 2);
+    // The degrees of the built-in graphs for small N (ring 2, complete N - 1, star, line) take
+    // the fused loop; any other degree the generic one.
+    const float* const ref_rows[6] = {rx, ry, rt, rvx, rvy, rw};
+    const int* neighbours_of_i = model.neighbours.data() + first;
+    switch (last - first) {
+      case 1:
+        consensus_fused<1>(s, b, k0, len, neighbours_of_i, ex, ey, et, ref_rows, gain_i, kappa, dt,
+                           nx, ny, nt);
+        continue;
+      case 2:
+        consensus_fused<2>(s, b, k0, len, neighbours_of_i, ex, ey, et, ref_rows, gain_i, kappa, dt,
+                           nx, ny, nt);
+        continue;
+      case 3:
+        consensus_fused<3>(s, b, k0, len, neighbours_of_i, ex, ey, et, ref_rows, gain_i, kappa, dt,
+                           nx, ny, nt);
+        continue;
+      default:
+        break;
+    }
     float* __restrict sx = row(sum_x);
     float* __restrict sy = row(sum_y);
     float* __restrict st = row(sum_theta);
 #pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) sx[k] = sy[k] = st[k] = 0.0F;
-    const int first = model.neighbour_begin[static_cast<std::size_t>(i)];
-    const int last = model.neighbour_begin[static_cast<std::size_t>(i) + 1];
     for (int m = first; m < last; ++m) {
       const std::int64_t jat = model.neighbours[static_cast<std::size_t>(m)] * b + k0;
       const float* __restrict jx = s.estimate_x.data() + jat;
@@ -236,10 +305,6 @@ inline std::int64_t chunk_length(int num_robots) {
         st[k] += diff.theta;
       }
     }
-    const float gain_i = model.informed_gain[static_cast<std::size_t>(i)];
-    float* __restrict nx = row(kFixedRows + 3 * i + 0);
-    float* __restrict ny = row(kFixedRows + 3 * i + 1);
-    float* __restrict nt = row(kFixedRows + 3 * i + 2);
 #pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) {
       const ReferencePoint ref{rx[k], ry[k], rt[k], rvx[k], rvy[k], rw[k]};

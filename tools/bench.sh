@@ -6,8 +6,11 @@
 #   tools/bench.sh [OUT] [google-benchmark flags...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-out=${1:-bench/results/run-$(date -u +%Y-%m-%dT%H%M)}
-shift || true
+out=bench/results/run-$(date -u +%Y-%m-%dT%H%M)
+if [ $# -gt 0 ] && [ "${1#-}" = "$1" ]; then  # a first argument that is not a flag is OUT
+  out=$1
+  shift
+fi
 cmake --preset release >/dev/null
 cmake --build --preset release -j "$(nproc)" >/dev/null
 mkdir -p "$out"

@@ -17,7 +17,6 @@
 //   build/release/bench/machine/bench_machine --benchmark_format=json
 #include <benchmark/benchmark.h>
 
-#include <atomic>
 #include <cstdint>
 #include <immintrin.h>
 #include <vector>

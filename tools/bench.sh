@@ -5,12 +5,13 @@
 # both cores, and anything else running moves their figures (README, "Benchmarks").
 #   tools/bench.sh [OUT] [google-benchmark flags...]
 set -euo pipefail
-cd "$(dirname "$0")/.."
-out=bench/results/run-$(date -u +%Y-%m-%dT%H%M)
+root=$(cd "$(dirname "$0")/.." && pwd)
+out=$root/bench/results/run-$(date -u +%Y-%m-%dT%H%M)
 if [ $# -gt 0 ] && [ "${1#-}" = "$1" ]; then  # a first argument that is not a flag is OUT
-  out=$1
+  out=$(realpath -m "$1")                      # relative to the caller's directory
   shift
 fi
+cd "$root"
 cmake --preset release >/dev/null
 cmake --build --preset release -j "$(nproc)" >/dev/null
 mkdir -p "$out"

@@ -7,7 +7,7 @@ option(FORMATION_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(FORMATION_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(FORMATION_WARNINGS_AS_ERRORS "Turn compiler warnings into errors (CI)" OFF)
 set(FORMATION_BUILD_ROS_NODE "AUTO" CACHE STRING "Build the ROS 1 deploy node: ON, OFF or AUTO")
-set(FORMATION_BUILD_MPI "AUTO" CACHE STRING "Build the MPI data-parallel trainer: ON, OFF or AUTO")
+set(FORMATION_BUILD_MPI "AUTO" CACHE STRING "Spread formation sweep over MPI ranks: ON, OFF or AUTO")
 # Bit-equality is promised per build; the instruction set is a build option recorded in every
 # binary and checkpoint. The default is the x86-64 baseline (SSE2) so that every machine of a
 # heterogeneous cluster computes the same bits.

@@ -2,7 +2,9 @@
 # (its path is passed as FORMATION_BIN).
 formation_test(trainer_test_config SOURCES test_config.cpp LIBS formation::trainer LABELS trainer
                TIMEOUT 60)
-foreach(name cli resume determinism eval)
+formation_test(trainer_test_seed_list SOURCES test_seed_list.cpp LIBS formation::trainer
+               LABELS trainer TIMEOUT 60)
+foreach(name cli resume determinism eval sweep)
   formation_test(trainer_test_${name} SOURCES test_${name}.cpp LIBS formation::trainer
                  LABELS trainer TIMEOUT 300)
   set_property(TEST trainer_test_${name} APPEND PROPERTY ENVIRONMENT
@@ -10,3 +12,14 @@ foreach(name cli resume determinism eval)
   add_dependencies(trainer_test_${name} formation)
 endforeach()
 set_property(TEST trainer_test_resume APPEND PROPERTY LABELS slow)
+
+# formation sweep under a real mpirun (Debian's Open MPI), when the build has MPI.
+if(FORMATION_WITH_MPI)
+  formation_test(trainer_test_sweep_mpi SOURCES test_sweep_mpi.cpp LIBS formation::trainer
+                 LABELS "trainer;mpi" TIMEOUT 300)
+  set_property(TEST trainer_test_sweep_mpi APPEND PROPERTY ENVIRONMENT
+               "FORMATION_BIN=$<TARGET_FILE:formation>" "FORMATION_MPIEXEC=${MPIEXEC_EXECUTABLE}")
+  add_dependencies(trainer_test_sweep_mpi formation)
+else()
+  message(STATUS "trainer_test_sweep_mpi: not built (no MPI; tools/setup.sh installs it)")
+endif()

@@ -40,9 +40,9 @@ inline std::string read_text(const fs::path& p) {
   return s.str();
 }
 
-// Starts `formation args...` with stdout/stderr going to files; returns the child's pid.
-inline pid_t spawn(const std::vector<std::string>& args, const fs::path& out, const fs::path& err) {
-  const std::string bin = formation_bin();
+// Starts `bin args...` with stdout/stderr going to files; returns the child's pid.
+inline pid_t spawn_program(const std::string& bin, const std::vector<std::string>& args,
+                           const fs::path& out, const fs::path& err) {
   const pid_t pid = ::fork();
   if (pid == 0) {
     const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
@@ -59,6 +59,11 @@ inline pid_t spawn(const std::vector<std::string>& args, const fs::path& out, co
   return pid;
 }
 
+// Starts `formation args...`.
+inline pid_t spawn(const std::vector<std::string>& args, const fs::path& out, const fs::path& err) {
+  return spawn_program(formation_bin(), args, out, err);
+}
+
 inline int wait_exit(pid_t pid) {
   int status = 0;
   ::waitpid(pid, &status, 0);
@@ -67,19 +72,23 @@ inline int wait_exit(pid_t pid) {
   return -1;
 }
 
-inline RunResult run(const std::vector<std::string>& args) {
+inline RunResult run_program(const std::string& bin, const std::vector<std::string>& args) {
   static int counter = 0;
   const fs::path dir = fs::temp_directory_path();
   const std::string tag = std::to_string(::getpid()) + "_" + std::to_string(counter++);
   const fs::path out = dir / ("formation_test_out_" + tag);
   const fs::path err = dir / ("formation_test_err_" + tag);
   RunResult r;
-  r.exit_code = wait_exit(spawn(args, out, err));
+  r.exit_code = wait_exit(spawn_program(bin, args, out, err));
   r.out = read_text(out);
   r.err = read_text(err);
   fs::remove(out);
   fs::remove(err);
   return r;
+}
+
+inline RunResult run(const std::vector<std::string>& args) {
+  return run_program(formation_bin(), args);
 }
 
 // A fresh, empty directory under the temp dir.

@@ -43,6 +43,19 @@ TEST(TrainerResume, StopAndResumeEqualsUninterrupted) {
   EXPECT_EQ(count_lines(read_text(full / "metrics.jsonl")), 12);
 }
 
+// A stop between the checkpoint's and actor.bin's atomic writes leaves a finished run without
+// its (newest) actor.bin: resuming it to the same iteration exports it again, with the same bits.
+TEST(TrainerResume, ResumingAFinishedRunRestoresItsActor) {
+  const fs::path out = fresh_dir("resume_finished");
+  ASSERT_EQ(run(tiny_run(out, 30)).exit_code, 0);
+  const std::string expected = sha(out / "actor.bin");
+  ASSERT_TRUE(fs::remove(out / "actor.bin"));
+  const RunResult resumed = run({"train", "--resume", out.string(), "--iterations", "30"});
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  ASSERT_TRUE(fs::exists(out / "actor.bin"));
+  EXPECT_EQ(sha(out / "actor.bin"), expected);
+}
+
 TEST(TrainerResume, SigintWritesACheckpointAndResumes) {
   const fs::path full = fresh_dir("sigint_full");
   const fs::path cut = fresh_dir("sigint_cut");

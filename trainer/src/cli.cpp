@@ -12,6 +12,9 @@
 #include "formation/trainer/commands.h"
 #include "formation/trainer/errors.h"
 #include "formation/trainer/run_dir.h"
+#include "formation/trainer/seed_list.h"
+#include "formation/trainer/sweep.h"
+#include "formation/trainer/sweep_ranks.h"
 
 namespace formation::trainer {
 namespace {
@@ -63,6 +66,22 @@ TrainConfig resolve_train_config(const TrainFlags& flags, const CLI::App& train)
   return config;
 }
 
+// One flag per config key (the same names as config.toml), with its range and default.
+void add_key_options(CLI::App& command, TrainFlags& flags) {
+  const TrainConfig defaults;
+  for (const TrainParam& p : train_params()) {
+    flags.values[p.key] = "";
+    CLI::Option* option =
+        command.add_option("--" + p.key, flags.values[p.key],
+                           p.help + " [" + p.range + "] (default " + p.toml(defaults) + ")");
+    option->group(p.group == "run" ? "Run" : p.group == "env" ? "Environment" : "Learner");
+    flags.options[p.key] = option;
+  }
+}
+
+// Under mpirun every rank parses the same command line: only rank 0 prints its errors.
+bool prints_errors() { return launcher_rank() <= 0; }
+
 std::string one_line(std::string text) {
   for (char& c : text) {
     if (c == '\n' || c == '\r') c = ' ';
@@ -74,7 +93,8 @@ std::string one_line(std::string text) {
 }  // namespace
 
 int run_cli(int argc, char** argv) {
-  CLI::App app{"formation: train, evaluate and inspect multi-robot formation controllers (MADDPG)"};
+  CLI::App app{
+      "formation: train, evaluate, sweep and inspect multi-robot formation controllers (MADDPG)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string("formation ") + "0.1.0");
 
@@ -88,15 +108,7 @@ int run_cli(int argc, char** argv) {
   train->add_flag("--force", flags.force, "replace the run files of a non-empty --out");
   train->add_flag("--print-config", flags.print_config,
                   "print the effective config.toml and exit (nothing is written)");
-  const TrainConfig defaults;
-  for (const TrainParam& p : train_params()) {
-    flags.values[p.key] = "";
-    CLI::Option* option =
-        train->add_option("--" + p.key, flags.values[p.key],
-                          p.help + " [" + p.range + "] (default " + p.toml(defaults) + ")");
-    option->group(p.group == "run" ? "Run" : p.group == "env" ? "Environment" : "Learner");
-    flags.options[p.key] = option;
-  }
+  add_key_options(*train, flags);
 
   // ---- eval
   EvalRequest eval;
@@ -120,6 +132,29 @@ int run_cli(int argc, char** argv) {
   eval_cmd->add_flag("--json", eval.json, "print the figures as JSON (stable keys)");
   eval_cmd->add_option("--threads", eval.threads, "worker threads [1, 256]")->capture_default_str();
   eval_cmd->add_option("--backend", eval_backend, "omp|tbb")->capture_default_str();
+
+  // ---- sweep
+  TrainFlags sweep_flags;
+  sweep_flags.out = "runs/sweep";
+  std::string sweep_seeds;
+  std::uint64_t sweep_eval_seed = 12345;
+  CLI::App* sweep = app.add_subcommand(
+      "sweep",
+      "train and evaluate one run per seed; the spread over the seeds (mpirun spreads "
+      "the seeds over ranks)");
+  sweep->add_option("--seeds", sweep_seeds, "seeds and ranges, e.g. 1-8 or 1,4,9 (at most 4096)")
+      ->required();
+  sweep->add_option("--config", sweep_flags.config_file,
+                    "flat TOML file of keys (its seed is replaced by --seeds)");
+  sweep->add_option("--out", sweep_flags.out, "sweep directory: seed-<S>/ runs, sweep.json")
+      ->capture_default_str();
+  sweep->add_flag("--force", sweep_flags.force,
+                  "retrain seeds whose directory holds another config");
+  sweep
+      ->add_option("--eval-seed", sweep_eval_seed,
+                   "seed of the held-out starts every seed is evaluated on")
+      ->capture_default_str();
+  add_key_options(*sweep, sweep_flags);
 
   // ---- inspect
   std::string inspect_file;
@@ -186,12 +221,24 @@ int run_cli(int argc, char** argv) {
       if (!eval_trajectories.empty()) eval.trajectories = eval_trajectories;
       return eval_command(eval);
     }
+    if (sweep->parsed()) {
+      SweepRequest request;
+      if (sweep_flags.options.at("seed")->count() > 0) {
+        throw UsageError("--seed: a sweep takes --seeds LIST (valid: e.g. --seeds 1-8)");
+      }
+      request.seeds = parse_seed_list(sweep_seeds);
+      request.config = resolve_train_config(sweep_flags, *sweep);
+      request.out = sweep_flags.out;
+      request.force = sweep_flags.force;
+      request.eval_seed = sweep_eval_seed;
+      return sweep_command(request);
+    }
     if (inspect->parsed()) return inspect_command(inspect_file, inspect_json);
   } catch (const UsageError& e) {
-    std::fprintf(stderr, "formation: %s\n", one_line(e.what()).c_str());
+    if (prints_errors()) std::fprintf(stderr, "formation: %s\n", one_line(e.what()).c_str());
     return 2;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "formation: error: %s\n", one_line(e.what()).c_str());
+    if (prints_errors()) std::fprintf(stderr, "formation: error: %s\n", one_line(e.what()).c_str());
     return 1;
   }
   return 2;

@@ -157,7 +157,13 @@ int train_command(const TrainRequest& request) {
     stop_signal = stop_requested();
     if (stop_signal != 0) break;
   }
-  if (last_checkpoint != state.counters.iteration) write_checkpoint(paths, state);
+  if (last_checkpoint != state.counters.iteration) {
+    write_checkpoint(paths, state);
+  } else if (state.counters.iteration == start_iteration) {
+    // A resume of a finished run: actor.bin may be missing or older than the checkpoint (a
+    // stop between the two atomic writes), so it is exported again from the checkpoint.
+    save_actor_export(paths.actor(), make_actor_export(state));
+  }
   progress.finish();
   const double wall = seconds_since(t0);
   {

@@ -1,4 +1,4 @@
-// The three subcommands behind the CLI, callable from tests without a process.
+// The subcommands behind the CLI, callable from tests without a process.
 #pragma once
 
 #include <cstdint>
@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "formation/core/actor_export.h"
 #include "formation/trainer/config.h"
 
 namespace formation::trainer {
@@ -37,6 +38,10 @@ struct EvalRequest {
   std::vector<std::string> env_overrides;
 };
 int eval_command(const EvalRequest& request);
+
+// actor.bin, or the actors of a full checkpoint. Throws UsageError naming the file when it is
+// missing, truncated, corrupted or of another kind.
+ActorExport load_actors(const std::filesystem::path& path);
 
 int inspect_command(const std::filesystem::path& file, bool json);
 

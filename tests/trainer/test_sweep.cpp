@@ -1,0 +1,185 @@
+// formation sweep, one process: every seed's run is `formation train --seed S` bit for bit; the
+// summary's statistics; re-running the command keeps finished seeds, resumes stopped ones and
+// gives the same files; SIGTERM stops it and the same command finishes it with the bits of an
+// uninterrupted sweep; bad directories and flags are refused before anything is written.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "formation/trainer/run_dir.h"
+#include "formation/trainer/sweep_summary.h"
+#include "sweep_helpers.h"
+
+namespace formation::trainer::testing {
+namespace {
+
+bool contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+TEST(SweepSpread, MeanSampleStdMedianAndEmpty) {
+  const Spread odd = spread_of({3.0, 1.0, 2.0});
+  EXPECT_EQ(odd.count, 3);
+  EXPECT_DOUBLE_EQ(odd.mean, 2.0);
+  EXPECT_DOUBLE_EQ(odd.std, 1.0);  // sample std: sqrt(((1)^2 + 0 + (1)^2) / 2)
+  EXPECT_DOUBLE_EQ(odd.median, 2.0);
+  EXPECT_DOUBLE_EQ(odd.min, 1.0);
+  EXPECT_DOUBLE_EQ(odd.max, 3.0);
+  const Spread even = spread_of({4.0, 1.0, 2.0, 10.0});
+  EXPECT_DOUBLE_EQ(even.median, 3.0);
+  EXPECT_DOUBLE_EQ(even.mean, 4.25);
+  EXPECT_NEAR(even.std, std::sqrt((0.25 * 0.25 + 3.25 * 3.25 + 2.25 * 2.25 + 5.75 * 5.75) / 3),
+              1e-12);
+  const Spread one = spread_of({0.5});
+  EXPECT_DOUBLE_EQ(one.std, 0.0);
+  EXPECT_DOUBLE_EQ(one.median, 0.5);
+  const Spread none = spread_of({});
+  EXPECT_EQ(none.count, 0);
+  EXPECT_DOUBLE_EQ(none.mean, -1.0);
+}
+
+TEST(SweepSpread, TimeToFormationSpreadsOnlyOverSeedsThatGotThere) {
+  SweepSummary summary;
+  for (double t : {-1.0, 4.0, 6.0}) {
+    SeedOutcome run;
+    run.learned.time_to_formation_median = t;
+    run.learned.mean_final_error = t + 2;
+    summary.runs.push_back(run);
+  }
+  for (const SpreadMetric& m : spread_metrics()) {
+    const Spread s = spread_of_metric(summary, m);
+    if (std::string(m.key) == "time_to_formation_median") {
+      EXPECT_EQ(s.count, 2);
+      EXPECT_DOUBLE_EQ(s.mean, 5.0);
+    }
+    if (std::string(m.key) == "mean_final_error") {
+      EXPECT_EQ(s.count, 3);
+      EXPECT_DOUBLE_EQ(s.mean, 5.0);
+    }
+  }
+}
+
+TEST(Sweep, EachSeedIsTheTrainRunOfThatSeed) {
+  const fs::path out = fresh_dir("sweep_equals_train");
+  const RunResult r = run(tiny_sweep(out, "5,2", 30));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string json = read_text(out / "sweep.json");
+  EXPECT_TRUE(contains(json, "\"seeds\":[5,2]")) << json;
+  for (const std::string seed : {"5", "2"}) {
+    const fs::path alone = fresh_dir("sweep_train_" + seed);
+    ASSERT_EQ(run(tiny_run(alone, 30, 1, "omp", seed)).exit_code, 0);
+    const std::string expected = sha(alone / "actor.bin");
+    EXPECT_EQ(sha(out / ("seed-" + seed) / "actor.bin"), expected) << "seed " << seed;
+    EXPECT_TRUE(contains(
+        json, "{\"seed\":" + seed + ",\"iteration\":30,\"actor_sha256\":\"" + expected + "\""))
+        << json;
+  }
+  EXPECT_EQ(count_lines(read_text(out / "sweep.csv")), 3);  // header and one line per seed
+  EXPECT_TRUE(contains(json, "\"eval\":{\"episodes\":20,\"seed\":12345}"));
+  EXPECT_TRUE(contains(json, "\"analytic_avoidance\":{\"controller\":\"analytic_avoidance\""));
+  EXPECT_TRUE(contains(r.out, "mean_final_error")) << r.out;
+}
+
+TEST(Sweep, RerunKeepsFinishedSeedsResumesStoppedOnesAndGivesTheSameFiles) {
+  const fs::path out = fresh_dir("sweep_rerun");
+  ASSERT_EQ(run(tiny_sweep(out, "1-3", 30)).exit_code, 0);
+  const std::string json = read_text(out / "sweep.json");
+  const std::string csv = read_text(out / "sweep.csv");
+  // Seed 2 as a stop after iteration 20 leaves it: its last checkpoint and actor.bin gone.
+  const RunPaths seed2{out / "seed-2"};
+  ASSERT_TRUE(fs::remove(seed2.checkpoint(30)));
+  ASSERT_TRUE(fs::remove(seed2.actor()));
+  const RunResult again = run(tiny_sweep(out, "1-3", 30));
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_TRUE(contains(again.out, "seed 1 (1 of 3, rank 0 of 1): trained earlier")) << again.out;
+  EXPECT_TRUE(contains(again.out, "seed 2 (2 of 3, rank 0 of 1): resuming")) << again.out;
+  EXPECT_TRUE(contains(again.out, "seed 3 (3 of 3, rank 0 of 1): trained earlier")) << again.out;
+  EXPECT_EQ(read_text(out / "sweep.json"), json);
+  EXPECT_EQ(read_text(out / "sweep.csv"), csv);
+  // More iterations continue every seed from its checkpoint: each equals a fresh longer run.
+  ASSERT_EQ(run(tiny_sweep(out, "1-3", 40)).exit_code, 0);
+  const fs::path longer = fresh_dir("sweep_rerun_longer");
+  ASSERT_EQ(run(tiny_sweep(longer, "1-3", 40)).exit_code, 0);
+  EXPECT_EQ(read_text(out / "sweep.json"), read_text(longer / "sweep.json"));
+}
+
+TEST(Sweep, SigtermStopsAndTheSameCommandFinishesWithTheUninterruptedBits) {
+  const int iterations = 400;
+  const fs::path whole = fresh_dir("sweep_whole");
+  ASSERT_EQ(run(tiny_sweep(whole, "1-2", iterations)).exit_code, 0);
+  const fs::path cut = fresh_dir("sweep_cut");
+  const pid_t pid =
+      spawn(tiny_sweep(cut, "1-2", iterations), cut.string() + ".out", cut.string() + ".err");
+  // Stop it once seed 1's run has written a checkpoint (its first is at iteration 10).
+  const RunPaths seed1{cut / "seed-1"};
+  for (int i = 0; i < 2000 && list_checkpoints(seed1).empty(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ::kill(pid, SIGTERM);
+  const int code = wait_exit(pid);
+  EXPECT_TRUE(code == 128 + SIGTERM || code == 0) << code;  // 0 when it finished first
+  if (code != 128 + SIGTERM) {
+    std::printf("note: the sweep finished before SIGTERM arrived; only the re-run is checked\n");
+  } else {
+    EXPECT_FALSE(fs::exists(cut / "sweep.json"));
+    EXPECT_TRUE(contains(read_text(cut.string() + ".out"), "the same command continues"));
+  }
+  const RunResult finished = run(tiny_sweep(cut, "1-2", iterations));
+  ASSERT_EQ(finished.exit_code, 0) << finished.err;
+  EXPECT_EQ(read_text(cut / "sweep.json"), read_text(whole / "sweep.json"));
+  for (const std::string seed : {"seed-1", "seed-2"}) {
+    EXPECT_EQ(sha(cut / seed / "actor.bin"), sha(whole / seed / "actor.bin")) << seed;
+  }
+}
+
+void expect_refused(const RunResult& r, const std::vector<std::string>& parts) {
+  EXPECT_EQ(r.exit_code, 2) << r.out << r.err;
+  EXPECT_EQ(count_lines(r.err), 1) << r.err;
+  for (const std::string& part : parts) EXPECT_TRUE(contains(r.err, part)) << r.err;
+}
+
+TEST(Sweep, BadDirectoriesAndFlagsAreRefusedBeforeAnythingIsWritten) {
+  const fs::path out = fresh_dir("sweep_refused");
+  ASSERT_EQ(run(tiny_sweep(out, "1-2", 30)).exit_code, 0);
+  const std::string actor_sha = sha(out / "seed-1" / "actor.bin");
+  const std::string json = read_text(out / "sweep.json");
+
+  // Another learner setting than the seed's run directory: named, nothing touched.
+  std::vector<std::string> other = tiny_sweep(out, "1-2", 30);
+  other.insert(other.end(), {"--actor-lr", "0.002"});
+  expect_refused(run(other),
+                 {"seed-1/config.toml", "actor-lr = 0.001", "actor-lr = 0.002", "--force"});
+  EXPECT_EQ(sha(out / "seed-1" / "actor.bin"), actor_sha);
+  EXPECT_EQ(read_text(out / "sweep.json"), json);
+
+  expect_refused(run(tiny_sweep(out, "1-2", 20)),
+                 {"trained to iteration 30", "beyond --iterations = 20", "valid: >= 30"});
+
+  const fs::path stranger = fresh_dir("sweep_stranger");
+  fs::create_directories(stranger / "seed-7");
+  { std::ofstream(stranger / "seed-7" / "notes.txt") << "mine\n"; }
+  expect_refused(run(tiny_sweep(stranger, "7", 30)), {"seed-7", "no config.toml", "--force"});
+  EXPECT_EQ(read_text(stranger / "seed-7" / "notes.txt"), "mine\n");
+
+  std::vector<std::string> with_seed = tiny_sweep(out, "1", 30);
+  with_seed.insert(with_seed.end(), {"--seed", "4"});
+  expect_refused(run(with_seed), {"--seed", "--seeds"});
+  expect_refused(run(tiny_sweep(out, "2-1", 30)), {"--seeds", "'2-1'", "valid:"});
+  std::vector<std::string> no_eval = tiny_sweep(out, "1", 30);
+  for (std::size_t i = 0; i + 1 < no_eval.size(); ++i) {
+    if (no_eval[i] == "--eval-episodes") no_eval[i + 1] = "0";
+  }
+  expect_refused(run(no_eval), {"--eval-episodes = 0", "valid: [1, 100000]"});
+  EXPECT_EQ(read_text(out / "sweep.json"), json);
+
+  // --force retrains the seed with the new setting.
+  other.push_back("--force");
+  const RunResult forced = run(other);
+  ASSERT_EQ(forced.exit_code, 0) << forced.err;
+  EXPECT_NE(sha(out / "seed-1" / "actor.bin"), actor_sha);
+}
+
+}  // namespace
+}  // namespace formation::trainer::testing

@@ -1,0 +1,91 @@
+// formation sweep under a real mpirun (Debian's Open MPI, loopback only): 1, 2 and 3 ranks give
+// the files of one process, byte for byte; a sweep stopped under mpirun with 2 ranks and
+// finished with 3 gives the files of an uninterrupted one.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <thread>
+
+#include "formation/trainer/run_dir.h"
+#include "sweep_helpers.h"
+
+namespace formation::trainer::testing {
+namespace {
+
+std::string mpiexec() {
+  const char* bin = std::getenv("FORMATION_MPIEXEC");
+  if (bin == nullptr) throw std::runtime_error("FORMATION_MPIEXEC is not set");
+  return bin;
+}
+
+// mpirun's settings for these machines (cluster-notes.md): as root, more ranks than cores, no
+// binding (each rank sees both cores), shared memory and TCP over loopback only.
+void use_local_mpi() {
+  setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 1);
+  setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 1);
+  setenv("OMPI_MCA_rmaps_base_oversubscribe", "1", 1);
+  setenv("OMPI_MCA_hwloc_base_binding_policy", "none", 1);
+  setenv("OMPI_MCA_btl", "self,vader,tcp", 1);
+  setenv("OMPI_MCA_btl_tcp_if_include", "lo", 1);
+  setenv("OMPI_MCA_oob_tcp_if_include", "lo", 1);
+  setenv("OMPI_MCA_mpi_yield_when_idle", "1", 1);
+}
+
+std::vector<std::string> under_mpirun(int ranks, const std::vector<std::string>& sweep_args) {
+  std::vector<std::string> args = {"-np", std::to_string(ranks), formation_bin()};
+  args.insert(args.end(), sweep_args.begin(), sweep_args.end());
+  return args;
+}
+
+TEST(SweepMpi, OneTwoAndThreeRanksGiveTheFilesOfOneProcess) {
+  use_local_mpi();
+  const fs::path alone = fresh_dir("mpi_alone");
+  ASSERT_EQ(run(tiny_sweep(alone, "1-5", 30)).exit_code, 0);
+  for (int ranks : {1, 2, 3}) {
+    const fs::path out = fresh_dir("mpi_ranks_" + std::to_string(ranks));
+    const RunResult r = run_program(mpiexec(), under_mpirun(ranks, tiny_sweep(out, "1-5", 30)));
+    ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+    // Entry m of the list runs on rank m mod ranks.
+    EXPECT_NE(r.out.find("seed 5 (5 of 5, rank " + std::to_string(4 % ranks) + " of " +
+                         std::to_string(ranks) + ")"),
+              std::string::npos)
+        << r.out;
+    EXPECT_EQ(read_text(out / "sweep.json"), read_text(alone / "sweep.json")) << ranks;
+    EXPECT_EQ(read_text(out / "sweep.csv"), read_text(alone / "sweep.csv")) << ranks;
+    for (int seed = 1; seed <= 5; ++seed) {
+      const std::string dir = "seed-" + std::to_string(seed);
+      EXPECT_EQ(sha(out / dir / "actor.bin"), sha(alone / dir / "actor.bin")) << ranks << dir;
+    }
+  }
+}
+
+TEST(SweepMpi, StoppedWithTwoRanksAndFinishedWithThreeEqualsUninterrupted) {
+  use_local_mpi();
+  const int iterations = 400;
+  const fs::path whole = fresh_dir("mpi_whole");
+  ASSERT_EQ(run(tiny_sweep(whole, "1-4", iterations)).exit_code, 0);
+  const fs::path cut = fresh_dir("mpi_cut");
+  const pid_t pid = spawn_program(mpiexec(), under_mpirun(2, tiny_sweep(cut, "1-4", iterations)),
+                                  cut.string() + ".out", cut.string() + ".err");
+  const RunPaths seed1{cut / "seed-1"};
+  for (int i = 0; i < 4000 && list_checkpoints(seed1).empty(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  // mpirun passes SIGTERM on to every rank (then SIGKILLs stragglers): the ranks stop at their
+  // next iteration with a checkpoint, or are killed between atomic writes; either can resume.
+  ::kill(pid, SIGTERM);
+  const int code = wait_exit(pid);
+  if (code == 0) {
+    std::printf("note: the sweep finished before SIGTERM arrived; only the re-run is checked\n");
+  } else {
+    EXPECT_FALSE(fs::exists(cut / "sweep.json"));
+  }
+  const RunResult finished =
+      run_program(mpiexec(), under_mpirun(3, tiny_sweep(cut, "1-4", iterations)));
+  ASSERT_EQ(finished.exit_code, 0) << finished.out << finished.err;
+  EXPECT_EQ(read_text(cut / "sweep.json"), read_text(whole / "sweep.json"));
+}
+
+}  // namespace
+}  // namespace formation::trainer::testing

@@ -1,0 +1,18 @@
+// The seeds of a sweep, as given to `formation sweep --seeds`: ranges and single seeds separated
+// by commas ("1-8", "3,5,9", "1-4,10"), kept in the order given.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace formation::trainer {
+
+inline constexpr int kMaxSweepSeeds = 4096;
+
+// Throws UsageError naming --seeds, the bad part and the valid form: empty parts, a range whose
+// end is below its start, a seed given twice, more than kMaxSweepSeeds seeds, or a number
+// outside [0, 2^64).
+std::vector<std::uint64_t> parse_seed_list(const std::string& text);
+
+}  // namespace formation::trainer

@@ -1,0 +1,346 @@
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <string>
+
+#include "formation/core/sha256.h"
+#include "formation/trainer/commands.h"
+#include "formation/trainer/errors.h"
+#include "formation/trainer/evaluation.h"
+#include "formation/trainer/run_dir.h"
+#include "formation/trainer/signals.h"
+#include "formation/trainer/sweep.h"
+#include "formation/trainer/sweep_ranks.h"
+#include "formation/trainer/sweep_summary.h"
+
+namespace formation::trainer {
+namespace {
+
+enum class SeedStart { fresh, replace, resume, finished };
+
+const char* to_string(SeedStart s) {
+  switch (s) {
+    case SeedStart::fresh:
+      return "training";
+    case SeedStart::replace:
+      return "training (replacing the directory's run files)";
+    case SeedStart::resume:
+      return "resuming from its latest checkpoint";
+    case SeedStart::finished:
+      return "trained earlier, evaluating";
+  }
+  return "?";
+}
+
+struct SeedPlan {
+  std::uint64_t seed = 0;
+  RunPaths paths;
+  TrainConfig config;
+  SeedStart start = SeedStart::fresh;
+};
+
+// The run of one seed: the sweep's config with that seed. The sweep evaluates every seed itself
+// on its own held-out starts, so the run's closing evaluation is off.
+TrainConfig seed_config(const TrainConfig& base, std::uint64_t seed) {
+  TrainConfig c = base;
+  c.run.seed = seed;
+  c.run.eval_episodes = 0;
+  return c;
+}
+
+// The config as text with the keys that change no trained bit (the ones --resume may change)
+// set to fixed values: what a seed's directory must match to be continued.
+std::string bits_toml(TrainConfig c) {
+  c.run.iterations = 1;
+  c.run.threads = 1;
+  c.run.backend = par::Backend::openmp;
+  c.run.plot = false;
+  c.run.eval_episodes = 0;
+  return to_toml(c);
+}
+
+// The first line (not a comment) where two TOML texts differ; empty when they do not.
+std::pair<std::string, std::string> first_difference(const std::string& ours,
+                                                     const std::string& theirs) {
+  const auto lines = [](const std::string& text) {
+    std::vector<std::string> out;
+    std::size_t at = 0;
+    while (at < text.size()) {
+      const std::size_t end = std::min(text.find('\n', at), text.size());
+      std::string line = text.substr(at, end - at);
+      // to_toml ends a line with "  # [range]": the key and value are what differ.
+      if (const std::size_t note = line.find("  #"); note != std::string::npos) line.resize(note);
+      if (!line.empty() && line[0] != '#') out.push_back(std::move(line));
+      at = end + 1;
+    }
+    return out;
+  };
+  const auto a = lines(ours);
+  const auto b = lines(theirs);
+  for (std::size_t i = 0; i < std::max(a.size(), b.size()); ++i) {
+    const std::string x = i < a.size() ? a[i] : "(nothing)";
+    const std::string y = i < b.size() ? b[i] : "(nothing)";
+    if (x != y) return {x, y};
+  }
+  return {};
+}
+
+SeedPlan plan_seed(const TrainConfig& base, const fs::path& out, std::uint64_t seed, bool force) {
+  SeedPlan plan;
+  plan.seed = seed;
+  plan.paths = RunPaths{seed_run_dir(out, seed)};
+  plan.config = seed_config(base, seed);
+  const fs::path& dir = plan.paths.dir;
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) {
+    throw UsageError(dir.string() + ": exists and is not a directory (valid: a directory)");
+  }
+  if (is_empty_or_missing(dir)) return plan;
+  if (force) {
+    plan.start = SeedStart::replace;
+    return plan;
+  }
+  if (!fs::is_regular_file(plan.paths.config(), ec)) {
+    throw UsageError(dir.string() +
+                     ": not empty and holds no config.toml (valid: an empty directory or a run "
+                     "of this sweep; --force replaces it)");
+  }
+  const std::vector<std::byte> bytes = read_file_bytes(plan.paths.config());
+  const std::string stored_text(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  const TrainConfig stored = config_from_toml_text(stored_text, plan.paths.config().string());
+  const auto [ours, theirs] = first_difference(bits_toml(plan.config), bits_toml(stored));
+  if (!ours.empty() || !theirs.empty()) {
+    throw UsageError(plan.paths.config().string() + ": has '" + theirs +
+                     "' where this sweep has '" + ours +
+                     "' (valid: the sweep's own config; --force retrains the seed)");
+  }
+  const auto checkpoints = list_checkpoints(plan.paths);
+  if (checkpoints.empty()) {  // stopped before its first checkpoint: nothing to continue
+    plan.start = SeedStart::replace;
+    return plan;
+  }
+  const std::int64_t latest = checkpoints.back().iteration;
+  if (latest > base.run.iterations) {
+    throw UsageError(dir.string() + ": trained to iteration " + std::to_string(latest) +
+                     ", beyond --iterations = " + std::to_string(base.run.iterations) +
+                     " (valid: >= " + std::to_string(latest) + ")");
+  }
+  plan.start = SeedStart::resume;
+  if (latest == base.run.iterations && fs::is_regular_file(plan.paths.actor(), ec)) {
+    try {
+      if (load_actors(plan.paths.actor()).iteration == static_cast<std::uint64_t>(latest)) {
+        plan.start = SeedStart::finished;
+      }
+    } catch (const UsageError&) {
+      // A damaged actor.bin: resuming rewrites it from the checkpoint.
+    }
+  }
+  return plan;
+}
+
+// One seed's result as it travels from its rank to rank 0: plain fields, fixed size.
+enum class SeedStatus : std::int32_t { done = 0, stopped = 1, failed = 2 };
+struct SeedReport {
+  std::uint64_t entry = 0;  // index in --seeds
+  std::uint64_t seed = 0;
+  std::int64_t iteration = 0;
+  SeedStatus status = SeedStatus::done;
+  std::int32_t signal = 0;
+  std::int32_t episodes = 0;
+  std::int32_t padding = 0;
+  double figures[10] = {};
+  char sha256[72] = {};
+  char message[240] = {};
+};
+static_assert(std::is_trivially_copyable_v<SeedReport>);
+
+void pack_figures(const ControllerFigures& f, SeedReport& r) {
+  r.episodes = f.episodes;
+  const double values[10] = {f.mean_final_error,       f.p95_final_error,
+                             f.fraction_under_0_2,     f.collision_fraction,
+                             f.min_distance,           f.fraction_in_formation,
+                             f.time_to_formation_mean, f.time_to_formation_median,
+                             f.time_to_formation_p95,  f.mean_return};
+  std::memcpy(r.figures, values, sizeof(values));
+}
+
+ControllerFigures unpack_figures(const SeedReport& r) {
+  ControllerFigures f;
+  f.controller = to_string(EvalController::learned);
+  f.episodes = r.episodes;
+  f.mean_final_error = r.figures[0];
+  f.p95_final_error = r.figures[1];
+  f.fraction_under_0_2 = r.figures[2];
+  f.collision_fraction = r.figures[3];
+  f.min_distance = r.figures[4];
+  f.fraction_in_formation = r.figures[5];
+  f.time_to_formation_mean = r.figures[6];
+  f.time_to_formation_median = r.figures[7];
+  f.time_to_formation_p95 = r.figures[8];
+  f.mean_return = r.figures[9];
+  return f;
+}
+
+void copy_text(char* to, std::size_t size, const std::string& from) {
+  const std::size_t n = std::min(size - 1, from.size());
+  std::memcpy(to, from.data(), n);
+  to[n] = '\0';
+}
+
+SeedReport run_seed(const SeedPlan& plan, std::size_t entry, int eval_episodes,
+                    std::uint64_t eval_seed) {
+  SeedReport report;
+  report.entry = entry;
+  report.seed = plan.seed;
+  try {
+    if (plan.start != SeedStart::finished) {
+      TrainRequest train;
+      train.config = plan.config;
+      train.out = plan.paths.dir;
+      train.resume = plan.start == SeedStart::resume;
+      train.force = plan.start == SeedStart::replace;
+      const int code = train_command(train);
+      if (code != 0) {
+        report.status = SeedStatus::stopped;
+        report.signal = code - 128;
+        return report;
+      }
+    }
+    const ActorExport actors = load_actors(plan.paths.actor());
+    const par::Executor executor({plan.config.run.threads, plan.config.run.backend});
+    pack_figures(evaluate_controller(executor, plan.config.env, &actors, EvalController::learned,
+                                     eval_episodes, eval_seed),
+                 report);
+    report.iteration = static_cast<std::int64_t>(actors.iteration);
+    copy_text(report.sha256, sizeof(report.sha256), sha256_file_hex(plan.paths.actor()));
+  } catch (const std::exception& e) {
+    report.status = SeedStatus::failed;
+    copy_text(report.message, sizeof(report.message), e.what());
+  }
+  return report;
+}
+
+// Rank 0: the reports of every rank, then sweep.json and sweep.csv when every seed is done.
+int summarise(const SweepRequest& request, const std::vector<std::vector<std::byte>>& gathered,
+              std::size_t n) {
+  int code = 0;
+  std::vector<SeedReport> reports(n);
+  std::vector<bool> reported(n, false);
+  for (const auto& part : gathered) {
+    if (part.size() % sizeof(SeedReport) != 0) throw std::runtime_error("sweep: torn report");
+    for (std::size_t at = 0; at < part.size(); at += sizeof(SeedReport)) {
+      SeedReport r;
+      std::memcpy(&r, part.data() + at, sizeof(r));
+      if (r.entry >= n || reported[r.entry]) throw std::runtime_error("sweep: bad report");
+      reports[r.entry] = r;
+      reported[r.entry] = true;
+    }
+  }
+  int stop_signal = 0;
+  bool failed = false;
+  for (std::size_t m = 0; m < n; ++m) {
+    const SeedReport& r = reports[m];
+    if (!reported[m]) throw std::runtime_error("sweep: a seed was not reported");
+    if (r.status == SeedStatus::stopped) {
+      stop_signal = r.signal;
+      std::printf("formation sweep: seed %llu stopped by signal %d\n",
+                  static_cast<unsigned long long>(r.seed), r.signal);
+    } else if (r.status == SeedStatus::failed) {
+      failed = true;
+      std::fprintf(stderr, "formation sweep: seed %llu failed: %s\n",
+                   static_cast<unsigned long long>(r.seed), r.message);
+    }
+  }
+  if (failed) {
+    code = 1;
+  } else if (stop_signal != 0) {
+    std::printf("formation sweep: stopped; the same command continues the sweep\n");
+    code = 128 + stop_signal;
+  } else {
+    SweepSummary summary;
+    summary.eval_episodes = request.config.run.eval_episodes;
+    summary.eval_seed = request.eval_seed;
+    const std::string config_text = bits_toml(seed_config(request.config, 0));
+    summary.config_sha256 =
+        sha256_hex(std::as_bytes(std::span<const char>(config_text.data(), config_text.size())));
+    for (const SeedReport& r : reports) {
+      summary.runs.push_back({r.seed, r.iteration, r.sha256, unpack_figures(r)});
+    }
+    const par::Executor executor({request.config.run.threads, request.config.run.backend});
+    summary.analytic =
+        evaluate_controller(executor, request.config.env, nullptr, EvalController::analytic,
+                            summary.eval_episodes, summary.eval_seed);
+    summary.analytic_avoidance = evaluate_controller(executor, request.config.env, nullptr,
+                                                     EvalController::analytic_avoidance,
+                                                     summary.eval_episodes, summary.eval_seed);
+    fs::create_directories(request.out);
+    write_file_atomic(request.out / "sweep.json", sweep_json(summary));
+    write_file_atomic(request.out / "sweep.csv", sweep_csv(summary));
+    std::printf("formation sweep: %zu seeds, wrote %s and sweep.csv\n%s", n,
+                (request.out / "sweep.json").c_str(), sweep_table(summary).c_str());
+  }
+  std::fflush(stdout);
+  return code;
+}
+
+}  // namespace
+
+fs::path seed_run_dir(const fs::path& out, std::uint64_t seed) {
+  return out / ("seed-" + std::to_string(seed));
+}
+
+int sweep_command(const SweepRequest& request) {
+  if (request.seeds.empty()) throw UsageError("--seeds: empty (valid: e.g. 1-8)");
+  if (request.config.run.eval_episodes < 1) {
+    throw UsageError("--eval-episodes = " + std::to_string(request.config.run.eval_episodes) +
+                     " is invalid for a sweep; valid: [1, 100000] (every seed is evaluated)");
+  }
+  std::error_code ec;
+  if (fs::exists(request.out, ec) && !fs::is_directory(request.out, ec)) {
+    throw UsageError(request.out.string() + ": exists and is not a directory (valid: a directory)");
+  }
+  // Every rank plans every seed (the same files give the same plans), so a bad directory stops
+  // all of them before anything is written.
+  std::vector<SeedPlan> plans;
+  for (const std::uint64_t seed : request.seeds) {
+    plans.push_back(plan_seed(request.config, request.out, seed, request.force));
+  }
+
+  const SweepRanks ranks;
+  install_stop_handlers();
+  const std::size_t n = plans.size();
+  std::vector<SeedReport> mine;
+  for (std::size_t m = 0; m < n; ++m) {
+    if (!ranks.owns(m)) continue;
+    if (const int sig = stop_requested(); sig != 0) {
+      SeedReport stopped;
+      stopped.entry = m;
+      stopped.seed = plans[m].seed;
+      stopped.status = SeedStatus::stopped;
+      stopped.signal = sig;
+      mine.push_back(stopped);
+      continue;
+    }
+    std::printf("formation sweep: seed %llu (%zu of %zu, rank %d of %d): %s\n",
+                static_cast<unsigned long long>(plans[m].seed), m + 1, n, ranks.rank(),
+                ranks.size(), to_string(plans[m].start));
+    std::fflush(stdout);
+    mine.push_back(run_seed(plans[m], m, request.config.run.eval_episodes, request.eval_seed));
+  }
+
+  const auto* bytes = reinterpret_cast<const std::byte*>(mine.data());
+  const auto gathered = ranks.gather_at_root({bytes, mine.size() * sizeof(SeedReport)});
+  int code = 0;
+  if (ranks.rank() == 0) {
+    // Whatever happens here, rank 0 must reach the broadcast below: the other ranks wait in it.
+    try {
+      code = summarise(request, gathered, n);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "formation: error: %s\n", e.what());
+      code = 1;
+    }
+  }
+  return ranks.broadcast_from_root(code);
+}
+
+}  // namespace formation::trainer

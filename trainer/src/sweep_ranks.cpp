@@ -1,0 +1,103 @@
+#include "formation/trainer/sweep_ranks.h"
+
+#include <algorithm>
+#include <cstdlib>
+#include <initializer_list>
+#include <string>
+
+#include "formation/trainer/errors.h"
+
+#if FORMATION_WITH_MPI
+#include <mpi.h>
+#endif
+
+namespace formation::trainer {
+namespace {
+
+// -1 when none of the variables is set.
+int first_number_of(std::initializer_list<const char*> names) {
+  for (const char* name : names) {
+    if (const char* v = std::getenv(name); v != nullptr) return std::atoi(v);
+  }
+  return -1;
+}
+
+#if !FORMATION_WITH_MPI
+// The world size the launcher announces: 0 when unknown (PMIx sets a rank only), else >= 1.
+int launcher_world_size() {
+  return std::max(0, first_number_of({"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"}));
+}
+#endif
+
+}  // namespace
+
+int launcher_rank() { return first_number_of({"OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK"}); }
+
+bool launched_by_mpi() { return launcher_rank() >= 0; }
+
+bool built_with_mpi() { return FORMATION_WITH_MPI != 0; }
+
+SweepRanks::SweepRanks() {
+  if (!launched_by_mpi()) return;
+#if FORMATION_WITH_MPI
+  int provided = 0;
+  // Only the main thread calls MPI; OpenMP and TBB workers never do.
+  MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided);
+  joined_ = true;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+  MPI_Comm_size(MPI_COMM_WORLD, &size_);
+#else
+  if (launcher_world_size() > 1 || launcher_rank() > 0) {
+    throw UsageError(
+        "started by mpirun with several ranks, but this formation was built without MPI "
+        "(valid: one process, or a build with libopenmpi-dev installed, which tools/setup.sh "
+        "does)");
+  }
+#endif
+}
+
+SweepRanks::~SweepRanks() {
+#if FORMATION_WITH_MPI
+  if (joined_) MPI_Finalize();
+#endif
+}
+
+std::vector<std::vector<std::byte>> SweepRanks::gather_at_root(
+    std::span<const std::byte> mine) const {
+  std::vector<std::vector<std::byte>> all;
+  if (!joined_) {
+    all.emplace_back(mine.begin(), mine.end());
+    return all;
+  }
+#if FORMATION_WITH_MPI
+  const int my_count = static_cast<int>(mine.size());
+  std::vector<int> counts(rank_ == 0 ? static_cast<std::size_t>(size_) : 0);
+  MPI_Gather(&my_count, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
+  std::vector<int> offsets(counts.size());
+  std::vector<std::byte> received;
+  if (rank_ == 0) {
+    long long total = 0;
+    for (std::size_t r = 0; r < counts.size(); ++r) {
+      offsets[r] = static_cast<int>(total);
+      total += counts[r];
+    }
+    received.resize(static_cast<std::size_t>(total));
+  }
+  MPI_Gatherv(mine.data(), my_count, MPI_BYTE, received.data(), counts.data(), offsets.data(),
+              MPI_BYTE, 0, MPI_COMM_WORLD);
+  for (std::size_t r = 0; r < counts.size(); ++r) {
+    const auto* begin = received.data() + offsets[r];
+    all.emplace_back(begin, begin + counts[r]);
+  }
+#endif
+  return all;
+}
+
+int SweepRanks::broadcast_from_root(int value) const {
+#if FORMATION_WITH_MPI
+  if (joined_) MPI_Bcast(&value, 1, MPI_INT, 0, MPI_COMM_WORLD);
+#endif
+  return value;
+}
+
+}  // namespace formation::trainer

@@ -50,5 +50,20 @@ TEST(SeedList, MalformedListsAreRefusedByName) {
   expect_refused("1-4000,5000-5100", "more than 4096");
 }
 
+TEST(SeedFlag, DigitsOnlyInRange) {
+  EXPECT_EQ(parse_seed_flag("--eval-seed", "0"), 0U);
+  EXPECT_EQ(parse_seed_flag("--eval-seed", "18446744073709551615"), 18446744073709551615ULL);
+  for (const char* bad : {"-1", "", "1e3", "18446744073709551616", " 7", "7 "}) {
+    try {
+      (void)parse_seed_flag("--eval-seed", bad);
+      ADD_FAILURE() << "'" << bad << "' was accepted";
+    } catch (const UsageError& e) {
+      EXPECT_NE(std::string(e.what()).find("--eval-seed = '" + std::string(bad) + "'"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace formation::trainer

@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <thread>
 
 #include "formation/trainer/run_dir.h"
@@ -109,23 +110,28 @@ TEST(Sweep, SigtermStopsAndTheSameCommandFinishesWithTheUninterruptedBits) {
   const int iterations = 400;
   const fs::path whole = fresh_dir("sweep_whole");
   ASSERT_EQ(run(tiny_sweep(whole, "1-2", iterations)).exit_code, 0);
+  // The stopped sweep continues a shorter finished one: its sweep.json must not outlive the
+  // stop (it would describe actors that are no longer in the seed directories).
   const fs::path cut = fresh_dir("sweep_cut");
+  ASSERT_EQ(run(tiny_sweep(cut, "1-2", 20)).exit_code, 0);
+  ASSERT_TRUE(fs::exists(cut / "sweep.json"));
   const pid_t pid =
       spawn(tiny_sweep(cut, "1-2", iterations), cut.string() + ".out", cut.string() + ".err");
-  // Stop it once seed 1's run has written a checkpoint (its first is at iteration 10).
+  // Stop it once seed 1's run has gone past iteration 20 (its checkpoints come every 10): the
+  // two seeds still have more than 700 iterations to go, far more than the polling takes.
   const RunPaths seed1{cut / "seed-1"};
-  for (int i = 0; i < 2000 && list_checkpoints(seed1).empty(); ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  const auto latest = [&] {
+    const auto list = list_checkpoints(seed1);
+    return list.empty() ? std::int64_t{-1} : list.back().iteration;
+  };
+  for (int i = 0; i < 4000 && latest() <= 20; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   ::kill(pid, SIGTERM);
-  const int code = wait_exit(pid);
-  EXPECT_TRUE(code == 128 + SIGTERM || code == 0) << code;  // 0 when it finished first
-  if (code != 128 + SIGTERM) {
-    std::printf("note: the sweep finished before SIGTERM arrived; only the re-run is checked\n");
-  } else {
-    EXPECT_FALSE(fs::exists(cut / "sweep.json"));
-    EXPECT_TRUE(contains(read_text(cut.string() + ".out"), "the same command continues"));
-  }
+  ASSERT_EQ(wait_exit(pid), 128 + SIGTERM);
+  EXPECT_FALSE(fs::exists(cut / "sweep.json"));
+  EXPECT_FALSE(fs::exists(cut / "sweep.csv"));
+  EXPECT_TRUE(contains(read_text(cut.string() + ".out"), "the same command continues"));
   const RunResult finished = run(tiny_sweep(cut, "1-2", iterations));
   ASSERT_EQ(finished.exit_code, 0) << finished.err;
   EXPECT_EQ(read_text(cut / "sweep.json"), read_text(whole / "sweep.json"));
@@ -167,18 +173,69 @@ TEST(Sweep, BadDirectoriesAndFlagsAreRefusedBeforeAnythingIsWritten) {
   with_seed.insert(with_seed.end(), {"--seed", "4"});
   expect_refused(run(with_seed), {"--seed", "--seeds"});
   expect_refused(run(tiny_sweep(out, "2-1", 30)), {"--seeds", "'2-1'", "valid:"});
+  std::vector<std::string> negative_eval_seed = tiny_sweep(out, "1", 30);
+  negative_eval_seed.insert(negative_eval_seed.end(), {"--eval-seed", "-1"});
+  expect_refused(run(negative_eval_seed), {"--eval-seed = '-1'", "[0, 18446744073709551615]"});
   std::vector<std::string> no_eval = tiny_sweep(out, "1", 30);
   for (std::size_t i = 0; i + 1 < no_eval.size(); ++i) {
     if (no_eval[i] == "--eval-episodes") no_eval[i + 1] = "0";
   }
-  expect_refused(run(no_eval), {"--eval-episodes = 0", "valid: [1, 100000]"});
+  expect_refused(run(no_eval), {"eval-episodes = 0", "valid: [1, 100000]"});
   EXPECT_EQ(read_text(out / "sweep.json"), json);
 
-  // --force retrains the seed with the new setting.
-  other.push_back("--force");
-  const RunResult forced = run(other);
-  ASSERT_EQ(forced.exit_code, 0) << forced.err;
-  EXPECT_NE(sha(out / "seed-1" / "actor.bin"), actor_sha);
+  std::vector<std::string> no_out = tiny_sweep("", "1", 30);
+  expect_refused(run(no_out), {"--out: empty", "valid: a directory path"});
+  EXPECT_EQ(read_text(out / "sweep.json"), json);
+}
+
+TEST(Sweep, ForceRetrainsOnlyWhatCannotBeContinued) {
+  const fs::path out = fresh_dir("sweep_force");
+  ASSERT_EQ(run(tiny_sweep(out, "1-4", 30)).exit_code, 0);
+  const auto actor_of = [&](int seed) {
+    return sha(out / ("seed-" + std::to_string(seed)) / "actor.bin");
+  };
+  const std::string seed1 = actor_of(1), seed2 = actor_of(2), seed3 = actor_of(3);
+  // Seed 1 holds another config, seed 2's latest checkpoint is damaged, seed 3 is finished, seed
+  // 4 is what a stop before its first config.toml leaves: an empty checkpoints/ and a temporary.
+  {
+    const fs::path config = out / "seed-1" / "config.toml";
+    std::string text = read_text(config);
+    const auto at = text.find("actor-lr = 0.001");
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, 16, "actor-lr = 0.002");
+    std::ofstream(config, std::ios::binary) << text;
+  }
+  const RunPaths seed2_paths{out / "seed-2"};
+  {
+    std::fstream f(seed2_paths.checkpoint(30), std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(200);
+    f.put('\x5a');
+  }
+  fs::remove_all(out / "seed-4");
+  fs::create_directories(out / "seed-4" / "checkpoints");
+  { std::ofstream(out / "seed-4" / ".tmp-config.toml.123") << "partial"; }
+
+  // Without --force: the first bad seed is named, nothing trains.
+  const RunResult refused = run(tiny_sweep(out, "1-4", 30));
+  EXPECT_EQ(refused.exit_code, 2);
+  EXPECT_TRUE(contains(refused.err, "seed-1/config.toml")) << refused.err;
+  const RunResult damaged = run(tiny_sweep(out, "2-4", 30));
+  EXPECT_EQ(damaged.exit_code, 2);
+  EXPECT_TRUE(contains(damaged.err, "ckpt-")) << damaged.err;
+  EXPECT_EQ(count_lines(damaged.err), 1) << damaged.err;
+
+  std::vector<std::string> forced = tiny_sweep(out, "1-4", 30);
+  forced.push_back("--force");
+  const RunResult r = run(forced);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "seed 1 (1 of 4, rank 0 of 1): training (replacing")) << r.out;
+  EXPECT_TRUE(contains(r.out, "seed 2 (2 of 4, rank 0 of 1): training (replacing")) << r.out;
+  EXPECT_TRUE(contains(r.out, "seed 3 (3 of 4, rank 0 of 1): trained earlier")) << r.out;
+  EXPECT_TRUE(contains(r.out, "seed 4 (4 of 4, rank 0 of 1): training (replacing")) << r.out;
+  EXPECT_EQ(actor_of(1), seed1);  // retrained with the sweep's own config: the same bits
+  EXPECT_EQ(actor_of(2), seed2);
+  EXPECT_EQ(actor_of(3), seed3);
+  EXPECT_FALSE(fs::exists(out / "seed-4" / ".tmp-config.toml.123"));
 }
 
 }  // namespace

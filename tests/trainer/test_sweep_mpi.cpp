@@ -75,12 +75,12 @@ TEST(SweepMpi, StoppedWithTwoRanksAndFinishedWithThreeEqualsUninterrupted) {
   // mpirun passes SIGTERM on to every rank (then SIGKILLs stragglers): the ranks stop at their
   // next iteration with a checkpoint, or are killed between atomic writes; either can resume.
   ::kill(pid, SIGTERM);
-  const int code = wait_exit(pid);
-  if (code == 0) {
-    std::printf("note: the sweep finished before SIGTERM arrived; only the re-run is checked\n");
-  } else {
-    EXPECT_FALSE(fs::exists(cut / "sweep.json"));
-  }
+  // Seed 1's first checkpoint is at iteration 10 of 400, and 4 seeds share 2 ranks: far from done.
+  EXPECT_NE(wait_exit(pid), 0);
+  EXPECT_FALSE(fs::exists(cut / "sweep.json"));
+  EXPECT_TRUE(read_text(cut.string() + ".out").find("the same command continues") !=
+              std::string::npos)
+      << read_text(cut.string() + ".out");
   const RunResult finished =
       run_program(mpiexec(), under_mpirun(3, tiny_sweep(cut, "1-4", iterations)));
   ASSERT_EQ(finished.exit_code, 0) << finished.out << finished.err;

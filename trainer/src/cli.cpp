@@ -118,7 +118,8 @@ int run_cli(int argc, char** argv) {
       ->required();
   eval_cmd->add_option("--episodes", eval.episodes, "held-out episodes [1, 1000000]")
       ->capture_default_str();
-  eval_cmd->add_option("--seed", eval.seed, "seed of the held-out initial states")
+  std::string eval_seed = std::to_string(eval.seed);
+  eval_cmd->add_option("--seed", eval_seed, "seed of the held-out initial states")
       ->capture_default_str();
   eval_cmd->add_option("--controller", eval_controller, "learned|analytic")->capture_default_str();
   eval_cmd->add_option("--trajectories", eval_trajectories,
@@ -137,12 +138,15 @@ int run_cli(int argc, char** argv) {
   TrainFlags sweep_flags;
   sweep_flags.out = "runs/sweep";
   std::string sweep_seeds;
-  std::uint64_t sweep_eval_seed = 12345;
+  std::string sweep_eval_seed = "12345";
   CLI::App* sweep = app.add_subcommand(
       "sweep",
       "train and evaluate one run per seed; the spread over the seeds (mpirun spreads "
       "the seeds over ranks)");
-  sweep->add_option("--seeds", sweep_seeds, "seeds and ranges, e.g. 1-8 or 1,4,9 (at most 4096)")
+  sweep
+      ->add_option(
+          "--seeds", sweep_seeds,
+          "seeds and ranges, e.g. 1-8 or 1,4,9 (at most " + std::to_string(kMaxSweepSeeds) + ")")
       ->required();
   sweep->add_option("--config", sweep_flags.config_file,
                     "flat TOML file of keys (its seed is replaced by --seeds)");
@@ -172,7 +176,9 @@ int run_cli(int argc, char** argv) {
   } catch (const CLI::Success& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "formation: %s (see formation --help)\n", one_line(e.what()).c_str());
+    if (prints_errors()) {
+      std::fprintf(stderr, "formation: %s (see formation --help)\n", one_line(e.what()).c_str());
+    }
     return 2;
   }
 
@@ -191,6 +197,7 @@ int run_cli(int argc, char** argv) {
     }
     if (eval_cmd->parsed()) {
       eval.checkpoint = eval_checkpoint;
+      eval.seed = parse_seed_flag("--seed", eval_seed);
       if (eval.episodes < 1 || eval.episodes > 1000000) {
         throw UsageError("--episodes = " + std::to_string(eval.episodes) +
                          " is invalid; valid: [1, 1000000]");
@@ -230,7 +237,7 @@ int run_cli(int argc, char** argv) {
       request.config = resolve_train_config(sweep_flags, *sweep);
       request.out = sweep_flags.out;
       request.force = sweep_flags.force;
-      request.eval_seed = sweep_eval_seed;
+      request.eval_seed = parse_seed_flag("--eval-seed", sweep_eval_seed);
       return sweep_command(request);
     }
     if (inspect->parsed()) return inspect_command(inspect_file, inspect_json);

@@ -24,7 +24,9 @@ double mean(const std::vector<double>& v) {
   return s / static_cast<double>(v.size());
 }
 
+// JSON has no NaN or infinity: a diverged policy's figures are written as null.
 std::string num(double v) {
+  if (!std::isfinite(v)) return "null";
   char buffer[64];
   std::snprintf(buffer, sizeof(buffer), "%.6g", v);
   return buffer;

@@ -9,25 +9,41 @@
 namespace formation::trainer {
 namespace {
 
-constexpr const char* kValidForm =
-    "valid: seeds and ranges A-B separated by commas, e.g. 1-8 or 1,4,9, at most 4096 seeds";
+std::string valid_form() {
+  return "valid: seeds and ranges A-B separated by commas, e.g. 1-8 or 1,4,9, at most " +
+         std::to_string(kMaxSweepSeeds) + " seeds";
+}
+
+bool parse_digits(std::string_view digits, std::uint64_t& value);
 
 [[noreturn]] void fail(const std::string& what) {
-  throw UsageError("--seeds: " + what + " (" + kValidForm + ")");
+  throw UsageError("--seeds: " + what + " (" + valid_form() + ")");
 }
 
 std::uint64_t parse_seed(std::string_view digits, std::string_view part) {
   std::uint64_t value = 0;
-  const char* end = digits.data() + digits.size();
-  const auto [ptr, ec] = std::from_chars(digits.data(), end, value);
-  // from_chars accepts no sign and no space, so "-3", "+3" and " 3" are errors here.
-  if (digits.empty() || ec != std::errc{} || ptr != end) {
+  if (!parse_digits(digits, value)) {
     fail("'" + std::string(part) + "' is not a seed or range in [0, 18446744073709551615]");
   }
   return value;
 }
 
+bool parse_digits(std::string_view digits, std::uint64_t& value) {
+  const char* end = digits.data() + digits.size();
+  const auto [ptr, ec] = std::from_chars(digits.data(), end, value);
+  // from_chars accepts no sign and no space, so "-3", "+3" and " 3" are errors here.
+  return !digits.empty() && ec == std::errc{} && ptr == end;
+}
+
 }  // namespace
+
+std::uint64_t parse_seed_flag(const std::string& flag, const std::string& text) {
+  std::uint64_t value = 0;
+  if (!parse_digits(text, value)) {
+    throw UsageError(flag + " = '" + text + "' is invalid; valid: [0, 18446744073709551615]");
+  }
+  return value;
+}
 
 std::vector<std::uint64_t> parse_seed_list(const std::string& text) {
   if (text.empty()) fail("empty");

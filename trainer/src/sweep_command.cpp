@@ -1,12 +1,17 @@
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
-#include <map>
+#include <stdexcept>
 #include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
 
 #include "formation/core/sha256.h"
 #include "formation/trainer/commands.h"
 #include "formation/trainer/errors.h"
 #include "formation/trainer/evaluation.h"
+#include "formation/trainer/full_checkpoint.h"
 #include "formation/trainer/run_dir.h"
 #include "formation/trainer/signals.h"
 #include "formation/trainer/sweep.h"
@@ -39,24 +44,52 @@ struct SeedPlan {
   SeedStart start = SeedStart::fresh;
 };
 
-// The run of one seed: the sweep's config with that seed. The sweep evaluates every seed itself
-// on its own held-out starts, so the run's closing evaluation is off.
+// The run of one seed: the sweep's config with that seed, the config.toml of `formation train
+// --seed S` with the same keys.
 TrainConfig seed_config(const TrainConfig& base, std::uint64_t seed) {
   TrainConfig c = base;
   c.run.seed = seed;
-  c.run.eval_episodes = 0;
   return c;
 }
 
-// The config as text with the keys that change no trained bit (the ones --resume may change)
-// set to fixed values: what a seed's directory must match to be continued.
-std::string bits_toml(TrainConfig c) {
+// The config as text with the keys that --resume may change set to fixed values (threads,
+// backend, plot and eval-episodes change no trained bit; iterations only how far a run goes):
+// what a seed's directory must hold to be continued.
+std::string continuable_toml(TrainConfig c) {
   c.run.iterations = 1;
   c.run.threads = 1;
   c.run.backend = par::Backend::openmp;
   c.run.plot = false;
   c.run.eval_episodes = 0;
   return to_toml(c);
+}
+
+// As above but with the iterations: the sweep's results depend on them (sweep.json's
+// config_sha256).
+std::string result_toml(TrainConfig c) {
+  const std::int64_t iterations = c.run.iterations;
+  c.run.seed = 0;
+  std::string text = continuable_toml(c);
+  return text + "# iterations\n" + std::to_string(iterations) + "\n";
+}
+
+// True for what a run stopped before its first config.toml leaves behind: nothing but temporary
+// files (".tmp-*") and an empty or temporary-only checkpoints/.
+bool only_leftovers(const fs::path& dir) {
+  const auto temporary = [](const fs::directory_entry& e) {
+    return e.is_regular_file() && e.path().filename().string().starts_with(".tmp-");
+  };
+  for (const fs::directory_entry& e : fs::directory_iterator(dir)) {
+    if (temporary(e)) continue;
+    if (e.is_directory() && e.path().filename() == "checkpoints") {
+      for (const fs::directory_entry& c : fs::directory_iterator(e.path())) {
+        if (!temporary(c)) return false;
+      }
+      continue;
+    }
+    return false;
+  }
+  return true;
 }
 
 // The first line (not a comment) where two TOML texts differ; empty when they do not.
@@ -96,23 +129,39 @@ SeedPlan plan_seed(const TrainConfig& base, const fs::path& out, std::uint64_t s
     throw UsageError(dir.string() + ": exists and is not a directory (valid: a directory)");
   }
   if (is_empty_or_missing(dir)) return plan;
-  if (force) {
+  // --force replaces only what cannot be continued: leftovers, a foreign directory, another
+  // config, a damaged checkpoint. A seed with the sweep's config is kept or resumed.
+  const auto replace_or_refuse = [&](const std::string& why) {
+    if (!force) throw UsageError(why);
+    plan.start = SeedStart::replace;
+    return plan;
+  };
+  if (only_leftovers(dir)) {  // stopped before its first config.toml: nothing to continue
     plan.start = SeedStart::replace;
     return plan;
   }
   if (!fs::is_regular_file(plan.paths.config(), ec)) {
-    throw UsageError(dir.string() +
-                     ": not empty and holds no config.toml (valid: an empty directory or a run "
-                     "of this sweep; --force replaces it)");
+    return replace_or_refuse(dir.string() +
+                             ": not empty and holds no config.toml (valid: an empty directory or "
+                             "a run of this sweep; --force replaces it)");
   }
+  const auto differs = [&](const std::string& theirs_text, const std::string& where) {
+    TrainConfig theirs_config;
+    try {
+      theirs_config = config_from_toml_text(theirs_text, where);
+    } catch (const UsageError& e) {
+      return std::string(e.what()) + " (--force retrains the seed)";
+    }
+    const auto [ours, theirs] =
+        first_difference(continuable_toml(plan.config), continuable_toml(theirs_config));
+    if (ours.empty() && theirs.empty()) return std::string();
+    return where + ": has '" + theirs + "' where this sweep has '" + ours +
+           "' (valid: the sweep's own config; --force retrains the seed)";
+  };
   const std::vector<std::byte> bytes = read_file_bytes(plan.paths.config());
-  const std::string stored_text(reinterpret_cast<const char*>(bytes.data()), bytes.size());
-  const TrainConfig stored = config_from_toml_text(stored_text, plan.paths.config().string());
-  const auto [ours, theirs] = first_difference(bits_toml(plan.config), bits_toml(stored));
-  if (!ours.empty() || !theirs.empty()) {
-    throw UsageError(plan.paths.config().string() + ": has '" + theirs +
-                     "' where this sweep has '" + ours +
-                     "' (valid: the sweep's own config; --force retrains the seed)");
+  const std::string config_text(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  if (const std::string why = differs(config_text, plan.paths.config().string()); !why.empty()) {
+    return replace_or_refuse(why);
   }
   const auto checkpoints = list_checkpoints(plan.paths);
   if (checkpoints.empty()) {  // stopped before its first checkpoint: nothing to continue
@@ -124,6 +173,17 @@ SeedPlan plan_seed(const TrainConfig& base, const fs::path& out, std::uint64_t s
     throw UsageError(dir.string() + ": trained to iteration " + std::to_string(latest) +
                      ", beyond --iterations = " + std::to_string(base.run.iterations) +
                      " (valid: >= " + std::to_string(latest) + ")");
+  }
+  // The checkpoint to continue from is validated now (header, sizes, checksum) and must hold
+  // the same config, so that no seed fails at its turn after others have trained.
+  const fs::path& latest_path = checkpoints.back().path;
+  try {
+    const CheckpointMeta meta = read_checkpoint_meta(latest_path);
+    if (const std::string why = differs(meta.config_toml, latest_path.string()); !why.empty()) {
+      return replace_or_refuse(why);
+    }
+  } catch (const CheckpointError& e) {
+    return replace_or_refuse(std::string(e.what()) + " (--force retrains the seed)");
   }
   plan.start = SeedStart::resume;
   if (latest == base.run.iterations && fs::is_regular_file(plan.paths.actor(), ec)) {
@@ -199,6 +259,7 @@ SeedReport run_seed(const SeedPlan& plan, std::size_t entry, int eval_episodes,
       train.out = plan.paths.dir;
       train.resume = plan.start == SeedStart::resume;
       train.force = plan.start == SeedStart::replace;
+      train.closing_evaluation = false;  // the sweep evaluates every seed on its own starts
       const int code = train_command(train);
       if (code != 0) {
         report.status = SeedStatus::stopped;
@@ -215,7 +276,9 @@ SeedReport run_seed(const SeedPlan& plan, std::size_t entry, int eval_episodes,
     copy_text(report.sha256, sizeof(report.sha256), sha256_file_hex(plan.paths.actor()));
   } catch (const std::exception& e) {
     report.status = SeedStatus::failed;
-    copy_text(report.message, sizeof(report.message), e.what());
+    std::string message = e.what();
+    std::replace(message.begin(), message.end(), '\n', ' ');
+    copy_text(report.message, sizeof(report.message), message);
   }
   return report;
 }
@@ -260,7 +323,7 @@ int summarise(const SweepRequest& request, const std::vector<std::vector<std::by
     SweepSummary summary;
     summary.eval_episodes = request.config.run.eval_episodes;
     summary.eval_seed = request.eval_seed;
-    const std::string config_text = bits_toml(seed_config(request.config, 0));
+    const std::string config_text = result_toml(request.config);
     summary.config_sha256 =
         sha256_hex(std::as_bytes(std::span<const char>(config_text.data(), config_text.size())));
     for (const SeedReport& r : reports) {
@@ -291,22 +354,44 @@ fs::path seed_run_dir(const fs::path& out, std::uint64_t seed) {
 
 int sweep_command(const SweepRequest& request) {
   if (request.seeds.empty()) throw UsageError("--seeds: empty (valid: e.g. 1-8)");
+  if (request.out.empty()) throw UsageError("--out: empty (valid: a directory path)");
   if (request.config.run.eval_episodes < 1) {
-    throw UsageError("--eval-episodes = " + std::to_string(request.config.run.eval_episodes) +
-                     " is invalid for a sweep; valid: [1, 100000] (every seed is evaluated)");
+    throw UsageError("eval-episodes = " + std::to_string(request.config.run.eval_episodes) +
+                     " is invalid for a sweep (every seed is evaluated); valid: [1, 100000]");
   }
-  std::error_code ec;
-  if (fs::exists(request.out, ec) && !fs::is_directory(request.out, ec)) {
-    throw UsageError(request.out.string() + ": exists and is not a directory (valid: a directory)");
-  }
-  // Every rank plans every seed (the same files give the same plans), so a bad directory stops
-  // all of them before anything is written.
+  const SweepRanks ranks;  // joins MPI under mpirun, before anything else is looked at
+
+  // Every rank plans every seed (the same files give the same plans) and the ranks agree before
+  // anything is written: one bad directory stops all of them, with one line from rank 0.
   std::vector<SeedPlan> plans;
-  for (const std::uint64_t seed : request.seeds) {
-    plans.push_back(plan_seed(request.config, request.out, seed, request.force));
+  std::string plan_error;
+  try {
+    std::error_code ec;
+    if (fs::exists(request.out, ec) && !fs::is_directory(request.out, ec)) {
+      throw UsageError(request.out.string() +
+                       ": exists and is not a directory (valid: a directory)");
+    }
+    for (const std::uint64_t seed : request.seeds) {
+      plans.push_back(plan_seed(request.config, request.out, seed, request.force));
+    }
+  } catch (const UsageError& e) {
+    plan_error = e.what();
+  } catch (const std::exception& e) {
+    plan_error = std::string("error: ") + e.what();
+  }
+  const std::string first_error = ranks.first_text_at_root(plan_error);
+  if (ranks.broadcast_from_root(first_error.empty() ? 0 : 2) != 0) {
+    if (ranks.rank() == 0) throw UsageError(first_error);
+    return 2;
+  }
+  // A sweep.json of an earlier, shorter or different sweep would no longer match the seeds'
+  // directories once they train: it goes now and comes back when every seed is done.
+  if (ranks.rank() == 0) {
+    std::error_code ec;
+    fs::remove(request.out / "sweep.json", ec);
+    fs::remove(request.out / "sweep.csv", ec);
   }
 
-  const SweepRanks ranks;
   install_stop_handlers();
   const std::size_t n = plans.size();
   std::vector<SeedReport> mine;
@@ -328,6 +413,7 @@ int sweep_command(const SweepRequest& request) {
     mine.push_back(run_seed(plans[m], m, request.config.run.eval_episodes, request.eval_seed));
   }
 
+  ranks.wait_for_all();  // sleeps rather than spinning in the gather while others train
   const auto* bytes = reinterpret_cast<const std::byte*>(mine.data());
   const auto gathered = ranks.gather_at_root({bytes, mine.size() * sizeof(SeedReport)});
   int code = 0;

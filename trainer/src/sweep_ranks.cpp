@@ -1,9 +1,11 @@
 #include "formation/trainer/sweep_ranks.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
 #include <initializer_list>
 #include <string>
+#include <thread>
 
 #include "formation/trainer/errors.h"
 
@@ -98,6 +100,26 @@ int SweepRanks::broadcast_from_root(int value) const {
   if (joined_) MPI_Bcast(&value, 1, MPI_INT, 0, MPI_COMM_WORLD);
 #endif
   return value;
+}
+
+std::string SweepRanks::first_text_at_root(const std::string& mine) const {
+  const auto* bytes = reinterpret_cast<const std::byte*>(mine.data());
+  for (const auto& text : gather_at_root({bytes, mine.size()})) {
+    if (!text.empty()) return {reinterpret_cast<const char*>(text.data()), text.size()};
+  }
+  return {};
+}
+
+void SweepRanks::wait_for_all() const {
+#if FORMATION_WITH_MPI
+  if (!joined_) return;
+  MPI_Request request = MPI_REQUEST_NULL;
+  MPI_Ibarrier(MPI_COMM_WORLD, &request);
+  int done = 0;
+  while (MPI_Test(&request, &done, MPI_STATUS_IGNORE) == MPI_SUCCESS && done == 0) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+#endif
 }
 
 }  // namespace formation::trainer

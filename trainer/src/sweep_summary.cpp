@@ -8,7 +8,9 @@
 namespace formation::trainer {
 namespace {
 
+// JSON has no NaN or infinity: a diverged run's figures are written as null.
 std::string num(double v) {
+  if (!std::isfinite(v)) return "null";
   char buffer[64];
   std::snprintf(buffer, sizeof(buffer), "%.6g", v);
   return buffer;
@@ -60,7 +62,8 @@ Spread spread_of_metric(const SweepSummary& summary, const SpreadMetric& metric)
   std::vector<double> values;
   for (const SeedOutcome& run : summary.runs) {
     const double v = metric.of(run.learned);
-    if (is_time && v < 0) continue;  // never in formation: no time to spread
+    if (!std::isfinite(v)) continue;  // a diverged run: not spread, its count tells
+    if (is_time && v < 0) continue;   // never in formation: no time to spread
     values.push_back(v);
   }
   return spread_of(std::move(values));

@@ -66,6 +66,7 @@ int train_command(const TrainRequest& request) {
   const TrainConfig& config = request.config;
 
   // ---- everything is checked before the run directory is touched
+  if (paths.dir.empty()) throw UsageError("--out: empty (valid: a directory path)");
   std::error_code ec;
   if (fs::exists(paths.dir, ec) && !fs::is_directory(paths.dir, ec)) {
     throw UsageError(paths.dir.string() + ": exists and is not a directory (valid: a directory)");
@@ -182,7 +183,7 @@ int train_command(const TrainRequest& request) {
     progress.message(("resume with: formation train --resume " + paths.dir.string()).c_str());
     return 128 + stop_signal;
   }
-  if (config.run.eval_episodes > 0) {
+  if (request.closing_evaluation && config.run.eval_episodes > 0) {
     const ActorExport actors = make_actor_export(state);
     const ControllerFigures f =
         evaluate_controller(state.executor, config.env, &actors, EvalController::learned,

@@ -17,6 +17,9 @@ struct TrainRequest {
   std::filesystem::path out;
   bool resume = false;  // continue the run in `out` from its latest checkpoint
   bool force = false;   // train into a non-empty directory (its run files are replaced)
+  // Evaluate the final actors on eval-episodes held-out starts and print the figures (off for
+  // the runs of a sweep, which evaluates every seed on its own starts).
+  bool closing_evaluation = true;
 };
 // Returns the exit code (0, or 128+signal when stopped by SIGINT/SIGTERM). Throws UsageError
 // for bad files (before anything in the run directory is written).

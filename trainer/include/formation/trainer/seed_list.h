@@ -15,4 +15,8 @@ inline constexpr int kMaxSweepSeeds = 4096;
 // outside [0, 2^64).
 std::vector<std::uint64_t> parse_seed_list(const std::string& text);
 
+// One seed given to `flag` (e.g. --eval-seed): decimal digits only, in [0, 2^64). Throws
+// UsageError naming the flag, the text and the range (CLI11 itself would wrap "-1" to 2^64 - 1).
+std::uint64_t parse_seed_flag(const std::string& flag, const std::string& text);
+
 }  // namespace formation::trainer

@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <span>
+#include <string>
 #include <vector>
 
 namespace formation::trainer {
@@ -36,6 +37,12 @@ class SweepRanks {
   std::vector<std::vector<std::byte>> gather_at_root(std::span<const std::byte> mine) const;
   // Collective: rank 0's value everywhere.
   int broadcast_from_root(int value) const;
+  // Collective: at rank 0, the first non-empty text in rank order (empty elsewhere).
+  std::string first_text_at_root(const std::string& mine) const;
+  // Collective: returns when every rank has called it. Waits by sleeping (1 ms steps), not by
+  // spinning as MPI's blocking collectives do: a rank whose seeds are done must not take a core
+  // from the ranks still training.
+  void wait_for_all() const;
 
  private:
   int rank_ = 0;

@@ -37,6 +37,8 @@ def phase_lines(body_path):
             marks[m.group(1)] = number
         if "for (int j = i + 1; j < n_robots; ++j)" in line and "pairs" not in marks:
             marks["pairs"] = number
+        if "inline std::uint64_t step_chunk(" in line and "step_chunk" not in marks:
+            marks["step_chunk"] = number
         if "for (int m = first; m < last; ++m)" in line and "edges" not in marks:
             marks["edges"] = number
         if "const float gain_i" in line and "edges_end" not in marks:
@@ -45,6 +47,8 @@ def phase_lines(body_path):
 
 
 def trip_count(line, marks):
+    if line < marks["step_chunk"]:  # consensus_fused: one robot's update, called per robot
+        return ROBOTS
     if marks["1"] <= line < marks["2"]:
         return ROBOTS
     if marks["2"] <= line < marks["3"]:
@@ -70,9 +74,9 @@ def kind(op, operands, reg):
     return "logic/integer/other"
 
 
-def main():
-    binary, perf_data, isa = sys.argv[1:4]
-    reg = {"avx2": "ymm", "avx512": "zmm"}[isa]
+def hot_loops(binary, perf_data, isa):
+    """(sample share %, source line, trips per formation-step, [(address, op, operands)]) of
+    every innermost loop of step_block_<isa> with at least 1% of the samples."""
     func = f"formation::envs::detail::step_block_{isa}"
     body = pathlib.Path(__file__).resolve().parents[2] / "envs/src/step_kernel_body.h"
     marks = phase_lines(body)
@@ -95,8 +99,7 @@ def main():
         if op.startswith("j") and op != "jmp" and m and int(m.group(1), 16) < at:
             loops.append((int(m.group(1), 16), at))
     innermost = [l for l in loops if not any(o != l and l[0] <= o[0] and o[1] <= l[1] for o in loops)]
-    total = collections.Counter()
-    print(f"{'samples':>8} {'line':>5} {'trips':>5} {'insns':>5}  vector instructions by kind")
+    found = []
     for first, last in innermost:
         loop = [x for x in insns if first <= x[0] <= last]
         share = sum(samples.get(x[0], 0.0) for x in loop)
@@ -105,7 +108,16 @@ def main():
         where = run("addr2line", "-i", "-e", binary, hex(loop[len(loop) // 2][0])).splitlines()
         lines = [int(w.rsplit(":", 1)[1].split()[0]) for w in where if "step_kernel_body.h" in w]
         line = lines[0] if lines else 0
-        trips = trip_count(line, marks)
+        found.append((share, line, trip_count(line, marks), loop))
+    return found
+
+
+def main():
+    binary, perf_data, isa = sys.argv[1:4]
+    reg = {"avx2": "ymm", "avx512": "zmm"}[isa]
+    total = collections.Counter()
+    print(f"{'samples':>8} {'line':>5} {'trips':>5} {'insns':>5}  vector instructions by kind")
+    for share, line, trips, loop in hot_loops(binary, perf_data, isa):
         kinds = collections.Counter(kind(op, operands, reg) for _, op, operands in loop
                                     if op.startswith("v") and reg in operands)
         for k, v in kinds.items():

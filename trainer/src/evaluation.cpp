@@ -6,6 +6,7 @@
 #include "formation/core/mlp_inference.h"
 #include "formation/envs/formation_batch.h"
 #include "formation/envs/robot_model.h"
+#include "formation/trainer/json_number.h"
 
 namespace formation::trainer {
 namespace {
@@ -24,13 +25,7 @@ double mean(const std::vector<double>& v) {
   return s / static_cast<double>(v.size());
 }
 
-// JSON has no NaN or infinity: a diverged policy's figures are written as null.
-std::string num(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buffer[64];
-  std::snprintf(buffer, sizeof(buffer), "%.6g", v);
-  return buffer;
-}
+std::string num(double v) { return json_number(v); }
 
 void write_rows(std::FILE* f, const char* name, const envs::FormationBatch& batch,
                 const envs::FormationParams& params, int step, int episodes) {

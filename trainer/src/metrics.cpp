@@ -5,14 +5,11 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "formation/trainer/json_number.h"
+
 namespace formation::trainer {
 namespace {
-std::string num(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buffer[64];
-  std::snprintf(buffer, sizeof(buffer), "%.9g", v);
-  return buffer;
-}
+std::string num(double v) { return json_number(v, 9); }
 }  // namespace
 
 std::string to_json(const MetricsLine& m) {

@@ -5,16 +5,12 @@
 #include <cstdio>
 #include <numeric>
 
+#include "formation/trainer/json_number.h"
+
 namespace formation::trainer {
 namespace {
 
-// JSON has no NaN or infinity: a diverged run's figures are written as null.
-std::string num(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buffer[64];
-  std::snprintf(buffer, sizeof(buffer), "%.6g", v);
-  return buffer;
-}
+std::string num(double v) { return json_number(v); }
 
 std::string spread_json(const Spread& s) {
   return "{\"count\":" + std::to_string(s.count) + ",\"mean\":" + num(s.mean) +

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian package formation needs. Idempotent: when all are present it only checks
 # (dpkg-query, well under a second) and touches neither apt's lists nor the network.
-#   tools/setup.sh            everything (build, tests, ROS 1 deploy, MPI, plots)
+#   tools/setup.sh            everything (build, tests, ROS 1 deploy, MPI, Slurm, plots)
 #   FORMATION_SETUP_MINIMAL=1 tools/setup.sh   only what the library and trainer need to build
 set -euo pipefail
 
@@ -13,9 +13,10 @@ ros=(libroscpp-dev libstd-msgs-dev libgeometry-msgs-dev libnav-msgs-dev
      python3-rosmaster python3-roslaunch python3-rostopic python3-rosnode python3-rosbag rosout
      python3-geometry-msgs python3-nav-msgs)
 mpi=(openmpi-bin libopenmpi-dev)
+slurm=(slurm-wlm munge)  # the Slurm test of formation sweep (tools/slurm-sweep.sbatch)
 
 wanted=("${core[@]}")
-if [ "${FORMATION_SETUP_MINIMAL:-0}" != 1 ]; then wanted+=("${ros[@]}" "${mpi[@]}"); fi
+if [ "${FORMATION_SETUP_MINIMAL:-0}" != 1 ]; then wanted+=("${ros[@]}" "${mpi[@]}" "${slurm[@]}"); fi
 
 missing=()
 for p in "${wanted[@]}"; do

@@ -20,6 +20,13 @@ if(FORMATION_WITH_MPI)
   set_property(TEST trainer_test_sweep_mpi APPEND PROPERTY ENVIRONMENT
                "FORMATION_BIN=$<TARGET_FILE:formation>" "FORMATION_MPIEXEC=${MPIEXEC_EXECUTABLE}")
   add_dependencies(trainer_test_sweep_mpi formation)
+  # The sweep as a Slurm job on a one-node cluster the test starts itself (exit 77: skipped,
+  # with the reason printed, when slurm-wlm/munge are missing or not root).
+  add_test(NAME trainer_test_sweep_slurm
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/test_sweep_slurm.sh)
+  set_tests_properties(trainer_test_sweep_slurm PROPERTIES LABELS "trainer;mpi;slurm" TIMEOUT 600
+                       SKIP_RETURN_CODE 77
+                       ENVIRONMENT "FORMATION_BIN=$<TARGET_FILE:formation>;SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 else()
   message(STATUS "trainer_test_sweep_mpi: not built (no MPI; tools/setup.sh installs it)")
 endif()

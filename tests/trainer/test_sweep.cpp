@@ -81,6 +81,9 @@ TEST(Sweep, EachSeedIsTheTrainRunOfThatSeed) {
   EXPECT_TRUE(contains(json, "\"eval\":{\"episodes\":20,\"seed\":12345}"));
   EXPECT_TRUE(contains(json, "\"analytic_avoidance\":{\"controller\":\"analytic_avoidance\""));
   EXPECT_TRUE(contains(r.out, "mean_final_error")) << r.out;
+  // Every line of a seed's run names the seed (the ranks of a sweep share one output).
+  EXPECT_TRUE(contains(r.out, "seed 5: formation train: training")) << r.out;
+  EXPECT_TRUE(contains(r.out, "seed 2: iter 30/30 ")) << r.out;
 }
 
 TEST(Sweep, RerunKeepsFinishedSeedsResumesStoppedOnesAndGivesTheSameFiles) {

@@ -1,5 +1,7 @@
 #include "formation/trainer/progress.h"
 
+#include <utility>
+
 #include <unistd.h>
 
 #include <string>
@@ -19,8 +21,8 @@ std::string eta_text(double seconds) {
 }
 }  // namespace
 
-Progress::Progress(std::FILE* out, bool live, std::int64_t total_iterations)
-    : out_(out), live_(live), total_(total_iterations) {}
+Progress::Progress(std::FILE* out, bool live, std::int64_t total_iterations, std::string prefix)
+    : out_(out), live_(live), total_(total_iterations), prefix_(std::move(prefix)) {}
 
 bool Progress::stream_is_terminal(std::FILE* out) { return ::isatty(::fileno(out)) == 1; }
 
@@ -33,9 +35,9 @@ void Progress::tick(std::int64_t iteration, const MetricsLine& latest, double se
   const double rate = seconds > 0 ? done / seconds : 0;
   const double eta = rate > 0 ? static_cast<double>(total_ - iteration) / rate : -1;
   std::fprintf(out_,
-               "\r\033[2Kiter %lld/%lld  %.3g steps/s  reward %.3f  error %.3f m  coll/ep %.3f  "
+               "\r\033[2K%siter %lld/%lld  %.3g steps/s  reward %.3f  error %.3f m  coll/ep %.3f  "
                "ETA %s",
-               static_cast<long long>(iteration), static_cast<long long>(total_),
+               prefix_.c_str(), static_cast<long long>(iteration), static_cast<long long>(total_),
                latest.steps_per_second, latest.episode_reward, latest.formation_error,
                latest.collisions_per_episode, eta_text(eta).c_str());
   std::fflush(out_);
@@ -48,9 +50,9 @@ void Progress::log(const MetricsLine& m, double seconds, std::int64_t start_iter
   const double rate = seconds > 0 ? done / seconds : 0;
   const double eta = rate > 0 ? static_cast<double>(total_ - m.iteration) / rate : -1;
   std::fprintf(out_,
-               "iter %lld/%lld steps %lld episodes %lld reward %.4f error %.4f m coll/ep %.4f "
+               "%siter %lld/%lld steps %lld episodes %lld reward %.4f error %.4f m coll/ep %.4f "
                "critic %.4g actor %.4g approx %.4g noise %.3f %.3g steps/s ETA %s\n",
-               static_cast<long long>(m.iteration), static_cast<long long>(total_),
+               prefix_.c_str(), static_cast<long long>(m.iteration), static_cast<long long>(total_),
                static_cast<long long>(m.env_steps), static_cast<long long>(m.episodes),
                m.episode_reward, m.formation_error, m.collisions_per_episode, m.critic_loss,
                m.actor_loss, m.approx_loss, m.noise_std, m.steps_per_second, eta_text(eta).c_str());
@@ -60,6 +62,7 @@ void Progress::log(const MetricsLine& m, double seconds, std::int64_t start_iter
 void Progress::message(const char* text) {
   if (live_ && dirty_) std::fputs("\n", out_);
   dirty_ = false;
+  std::fputs(prefix_.c_str(), out_);
   std::fputs(text, out_);
   std::fputs("\n", out_);
   std::fflush(out_);

@@ -248,7 +248,7 @@ void copy_text(char* to, std::size_t size, const std::string& from) {
 }
 
 SeedReport run_seed(const SeedPlan& plan, std::size_t entry, int eval_episodes,
-                    std::uint64_t eval_seed) {
+                    std::uint64_t eval_seed, bool shared_output) {
   SeedReport report;
   report.entry = entry;
   report.seed = plan.seed;
@@ -260,6 +260,9 @@ SeedReport run_seed(const SeedPlan& plan, std::size_t entry, int eval_episodes,
       train.resume = plan.start == SeedStart::resume;
       train.force = plan.start == SeedStart::replace;
       train.closing_evaluation = false;  // the sweep evaluates every seed on its own starts
+      // Several ranks print into one output: plain lines, each naming its seed.
+      train.live_progress = !shared_output;
+      train.progress_prefix = "seed " + std::to_string(plan.seed) + ": ";
       const int code = train_command(train);
       if (code != 0) {
         report.status = SeedStatus::stopped;
@@ -410,7 +413,8 @@ int sweep_command(const SweepRequest& request) {
                 static_cast<unsigned long long>(plans[m].seed), m + 1, n, ranks.rank(),
                 ranks.size(), to_string(plans[m].start));
     std::fflush(stdout);
-    mine.push_back(run_seed(plans[m], m, request.config.run.eval_episodes, request.eval_seed));
+    mine.push_back(run_seed(plans[m], m, request.config.run.eval_episodes, request.eval_seed,
+                            ranks.size() > 1));
   }
 
   ranks.wait_for_all();  // sleeps rather than spinning in the gather while others train

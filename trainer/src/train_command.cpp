@@ -115,8 +115,8 @@ int train_command(const TrainRequest& request) {
   MetricsWriter metrics(paths.metrics());
 
   install_stop_handlers();
-  const bool live = Progress::stream_is_terminal(stdout);
-  Progress progress(stdout, live, config.run.iterations);
+  const bool live = request.live_progress && Progress::stream_is_terminal(stdout);
+  Progress progress(stdout, live, config.run.iterations, request.progress_prefix);
   {
     char line[512];
     std::snprintf(line, sizeof(line),

@@ -20,6 +20,10 @@ struct TrainRequest {
   // Evaluate the final actors on eval-episodes held-out starts and print the figures (off for
   // the runs of a sweep, which evaluates every seed on its own starts).
   bool closing_evaluation = true;
+  // Progress: a live line on a terminal unless off (the ranks of a sweep share one output);
+  // every line starts with the prefix.
+  bool live_progress = true;
+  std::string progress_prefix;
 };
 // Returns the exit code (0, or 128+signal when stopped by SIGINT/SIGTERM). Throws UsageError
 // for bad files (before anything in the run directory is written).

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <string>
 
 #include "formation/trainer/metrics.h"
 
@@ -11,8 +12,9 @@ namespace formation::trainer {
 
 class Progress {
  public:
-  // live: redraw one line (stdout is a terminal); otherwise plain lines.
-  Progress(std::FILE* out, bool live, std::int64_t total_iterations);
+  // live: redraw one line (stdout is a terminal); otherwise plain lines. `prefix` starts every
+  // line (e.g. "seed 3: " for the runs of a sweep, whose ranks share one output).
+  Progress(std::FILE* out, bool live, std::int64_t total_iterations, std::string prefix = {});
   static bool stream_is_terminal(std::FILE* out);
   // Called after every iteration with the latest completed metrics (live mode redraws at most
   // ~5 times a second).
@@ -27,6 +29,7 @@ class Progress {
   std::FILE* out_;
   bool live_;
   std::int64_t total_;
+  std::string prefix_;
   double last_draw_ = -1;
   bool dirty_ = false;
 };

@@ -94,11 +94,22 @@ tiny=(--seeds 1-3 --iterations 30 --formations 8 --batch-size 64 --block-size 32
       --actor-hidden 16,16 --critic-hidden 16,16 --approx-hidden 16,16 --plot false
       --eval-episodes 20)
 "$FORMATION_BIN" sweep --out "$S/alone" "${tiny[@]}" > "$S/alone.out" 2>&1 || fail "single process"
-rc=0
-timeout -k 10 240 sbatch --wait --ntasks=2 --cpus-per-task=1 --output="$S/job.out" \
-  --export=ALL,FORMATION="$FORMATION_BIN" "$SOURCE_DIR/tools/slurm-sweep.sbatch" \
-  --out "$S/slurm" "${tiny[@]}" > "$S/sbatch.out" 2>&1 || rc=$?
-[ "$rc" = 0 ] || fail "sbatch --wait exited $rc: $(cat "$S/sbatch.out")"
+# submit OUTPUT SBATCH_FLAGS... -- SWEEP_ARGS...: tools/slurm-sweep.sbatch as a 2-task job.
+submit() {
+  local output=$1; shift
+  local flags=()
+  while [ "$1" != -- ]; do flags+=("$1"); shift; done
+  shift
+  sbatch "${flags[@]}" --ntasks=2 --cpus-per-task=1 --output="$output" \
+    --export=ALL,FORMATION="$FORMATION_BIN" "$SOURCE_DIR/tools/slurm-sweep.sbatch" "$@"
+}
+# submit_and_wait OUTPUT SWEEP_ARGS...: the job, to its end; fails unless it exits 0.
+submit_and_wait() {
+  local output=$1 rc=0; shift
+  submit "$output" --wait --time=4 -- "$@" > "$S/sbatch.out" 2>&1 || rc=$?  # Slurm ends it at 4 min
+  [ "$rc" = 0 ] || fail "sbatch --wait exited $rc: $(cat "$S/sbatch.out")"
+}
+submit_and_wait "$S/job.out" --out "$S/slurm" "${tiny[@]}"
 grep -q "rank 1 of 2" "$S/job.out" || fail "no rank 1 of 2 in the job's output"
 cmp -s "$S/alone/sweep.json" "$S/slurm/sweep.json" || fail "sweep.json differs from one process"
 for seed in 1 2 3; do
@@ -110,9 +121,7 @@ echo "ok: the 2-task Slurm job wrote the sweep.json and actor.bin files of one p
 long=("${tiny[@]}")
 long[3]=400  # --iterations
 "$FORMATION_BIN" sweep --out "$S/whole" "${long[@]}" > "$S/whole.out" 2>&1 || fail "whole sweep"
-job=$(sbatch --parsable --ntasks=2 --cpus-per-task=1 --output="$S/cut.out" \
-  --export=ALL,FORMATION="$FORMATION_BIN" "$SOURCE_DIR/tools/slurm-sweep.sbatch" \
-  --out "$S/cut" "${long[@]}")
+job=$(submit "$S/cut.out" --parsable -- --out "$S/cut" "${long[@]}")
 for _ in $(seq 1 2400); do
   ls "$S/cut/seed-1/checkpoints/"ckpt-*.bin >/dev/null 2>&1 && break
   sleep 0.05
@@ -125,11 +134,7 @@ done
 [ -z "$(squeue -h -j "$job" 2>/dev/null)" ] || fail "job $job still running after SIGTERM"
 [ ! -e "$S/cut/sweep.json" ] || fail "the stopped job wrote sweep.json"
 grep -q "the same command continues the sweep" "$S/cut.out" || fail "no stop report in the job's output"
-rc=0
-timeout -k 10 240 sbatch --wait --ntasks=2 --cpus-per-task=1 --output="$S/again.out" \
-  --export=ALL,FORMATION="$FORMATION_BIN" "$SOURCE_DIR/tools/slurm-sweep.sbatch" \
-  --out "$S/cut" "${long[@]}" > "$S/sbatch.out" 2>&1 || rc=$?
-[ "$rc" = 0 ] || fail "the second job exited $rc: $(cat "$S/sbatch.out")"
+submit_and_wait "$S/again.out" --out "$S/cut" "${long[@]}"
 grep -q "resuming" "$S/again.out" || fail "the second job resumed nothing"
 cmp -s "$S/whole/sweep.json" "$S/cut/sweep.json" || fail "stopped + resubmitted differs from whole"
 echo "ok: a job stopped by SIGTERM and submitted again wrote the files of an uninterrupted sweep"

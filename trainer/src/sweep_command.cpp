@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
@@ -52,25 +53,31 @@ TrainConfig seed_config(const TrainConfig& base, std::uint64_t seed) {
   return c;
 }
 
-// The config as text with the keys that --resume may change set to fixed values (threads,
-// backend, plot and eval-episodes change no trained bit; iterations only how far a run goes):
-// what a seed's directory must hold to be continued.
-std::string continuable_toml(TrainConfig c) {
-  c.run.iterations = 1;
-  c.run.threads = 1;
-  c.run.backend = par::Backend::openmp;
-  c.run.plot = false;
-  c.run.eval_episodes = 0;
-  return to_toml(c);
+// The config as text without the lines of the keys in `drop` (a line is "key = value  # range").
+std::string toml_without(const TrainConfig& c, bool (*drop)(const std::string& key)) {
+  std::string out;
+  std::istringstream lines(to_toml(c));
+  for (std::string line; std::getline(lines, line);) {
+    const std::size_t eq = line.find(" = ");
+    if (eq != std::string::npos && drop(line.substr(0, eq))) continue;
+    out += line + "\n";
+  }
+  return out;
 }
 
-// As above but with the iterations: the sweep's results depend on them (sweep.json's
-// config_sha256).
-std::string result_toml(TrainConfig c) {
-  const std::int64_t iterations = c.run.iterations;
-  c.run.seed = 0;
-  std::string text = continuable_toml(c);
-  return text + "# iterations\n" + std::to_string(iterations) + "\n";
+// What a seed's directory must hold to be continued: the config without the keys --resume may
+// change (threads, backend, plot and eval-episodes change no trained bit; iterations only how
+// far a run goes).
+std::string continuable_toml(const TrainConfig& c) {
+  return toml_without(c, [](const std::string& key) { return may_change_on_resume(key); });
+}
+
+// What the sweep's results depend on (sweep.json's config_sha256): the same with the
+// iterations, without the seed.
+std::string result_toml(const TrainConfig& c) {
+  return toml_without(c, [](const std::string& key) {
+    return key == "seed" || (key != "iterations" && may_change_on_resume(key));
+  });
 }
 
 // True for what a run stopped before its first config.toml leaves behind: nothing but temporary

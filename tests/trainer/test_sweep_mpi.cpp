@@ -53,7 +53,9 @@ TEST(SweepMpi, OneTwoAndThreeRanksGiveTheFilesOfOneProcess) {
         << r.out;
     // mpirun gives the ranks a terminal, but their lines interleave: plain lines, each naming
     // its seed, never the live line's redraws.
-    if (ranks > 1) EXPECT_EQ(r.out.find("\033[2K"), std::string::npos) << r.out;
+    if (ranks > 1) {
+      EXPECT_EQ(r.out.find("\033[2K"), std::string::npos) << r.out;
+    }
     EXPECT_NE(r.out.find("seed 5: iter 30/30 "), std::string::npos) << r.out;
     EXPECT_EQ(read_text(out / "sweep.json"), read_text(alone / "sweep.json")) << ranks;
     EXPECT_EQ(read_text(out / "sweep.csv"), read_text(alone / "sweep.csv")) << ranks;

@@ -60,3 +60,13 @@ function(formation_bench name)
 endfunction()
 
 string(REPLACE ";" " " FORMATION_FP_FLAGS_STR "${FORMATION_FP_FLAGS}")
+
+# The upper-cased value of an AUTO | ON | OFF cache option, in `out`; any other value is a fatal
+# error that names the option and the valid values.
+function(formation_tristate option out)
+  string(TOUPPER "${${option}}" mode)
+  if(NOT mode MATCHES "^(AUTO|ON|OFF)$")
+    message(FATAL_ERROR "${option} = '${${option}}': valid values are AUTO, ON, OFF")
+  endif()
+  set(${out} ${mode} PARENT_SCOPE)
+endfunction()

@@ -20,11 +20,7 @@ target_link_libraries(formation_deploy PRIVATE formation::core formation::envs_m
 
 # ---- the ROS 1 nodes (FORMATION_BUILD_ROS_NODE = AUTO | ON | OFF) ------------------------------
 set(FORMATION_DEPLOY_ROS FALSE)
-string(TOUPPER "${FORMATION_BUILD_ROS_NODE}" ros_mode)
-if(NOT ros_mode MATCHES "^(AUTO|ON|OFF)$")
-  message(FATAL_ERROR "FORMATION_BUILD_ROS_NODE = '${FORMATION_BUILD_ROS_NODE}': valid values are "
-                      "AUTO, ON, OFF")
-endif()
+formation_tristate(FORMATION_BUILD_ROS_NODE ros_mode)
 if(NOT ros_mode STREQUAL "OFF")
   find_package(PkgConfig)
   if(PkgConfig_FOUND)

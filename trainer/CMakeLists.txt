@@ -12,10 +12,7 @@ target_link_libraries(formation_trainer PUBLIC formation::envs formation::lib CL
 # MPI (FORMATION_BUILD_MPI = AUTO | ON | OFF): `formation sweep` under mpirun spreads its seeds
 # over the ranks. Only sweep_ranks.cpp calls MPI, and only when the process was started by
 # mpirun, so `formation train` never initialises it.
-string(TOUPPER "${FORMATION_BUILD_MPI}" mpi_mode)
-if(NOT mpi_mode MATCHES "^(AUTO|ON|OFF)$")
-  message(FATAL_ERROR "FORMATION_BUILD_MPI = '${FORMATION_BUILD_MPI}': valid values are ON, OFF, AUTO")
-endif()
+formation_tristate(FORMATION_BUILD_MPI mpi_mode)
 set(FORMATION_WITH_MPI 0)
 if(NOT mpi_mode STREQUAL "OFF")
   # The C API through the CXX component (the project enables no C), without the deprecated

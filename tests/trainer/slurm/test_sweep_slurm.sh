@@ -48,7 +48,7 @@ host=$(hostname -s)
 cat > "$S/slurm.conf" <<CONF
 ClusterName=formationtest
 MailProg=/bin/true
-SlurmctldHost=$host
+SlurmctldHost=$host(127.0.0.1)
 SlurmctldPort=$(free_port)
 SlurmdPort=$(free_port)
 SlurmUser=root

@@ -1,7 +1,6 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
@@ -12,6 +11,7 @@
 #include "formation/trainer/commands.h"
 #include "formation/trainer/errors.h"
 #include "formation/trainer/evaluation.h"
+#include "formation/trainer/flat_toml.h"
 #include "formation/trainer/full_checkpoint.h"
 #include "formation/trainer/run_dir.h"
 #include "formation/trainer/signals.h"
@@ -53,31 +53,41 @@ TrainConfig seed_config(const TrainConfig& base, std::uint64_t seed) {
   return c;
 }
 
-// The config as text without the lines of the keys in `drop` (a line is "key = value  # range").
-std::string toml_without(const TrainConfig& c, bool (*drop)(const std::string& key)) {
-  std::string out;
-  std::istringstream lines(to_toml(c));
-  for (std::string line; std::getline(lines, line);) {
-    const std::size_t eq = line.find(" = ");
-    if (eq != std::string::npos && drop(line.substr(0, eq))) continue;
-    out += line + "\n";
+// The config's `key = value` lines (config.toml as flat_toml.h reads it back) without the keys
+// `drop` names.
+std::vector<std::string> config_lines(const TrainConfig& c, bool (*drop)(const std::string& key)) {
+  std::vector<std::string> lines;
+  for (const FlatTomlEntry& e : parse_flat_toml(to_toml(c), "config")) {
+    if (!drop(e.key)) lines.push_back(e.key + " = " + e.value);
   }
-  return out;
+  return lines;
 }
 
 // What a seed's directory must hold to be continued: the config without the keys --resume may
 // change (threads, backend, plot and eval-episodes change no trained bit; iterations only how
 // far a run goes).
-std::string continuable_toml(const TrainConfig& c) {
-  return toml_without(c, [](const std::string& key) { return may_change_on_resume(key); });
+std::vector<std::string> continuable_lines(const TrainConfig& c) {
+  return config_lines(c, [](const std::string& key) { return may_change_on_resume(key); });
 }
 
-// What the sweep's results depend on (sweep.json's config_sha256): the same with the
-// iterations, without the seed.
-std::string result_toml(const TrainConfig& c) {
-  return toml_without(c, [](const std::string& key) {
-    return key == "seed" || (key != "iterations" && may_change_on_resume(key));
-  });
+// What the sweep's results depend on, hashed into sweep.json's config_sha256: config.toml's
+// text without the lines of the seed and of the keys --resume may change but the iterations.
+std::string result_text(const TrainConfig& c) {
+  std::string out;
+  std::size_t at = 0;
+  const std::string text = to_toml(c);
+  while (at < text.size()) {
+    const std::size_t end = std::min(text.find('\n', at), text.size());
+    const std::string line = text.substr(at, end - at);
+    const std::string key = line.substr(0, line.find(" = "));
+    at = end + 1;
+    if (line.find(" = ") != std::string::npos &&
+        (key == "seed" || (key != "iterations" && may_change_on_resume(key)))) {
+      continue;
+    }
+    out += line + "\n";
+  }
+  return out;
 }
 
 // True for what a run stopped before its first config.toml leaves behind: nothing but temporary
@@ -99,27 +109,12 @@ bool only_leftovers(const fs::path& dir) {
   return true;
 }
 
-// The first line (not a comment) where two TOML texts differ; empty when they do not.
-std::pair<std::string, std::string> first_difference(const std::string& ours,
-                                                     const std::string& theirs) {
-  const auto lines = [](const std::string& text) {
-    std::vector<std::string> out;
-    std::size_t at = 0;
-    while (at < text.size()) {
-      const std::size_t end = std::min(text.find('\n', at), text.size());
-      std::string line = text.substr(at, end - at);
-      // to_toml ends a line with "  # [range]": the key and value are what differ.
-      if (const std::size_t note = line.find("  #"); note != std::string::npos) line.resize(note);
-      if (!line.empty() && line[0] != '#') out.push_back(std::move(line));
-      at = end + 1;
-    }
-    return out;
-  };
-  const auto a = lines(ours);
-  const auto b = lines(theirs);
-  for (std::size_t i = 0; i < std::max(a.size(), b.size()); ++i) {
-    const std::string x = i < a.size() ? a[i] : "(nothing)";
-    const std::string y = i < b.size() ? b[i] : "(nothing)";
+// The first line where two configs differ; empty when they do not.
+std::pair<std::string, std::string> first_difference(const std::vector<std::string>& ours,
+                                                     const std::vector<std::string>& theirs) {
+  for (std::size_t i = 0; i < std::max(ours.size(), theirs.size()); ++i) {
+    const std::string x = i < ours.size() ? ours[i] : "(nothing)";
+    const std::string y = i < theirs.size() ? theirs[i] : "(nothing)";
     if (x != y) return {x, y};
   }
   return {};
@@ -160,7 +155,7 @@ SeedPlan plan_seed(const TrainConfig& base, const fs::path& out, std::uint64_t s
       return std::string(e.what()) + " (--force retrains the seed)";
     }
     const auto [ours, theirs] =
-        first_difference(continuable_toml(plan.config), continuable_toml(theirs_config));
+        first_difference(continuable_lines(plan.config), continuable_lines(theirs_config));
     if (ours.empty() && theirs.empty()) return std::string();
     return where + ": has '" + theirs + "' where this sweep has '" + ours +
            "' (valid: the sweep's own config; --force retrains the seed)";
@@ -333,7 +328,7 @@ int summarise(const SweepRequest& request, const std::vector<std::vector<std::by
     SweepSummary summary;
     summary.eval_episodes = request.config.run.eval_episodes;
     summary.eval_seed = request.eval_seed;
-    const std::string config_text = result_toml(request.config);
+    const std::string config_text = result_text(request.config);
     summary.config_sha256 =
         sha256_hex(std::as_bytes(std::span<const char>(config_text.data(), config_text.size())));
     for (const SeedReport& r : reports) {

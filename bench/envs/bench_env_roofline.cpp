@@ -24,6 +24,7 @@
 #include <algorithm>
 #include <vector>
 
+#include "formation/core/page_spread_allocator.h"
 #include "formation/lib/parallel.h"
 
 namespace formation::envs {
@@ -38,9 +39,9 @@ constexpr std::int64_t kBlock = 256;
 void BM_EnvStepRoofline(benchmark::State& state) {
   const std::int64_t b = state.range(0);
   const int threads = static_cast<int>(state.range(1));
-  std::vector<float> read_only(static_cast<std::size_t>(kReadOnlyRows * b), 1.0F);
-  std::vector<float> read_write(static_cast<std::size_t>(kReadWriteRows * b), 0.0F);
-  std::vector<float> write_only(static_cast<std::size_t>(kWriteOnlyRows * b), 0.0F);
+  SpreadVector<float> read_only(static_cast<std::size_t>(kReadOnlyRows * b), 1.0F);
+  SpreadVector<float> read_write(static_cast<std::size_t>(kReadWriteRows * b), 0.0F);
+  SpreadVector<float> write_only(static_cast<std::size_t>(kWriteOnlyRows * b), 0.0F);
   const par::Executor executor({threads, par::Backend::tbb});
   const std::int64_t blocks = par::num_blocks_for(b, kBlock);
   const auto pass = [&] {

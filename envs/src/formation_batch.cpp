@@ -16,8 +16,8 @@ namespace {
 
 constexpr int kMaxFormations = 1 << 24;
 
-std::vector<float> sized(std::int64_t n, float value = 0.0F) {
-  return std::vector<float>(static_cast<std::size_t>(n), value);
+SpreadVector<float> sized(std::int64_t n, float value = 0.0F) {
+  return SpreadVector<float>(static_cast<std::size_t>(n), value);
 }
 
 }  // namespace
@@ -111,7 +111,7 @@ FormationBatch::FormationBatch(const FormationParams& params, int num_formations
   FormationState& s = state_;
   s.num_robots = model_.num_robots;
   s.num_formations = num_formations;
-  for (std::vector<float>* v :
+  for (SpreadVector<float>* v :
        {&s.robot_x, &s.robot_y, &s.robot_theta, &s.estimate_x, &s.estimate_y, &s.estimate_theta,
         &s.robot_cos, &s.robot_sin, &s.last_action_x, &s.last_action_y, &s.last_v, &s.last_omega,
         &s.episode_return, &rewards_, &completed_return_}) {
@@ -127,7 +127,7 @@ FormationBatch::FormationBatch(const FormationParams& params, int num_formations
   episode_end_.assign(static_cast<std::size_t>(b), 0);
   formation_error_ = sized(b);
   collision_pairs_.assign(static_cast<std::size_t>(b), 0);
-  for (std::vector<float>* v : {&completed_final_error_, &completed_final_axle_error_,
+  for (SpreadVector<float>* v : {&completed_final_error_, &completed_final_axle_error_,
                                 &completed_min_distance_, &completed_time_to_formation_}) {
     *v = sized(b);
   }
@@ -399,7 +399,7 @@ void FormationBatch::restore(const FormationState& saved) {
   const std::size_t b = static_cast<std::size_t>(num_formations_);
   const std::size_t nb = static_cast<std::size_t>(model_.num_robots) * b;
   bool ok = saved.num_robots == model_.num_robots && saved.num_formations == num_formations_;
-  for (const std::vector<float>* v :
+  for (const SpreadVector<float>* v :
        {&saved.robot_x, &saved.robot_y, &saved.robot_theta, &saved.estimate_x, &saved.estimate_y,
         &saved.estimate_theta, &saved.last_action_x, &saved.last_action_y, &saved.last_v,
         &saved.last_omega, &saved.episode_return}) {
@@ -414,7 +414,7 @@ void FormationBatch::restore(const FormationState& saved) {
         std::to_string(saved.num_formations) + " formations does not match the batch's " +
         std::to_string(model_.num_robots) + " x " + std::to_string(num_formations_));
   }
-  const auto finite_field = [](const char* name, const std::vector<float>& v, float limit) {
+  const auto finite_field = [](const char* name, const SpreadVector<float>& v, float limit) {
     for (std::size_t at = 0; at < v.size(); ++at) {
       if (!(std::fabs(v[at]) <= limit)) {  // false for NaN too
         throw std::invalid_argument(

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <span>
 #include <vector>
 
 #include "envs_test_util.h"
@@ -55,7 +56,7 @@ std::vector<float> formation_observations(std::span<const float> obs, int num_ro
   return out;
 }
 
-void expect_same_bits(const std::vector<float>& a, const std::vector<float>& b, const char* what) {
+void expect_same_bits(std::span<const float> a, std::span<const float> b, const char* what) {
   ASSERT_EQ(a.size(), b.size()) << what;
   for (std::size_t n = 0; n < a.size(); ++n)
     ASSERT_EQ(bits(a[n]), bits(b[n])) << what << " [" << n << "]";
@@ -406,7 +407,7 @@ TEST(FormationBatch, NoNaNEverEntersTheState) {
     }
     batch.step(executor, act);
     const FormationState& s = batch.state();
-    for (const std::vector<float>* v :
+    for (const SpreadVector<float>* v :
          {&s.robot_x, &s.robot_y, &s.robot_theta, &s.estimate_x, &s.estimate_y, &s.estimate_theta,
           &s.last_v, &s.last_omega, &s.episode_return}) {
       for (float value : *v) ASSERT_TRUE(std::isfinite(value)) << step;

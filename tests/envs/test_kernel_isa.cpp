@@ -36,8 +36,9 @@ void expect_same(std::span<const T> want, std::span<const T> got, const std::str
     }
   }
 }
-template <class T>
-void expect_same(const std::vector<T>& want, const std::vector<T>& got, const std::string& what) {
+template <class T, class A>
+void expect_same(const std::vector<T, A>& want, const std::vector<T, A>& got,
+                 const std::string& what) {
   expect_same(std::span<const T>(want), std::span<const T>(got), what);
 }
 

@@ -18,6 +18,7 @@
 #include <span>
 #include <vector>
 
+#include "formation/core/page_spread_allocator.h"
 #include "formation/core/rng.h"
 #include "formation/envs/formation_params.h"
 #include "formation/envs/robot_model.h"
@@ -51,23 +52,25 @@ inline constexpr int kEpisodeCounterShift = 20;
 
 // Everything that evolves: the whole state a checkpoint must hold to continue bit for bit.
 // Plain data; every per-robot field is an N x B array, every per-formation field has B entries.
+// The arrays are SpreadVectors (std::vectors whose starts are spread over the 4 KiB page, so
+// that the step's side-by-side streams do not alias: page_spread_allocator.h).
 struct FormationState {
   int num_robots = 0;
   int num_formations = 0;
-  std::vector<float> robot_x, robot_y, robot_theta;  // axle pose
+  SpreadVector<float> robot_x, robot_y, robot_theta;  // axle pose
   // fastmath::sincos(robot_theta), kept so that a step computes it once (derived: restore()
   // recomputes it).
-  std::vector<float> robot_cos, robot_sin;
-  std::vector<float> estimate_x, estimate_y, estimate_theta;  // s_i^r
-  std::vector<float> last_action_x, last_action_y;            // applied a_i of the last step
-  std::vector<float> last_v, last_omega;                      // applied (v, omega) of the last step
-  std::vector<std::int32_t> episode_step;    // steps taken in the current episode (0..T-1)
-  std::vector<std::uint64_t> episode_index;  // number of the current episode (the rng counter)
+  SpreadVector<float> robot_cos, robot_sin;
+  SpreadVector<float> estimate_x, estimate_y, estimate_theta;  // s_i^r
+  SpreadVector<float> last_action_x, last_action_y;            // applied a_i of the last step
+  SpreadVector<float> last_v, last_omega;                      // applied (v, omega) of the last step
+  SpreadVector<std::int32_t> episode_step;    // steps taken in the current episode (0..T-1)
+  SpreadVector<std::uint64_t> episode_index;  // number of the current episode (the rng counter)
   // Accumulators of the current episode.
-  std::vector<float> episode_return;        // N x B, undiscounted sum of r_i
-  std::vector<float> episode_min_distance;  // min axle distance over pairs and steps (incl. start)
-  std::vector<std::uint8_t> episode_collided;
-  std::vector<float> episode_time_to_formation;  // s, -1 until the mean error first < threshold
+  SpreadVector<float> episode_return;        // N x B, undiscounted sum of r_i
+  SpreadVector<float> episode_min_distance;  // min axle distance over pairs and steps (incl. start)
+  SpreadVector<std::uint8_t> episode_collided;
+  SpreadVector<float> episode_time_to_formation;  // s, -1 until the mean error first < threshold
   // Counters since construction.
   std::uint64_t nonfinite_actions = 0;        // agent-actions applied as zero
   std::uint64_t initial_state_fallbacks = 0;  // starts that exhausted max_initial_attempts
@@ -184,17 +187,17 @@ class FormationBatch {
   std::uint64_t seed_ = 0;
   rng::Stream stream_ = rng::Stream::initial_state;
   FormationState state_;
-  std::vector<float> observation_buffers_[3];
+  SpreadVector<float> observation_buffers_[3];
   int current_obs_ = 0;  // index of the buffer observations() returns
   int next_obs_ = 1;     // index of the buffer next_observations() returns
-  std::vector<float> rewards_;
-  std::vector<std::uint8_t> terminal_, episode_end_;
-  std::vector<float> formation_error_;
-  std::vector<std::int32_t> collision_pairs_;
-  std::vector<float> completed_return_, completed_final_error_, completed_final_axle_error_,
+  SpreadVector<float> rewards_;
+  SpreadVector<std::uint8_t> terminal_, episode_end_;
+  SpreadVector<float> formation_error_;
+  SpreadVector<std::int32_t> collision_pairs_;
+  SpreadVector<float> completed_return_, completed_final_error_, completed_final_axle_error_,
       completed_min_distance_, completed_time_to_formation_;
-  std::vector<std::uint8_t> completed_collided_;
-  std::vector<std::uint64_t> completed_episode_index_;
+  SpreadVector<std::uint8_t> completed_collided_;
+  SpreadVector<std::uint64_t> completed_episode_index_;
   std::vector<std::uint64_t> block_nonfinite_;  // per block, summed in block order after a step
   std::vector<std::uint64_t> block_fallbacks_;
   std::vector<std::uint8_t> block_any_end_;

@@ -9,9 +9,9 @@ target_include_directories(formation_trainer PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(formation_trainer PUBLIC formation::envs formation::lib CLI11::CLI11
                                         PRIVATE formation::deploy)
-# MPI (FORMATION_BUILD_MPI = AUTO | ON | OFF): `formation sweep` under mpirun spreads its seeds
-# over the ranks. Only sweep_ranks.cpp calls MPI, and only when the process was started by
-# mpirun, so `formation train` never initialises it.
+# MPI (FORMATION_BUILD_MPI = AUTO | ON | OFF): under mpirun `formation sweep` spreads its seeds
+# over the ranks and `formation train` spreads each update's gradient blocks over them. Only
+# mpi_ranks.cpp calls MPI, and only when the process was started by mpirun.
 formation_tristate(FORMATION_BUILD_MPI mpi_mode)
 set(FORMATION_WITH_MPI 0)
 if(NOT mpi_mode STREQUAL "OFF")

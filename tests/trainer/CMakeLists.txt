@@ -13,13 +13,19 @@ foreach(name cli resume determinism eval sweep)
 endforeach()
 set_property(TEST trainer_test_resume APPEND PROPERTY LABELS slow)
 
-# formation sweep under a real mpirun (Debian's Open MPI), when the build has MPI.
+# formation sweep and train under a real mpirun (Debian's Open MPI), when the build has MPI.
 if(FORMATION_WITH_MPI)
   formation_test(trainer_test_sweep_mpi SOURCES test_sweep_mpi.cpp LIBS formation::trainer
                  LABELS "trainer;mpi" TIMEOUT 300)
   set_property(TEST trainer_test_sweep_mpi APPEND PROPERTY ENVIRONMENT
                "FORMATION_BIN=$<TARGET_FILE:formation>" "FORMATION_MPIEXEC=${MPIEXEC_EXECUTABLE}")
   add_dependencies(trainer_test_sweep_mpi formation)
+  # formation train with each update spread over the ranks.
+  formation_test(trainer_test_train_mpi SOURCES test_train_mpi.cpp LIBS formation::trainer
+                 LABELS "trainer;mpi" TIMEOUT 300)
+  set_property(TEST trainer_test_train_mpi APPEND PROPERTY ENVIRONMENT
+               "FORMATION_BIN=$<TARGET_FILE:formation>" "FORMATION_MPIEXEC=${MPIEXEC_EXECUTABLE}")
+  add_dependencies(trainer_test_train_mpi formation)
   # The sweep as a Slurm job on a one-node cluster the test starts itself (exit 77: skipped,
   # with the reason printed, when slurm-wlm/munge are missing or not root).
   add_test(NAME trainer_test_sweep_slurm
@@ -28,5 +34,5 @@ if(FORMATION_WITH_MPI)
                        SKIP_RETURN_CODE 77
                        ENVIRONMENT "FORMATION_BIN=$<TARGET_FILE:formation>;SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 else()
-  message(STATUS "trainer_test_sweep_mpi: not built (no MPI; tools/setup.sh installs it)")
+  message(STATUS "trainer_test_sweep_mpi, trainer_test_train_mpi: not built (no MPI; tools/setup.sh installs it)")
 endif()

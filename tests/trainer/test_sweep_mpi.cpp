@@ -4,39 +4,14 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
-#include <cstdlib>
 #include <thread>
 
 #include "formation/trainer/run_dir.h"
+#include "mpi_helpers.h"
 #include "sweep_helpers.h"
 
 namespace formation::trainer::testing {
 namespace {
-
-std::string mpiexec() {
-  const char* bin = std::getenv("FORMATION_MPIEXEC");
-  if (bin == nullptr) throw std::runtime_error("FORMATION_MPIEXEC is not set");
-  return bin;
-}
-
-// mpirun's settings for these machines (cluster-notes.md): as root, more ranks than cores, no
-// binding (each rank sees both cores), shared memory and TCP over loopback only.
-void use_local_mpi() {
-  setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 1);
-  setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 1);
-  setenv("OMPI_MCA_rmaps_base_oversubscribe", "1", 1);
-  setenv("OMPI_MCA_hwloc_base_binding_policy", "none", 1);
-  setenv("OMPI_MCA_btl", "self,vader,tcp", 1);
-  setenv("OMPI_MCA_btl_tcp_if_include", "lo", 1);
-  setenv("OMPI_MCA_oob_tcp_if_include", "lo", 1);
-  setenv("OMPI_MCA_mpi_yield_when_idle", "1", 1);
-}
-
-std::vector<std::string> under_mpirun(int ranks, const std::vector<std::string>& sweep_args) {
-  std::vector<std::string> args = {"-np", std::to_string(ranks), formation_bin()};
-  args.insert(args.end(), sweep_args.begin(), sweep_args.end());
-  return args;
-}
 
 TEST(SweepMpi, OneTwoAndThreeRanksGiveTheFilesOfOneProcess) {
   use_local_mpi();

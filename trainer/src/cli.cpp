@@ -14,7 +14,7 @@
 #include "formation/trainer/run_dir.h"
 #include "formation/trainer/seed_list.h"
 #include "formation/trainer/sweep.h"
-#include "formation/trainer/sweep_ranks.h"
+#include "formation/trainer/mpi_ranks.h"
 
 namespace formation::trainer {
 namespace {
@@ -193,7 +193,12 @@ int run_cli(int argc, char** argv) {
       request.resume = !flags.resume_dir.empty();
       request.out = request.resume ? flags.resume_dir : flags.out;
       request.force = flags.force;
-      return train_command(request);
+      // Under mpirun the ranks share each update's gradient blocks (the weights of one process).
+      const MpiRanks ranks;
+      request.ranks = &ranks;
+      const int code = train_command(request);
+      ranks.wait_for_all();  // the other ranks sleep while rank 0 writes and evaluates
+      return code;
     }
     if (eval_cmd->parsed()) {
       eval.checkpoint = eval_checkpoint;

@@ -28,7 +28,7 @@ bool Progress::stream_is_terminal(std::FILE* out) { return ::isatty(::fileno(out
 
 void Progress::tick(std::int64_t iteration, const MetricsLine& latest, double seconds,
                     std::int64_t start_iteration) {
-  if (!live_) return;
+  if (out_ == nullptr || !live_) return;
   if (seconds - last_draw_ < 0.2 && iteration != total_) return;
   last_draw_ = seconds;
   const double done = static_cast<double>(iteration - start_iteration);
@@ -45,7 +45,7 @@ void Progress::tick(std::int64_t iteration, const MetricsLine& latest, double se
 }
 
 void Progress::log(const MetricsLine& m, double seconds, std::int64_t start_iteration) {
-  if (live_) return;
+  if (out_ == nullptr || live_) return;
   const double done = static_cast<double>(m.iteration - start_iteration);
   const double rate = seconds > 0 ? done / seconds : 0;
   const double eta = rate > 0 ? static_cast<double>(total_ - m.iteration) / rate : -1;
@@ -60,6 +60,7 @@ void Progress::log(const MetricsLine& m, double seconds, std::int64_t start_iter
 }
 
 void Progress::message(const char* text) {
+  if (out_ == nullptr) return;
   if (live_ && dirty_) std::fputs("\n", out_);
   dirty_ = false;
   std::fputs(prefix_.c_str(), out_);
@@ -69,6 +70,7 @@ void Progress::message(const char* text) {
 }
 
 void Progress::finish() {
+  if (out_ == nullptr) return;
   if (live_ && dirty_) std::fputs("\n", out_);
   dirty_ = false;
   std::fflush(out_);

@@ -16,7 +16,7 @@
 #include "formation/trainer/run_dir.h"
 #include "formation/trainer/signals.h"
 #include "formation/trainer/sweep.h"
-#include "formation/trainer/sweep_ranks.h"
+#include "formation/trainer/mpi_ranks.h"
 #include "formation/trainer/sweep_summary.h"
 
 namespace formation::trainer {
@@ -364,7 +364,7 @@ int sweep_command(const SweepRequest& request) {
     throw UsageError("eval-episodes = " + std::to_string(request.config.run.eval_episodes) +
                      " is invalid for a sweep (every seed is evaluated); valid: [1, 100000]");
   }
-  const SweepRanks ranks;  // joins MPI under mpirun, before anything else is looked at
+  const MpiRanks ranks;  // joins MPI under mpirun, before anything else is looked at
 
   // Every rank plans every seed (the same files give the same plans) and the ranks agree before
   // anything is written: one bad directory stops all of them, with one line from rank 0.

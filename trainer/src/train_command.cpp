@@ -1,7 +1,12 @@
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
+#include <optional>
+#include <span>
 #include <string>
+#include <vector>
 
 #include "formation/core/checkpoint_file.h"
 #include "formation/trainer/commands.h"
@@ -59,74 +64,118 @@ void plot_learning_curve(const RunPaths& paths, Progress& progress) {
   }
 }
 
+// Under ranks, the first error of any rank (in rank order) on every rank, "" when none: every
+// rank checks the same files, and all must stop together before rank 0 writes anything.
+std::string first_error_of(const par::RankGroup& ranks, const std::string& mine) {
+  const auto size = static_cast<std::size_t>(ranks.size());
+  std::vector<std::int64_t> lengths(size),
+      ones(size, static_cast<std::int64_t>(sizeof(std::int64_t)));
+  const std::int64_t my_length = static_cast<std::int64_t>(mine.size());
+  ranks.allgather(std::as_bytes(std::span(&my_length, 1)),
+                  std::as_writable_bytes(std::span(lengths)), ones);
+  std::int64_t total = 0;
+  for (std::int64_t n : lengths) total += n;
+  if (total == 0) return {};
+  std::string all(static_cast<std::size_t>(total), '\0');
+  ranks.allgather(std::as_bytes(std::span(mine.data(), mine.size())),
+                  std::as_writable_bytes(std::span(all.data(), all.size())), lengths);
+  std::size_t at = 0;
+  for (std::int64_t n : lengths) {
+    if (n > 0) return all.substr(at, static_cast<std::size_t>(n));
+    at += static_cast<std::size_t>(n);
+  }
+  return {};
+}
+
 }  // namespace
 
 int train_command(const TrainRequest& request) {
   const RunPaths paths{request.out};
   const TrainConfig& config = request.config;
+  // Spread over ranks only when there are several; rank 0 (the lead) writes and prints.
+  const par::RankGroup* ranks =
+      request.ranks != nullptr && request.ranks->size() > 1 ? request.ranks : nullptr;
+  const bool lead = ranks == nullptr || ranks->rank() == 0;
 
   // ---- everything is checked before the run directory is touched
-  if (paths.dir.empty()) throw UsageError("--out: empty (valid: a directory path)");
-  std::error_code ec;
-  if (fs::exists(paths.dir, ec) && !fs::is_directory(paths.dir, ec)) {
-    throw UsageError(paths.dir.string() + ": exists and is not a directory (valid: a directory)");
-  }
   std::optional<CheckpointEntry> latest;
-  if (request.resume) {
-    const auto list = list_checkpoints(paths);
-    if (list.empty()) {
-      throw UsageError(
-          paths.checkpoints().string() +
-          ": no checkpoint to resume from (valid: a run directory of formation train)");
+  std::unique_ptr<TrainerState> state_owner;
+  std::string error;
+  try {
+    if (paths.dir.empty()) throw UsageError("--out: empty (valid: a directory path)");
+    std::error_code ec;
+    if (fs::exists(paths.dir, ec) && !fs::is_directory(paths.dir, ec)) {
+      throw UsageError(paths.dir.string() + ": exists and is not a directory (valid: a directory)");
     }
-    latest = list.back();
-  } else if (!request.force && !is_empty_or_missing(paths.dir)) {
-    throw UsageError(paths.dir.string() +
-                     ": not empty (valid: a new or empty directory; --resume continues a run, "
-                     "--force replaces it)");
+    if (request.resume) {
+      const auto list = list_checkpoints(paths);
+      if (list.empty()) {
+        throw UsageError(
+            paths.checkpoints().string() +
+            ": no checkpoint to resume from (valid: a run directory of formation train)");
+      }
+      latest = list.back();
+    } else if (!request.force && !is_empty_or_missing(paths.dir)) {
+      throw UsageError(paths.dir.string() +
+                       ": not empty (valid: a new or empty directory; --resume continues a run, "
+                       "--force replaces it)");
+    }
+    state_owner = std::make_unique<TrainerState>(config);
+    if (latest) {
+      try {
+        load_full_checkpoint(latest->path, *state_owner);
+      } catch (const CheckpointError& e) {
+        throw UsageError(e.what());
+      }
+      if (state_owner->counters.iteration > config.run.iterations) {
+        throw UsageError(
+            "--iterations = " + std::to_string(config.run.iterations) + " is invalid; valid: >= " +
+            std::to_string(state_owner->counters.iteration) + " (the checkpoint's iteration)");
+      }
+    }
+  } catch (const UsageError& e) {
+    if (ranks == nullptr) throw;
+    error = e.what();
   }
+  // Also the barrier that keeps rank 0 from writing before every rank has read the checkpoint.
+  if (ranks != nullptr) {
+    const std::string first = first_error_of(*ranks, error);
+    if (!first.empty()) throw UsageError(first);
+  }
+  TrainerState& state = *state_owner;
 
-  TrainerState state(config);
-  if (latest) {
-    try {
-      load_full_checkpoint(latest->path, state);
-    } catch (const CheckpointError& e) {
-      throw UsageError(e.what());
+  // ---- from here on the run directory is written (by the lead only)
+  std::optional<MetricsWriter> metrics;
+  if (lead) {
+    fs::create_directories(paths.dir);
+    if (!request.resume && request.force) remove_run_files(paths);
+    fs::create_directories(paths.checkpoints());
+    remove_temporaries(paths.dir);
+    remove_temporaries(paths.checkpoints());
+    write_file_atomic(paths.config(), to_toml(config));
+    if (request.resume) {
+      truncate_metrics(paths.metrics(), state.counters.iteration);
+    } else {
+      write_file_atomic(paths.metrics(), std::string());
     }
-    if (state.counters.iteration > config.run.iterations) {
-      throw UsageError("--iterations = " + std::to_string(config.run.iterations) +
-                       " is invalid; valid: >= " + std::to_string(state.counters.iteration) +
-                       " (the checkpoint's iteration)");
-    }
+    metrics.emplace(paths.metrics());
   }
-
-  // ---- from here on the run directory is written
-  fs::create_directories(paths.dir);
-  if (!request.resume && request.force) remove_run_files(paths);
-  fs::create_directories(paths.checkpoints());
-  remove_temporaries(paths.dir);
-  remove_temporaries(paths.checkpoints());
-  write_file_atomic(paths.config(), to_toml(config));
-  if (request.resume) {
-    truncate_metrics(paths.metrics(), state.counters.iteration);
-  } else {
-    write_file_atomic(paths.metrics(), std::string());
-  }
-  MetricsWriter metrics(paths.metrics());
 
   install_stop_handlers();
   const bool live = request.live_progress && Progress::stream_is_terminal(stdout);
-  Progress progress(stdout, live, config.run.iterations, request.progress_prefix);
+  Progress progress(lead ? stdout : nullptr, live, config.run.iterations, request.progress_prefix);
   {
-    char line[512];
+    const std::string spread =
+        ranks != nullptr ? ", each update over " + std::to_string(ranks->size()) + " ranks" : "";
+    char line[640];
     std::snprintf(line, sizeof(line),
                   "formation train: %s %s from iteration %lld to %lld, B = %d formations, U = %d, "
-                  "%d thread(s) %s",
+                  "%d thread(s) %s%s",
                   request.resume ? "resuming" : "training", paths.dir.c_str(),
                   static_cast<long long>(state.counters.iteration),
                   static_cast<long long>(config.run.iterations), config.run.formations,
                   config.run.updates_per_iteration, config.run.threads,
-                  std::string(par::to_string(config.run.backend)).c_str());
+                  std::string(par::to_string(config.run.backend)).c_str(), spread.c_str());
     progress.message(line);
   }
 
@@ -139,25 +188,30 @@ int train_command(const TrainRequest& request) {
   int stop_signal = 0;
 
   while (state.counters.iteration < config.run.iterations) {
-    train_iteration(state);
+    train_iteration(state, ranks);
     interval_steps += config.run.formations;
     const std::int64_t it = state.counters.iteration;
     if (it % config.run.log_every == 0) {
       const double dt = seconds_since(interval_start);
       latest_line = close_window(state, dt > 0 ? static_cast<double>(interval_steps) / dt : 0.0);
-      metrics.append(latest_line);
+      if (metrics) metrics->append(latest_line);
       progress.log(latest_line, seconds_since(t0), start_iteration);
       interval_start = Clock::now();
       interval_steps = 0;
     }
     if (it % config.run.checkpoint_every == 0) {
-      write_checkpoint(paths, state);
+      if (lead) write_checkpoint(paths, state);
       last_checkpoint = it;
     }
     progress.tick(it, latest_line, seconds_since(t0), start_iteration);
     stop_signal = stop_requested();
+    // A signal reaches the ranks at different moments: all stop after the same iteration.
+    if (ranks != nullptr && ranks->any(stop_signal != 0) && stop_signal == 0) {
+      stop_signal = SIGTERM;
+    }
     if (stop_signal != 0) break;
   }
+  if (!lead) return stop_signal != 0 ? 128 + stop_signal : 0;
   if (last_checkpoint != state.counters.iteration) {
     write_checkpoint(paths, state);
   } else if (state.counters.iteration == start_iteration) {

@@ -29,7 +29,7 @@ TrainerState::TrainerState(const TrainConfig& c)
       actions(static_cast<std::size_t>(batch.action_size())),
       observations_before(static_cast<std::size_t>(batch.observation_size())) {}
 
-void train_iteration(TrainerState& s) {
+void train_iteration(TrainerState& s, const par::RankGroup* ranks) {
   const int B = s.batch.num_formations();
   const auto obs = s.batch.observations();
   std::copy(obs.begin(), obs.end(), s.observations_before.begin());
@@ -80,7 +80,7 @@ void train_iteration(TrainerState& s) {
                                      s.config.learner.approx_window, s.approx_indices);
       s.replay.gather(s.approx_indices, s.executor, s.approx_samples.view());
     }
-    const maddpg::UpdateMetrics m = maddpg::update(s.learner, s.executor, view);
+    const maddpg::UpdateMetrics m = maddpg::update(s.learner, s.executor, view, ranks);
     s.counters.updates += 1;
     s.window.updates += 1;
     s.window.sum_critic_loss += m.critic_loss;

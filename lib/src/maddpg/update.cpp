@@ -28,6 +28,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -106,8 +107,8 @@ double reduce_and_step(TrainedNet& net, float* block_grads, std::int64_t num_blo
 
 }  // namespace
 
-UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
-                     const MinibatchView& mb) {
+UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, const MinibatchView& mb,
+                     const par::RankGroup* ranks) {
   const MaddpgConfig& config = learner.config;
   Workspaces& work = *learner.work;
   if (mb.batch != config.batch_size || mb.ld < mb.batch || mb.obs == nullptr || mb.act == nullptr ||
@@ -180,6 +181,8 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
   const float lambda = config.entropy_lambda;
   const float gamma = config.gamma;
   const bool local_critics = !layout.centralized;
+  // Spread over ranks, the optimizer steps run between phases (below), not in the tasks.
+  const bool spread = ranks != nullptr && ranks->size() > 1;
 
   // a'_j = action_scale * target actor_j(o'_j) on block b, into agent j's target_action rows,
   // by the task that claims (j, b) (state 0 free -> 1 being computed -> 2 done). A claim may be
@@ -274,7 +277,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     nn::mlp_backward<float>(
         critic.shape, critic.params.data(), x, s.critic, 0, n,
         w.critic_grad.data() + b * static_cast<std::int64_t>(critic.params.size()));
-    if (finishes_network(i)) {
+    if (!spread && finishes_network(i)) {
       w.critic_norm = reduce_and_step(learner.agents[si].critic, w.critic_grad.data(), nb,
                                       lr_factor * config.lr_critic, config.grad_clip, config.tau);
       critic_stepped(i).store(1, std::memory_order_release);
@@ -341,7 +344,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     nn::mlp_backward<float>(
         actor.shape, actor.params.data(), x, s.actor, 0, n,
         w.actor_grad.data() + b * static_cast<std::int64_t>(actor.params.size()));
-    if (finishes_network(n_agents + i)) {
+    if (!spread && finishes_network(n_agents + i)) {
       w.actor_norm = reduce_and_step(learner.agents[si].actor, w.actor_grad.data(), nb,
                                      lr_factor * config.lr_actor, config.grad_clip, config.tau);
     }
@@ -384,7 +387,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     nn::mlp_backward<float>(
         net.shape, net.params.data(), x, ws, 0, n,
         w.approx_grad[sj].data() + b * static_cast<std::int64_t>(net.params.size()));
-    if (finishes_network(2 * n_agents + p)) {
+    if (!spread && finishes_network(2 * n_agents + p)) {
       // Critic i's step comes after every critic (i, b) task, so after every target mean of
       // (i, j) this update: only then may the Polyak move the target.
       wait_for(critic_stepped(i), 1);
@@ -393,23 +396,141 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
     }
   };
 
+  // ---- spread over ranks: two phases, each followed by an exchange of the block results
+  // (gradients, losses, distances) and the optimizer steps. Every rank runs the tasks of its own
+  // blocks only; after the exchange every rank holds every block's results, byte for byte what
+  // one process computes, and runs the same optimizer steps on them. The phases are one valid
+  // order of the dependencies listed at the top, so the bits are those of one process.
+  const auto update_phases_over_ranks = [&] {
+    const int num_ranks = ranks->size();
+    const par::BlockRange mine = par::block_range_of_rank(nb, ranks->rank(), num_ranks);
+    const std::int64_t own = mine.size();
+    std::vector<ExchangedRows>& rows = work.exchanged_rows;
+    const auto add_rows = [&](void* base, std::size_t bytes_per_block) {
+      rows.push_back({static_cast<std::byte*>(base), static_cast<std::int64_t>(bytes_per_block)});
+    };
+    const auto exchange = [&] {
+      std::int64_t per_block = 0;
+      for (const ExchangedRows& r : rows) per_block += r.bytes_per_block;
+      work.exchange_counts.resize(static_cast<std::size_t>(num_ranks));
+      for (int r = 0; r < num_ranks; ++r) {
+        work.exchange_counts[static_cast<std::size_t>(r)] =
+            par::block_range_of_rank(nb, r, num_ranks).size() * per_block;
+      }
+      work.exchange_mine.resize(static_cast<std::size_t>(own * per_block));
+      work.exchange_all.resize(static_cast<std::size_t>(nb * per_block));
+      std::byte* to = work.exchange_mine.data();
+      for (const ExchangedRows& r : rows) {
+        const std::int64_t n = own * r.bytes_per_block;
+        if (n > 0)
+          std::memcpy(to, r.base + mine.begin * r.bytes_per_block, static_cast<std::size_t>(n));
+        to += n;
+      }
+      ranks->allgather(work.exchange_mine, work.exchange_all, work.exchange_counts);
+      const std::byte* from = work.exchange_all.data();
+      for (int rank = 0; rank < num_ranks; ++rank) {
+        const par::BlockRange theirs = par::block_range_of_rank(nb, rank, num_ranks);
+        for (const ExchangedRows& r : rows) {
+          const std::int64_t n = theirs.size() * r.bytes_per_block;
+          if (n > 0) {
+            std::memcpy(r.base + theirs.begin * r.bytes_per_block, from,
+                        static_cast<std::size_t>(n));
+          }
+          from += n;
+        }
+      }
+      rows.clear();
+    };
+    const auto own_tasks = [&](std::int64_t networks, const auto& task) {
+      if (own == 0) return;
+      executor.for_each_task_in_order(networks * own, [&](std::int64_t t) noexcept {
+        task(t / own, mine.begin + t % own, scratch());
+      });
+    };
+
+    // Phase 1: critics and approximations (an approximation task reads only its own network's
+    // parameters and the fit samples; its step moves the target the critic tasks read, so it
+    // comes after all of them, here after the exchange).
+    own_tasks(n_agents + num_pairs, [&](std::int64_t net, std::int64_t b, BlockScratch& s) {
+      if (net < n_agents) {
+        critic_task(static_cast<int>(net), b, s);
+      } else {
+        approx_task(net - n_agents, b, s);
+      }
+    });
+    for (int i = 0; i < n_agents; ++i) {
+      AgentWork& w = work.agents[static_cast<std::size_t>(i)];
+      add_rows(w.critic_grad.data(),
+               learner.agents[static_cast<std::size_t>(i)].critic.params.size() * sizeof(float));
+      add_rows(w.critic_loss.data(), sizeof(double));
+    }
+    for (const auto& [i, j] : work.approx_pairs) {
+      AgentWork& w = work.agents[static_cast<std::size_t>(i)];
+      add_rows(w.approx_grad[static_cast<std::size_t>(j)].data(),
+               learner.agents[static_cast<std::size_t>(i)]
+                       .approx[static_cast<std::size_t>(j)]
+                       .params.size() *
+                   sizeof(float));
+      add_rows(w.approx_loss[static_cast<std::size_t>(j)].data(), sizeof(double));
+    }
+    exchange();
+    executor.for_each_block(n_agents + num_pairs, [&](std::int64_t net) {
+      if (net < n_agents) {
+        const auto si = static_cast<std::size_t>(net);
+        work.agents[si].critic_norm =
+            reduce_and_step(learner.agents[si].critic, work.agents[si].critic_grad.data(), nb,
+                            lr_factor * config.lr_critic, config.grad_clip, config.tau);
+        critic_stepped(static_cast<int>(net)).store(1, std::memory_order_release);
+        return;
+      }
+      const auto [i, j] = work.approx_pairs[static_cast<std::size_t>(net - n_agents)];
+      const auto si = static_cast<std::size_t>(i);
+      const auto sj = static_cast<std::size_t>(j);
+      reduce_and_step(learner.agents[si].approx[sj], work.agents[si].approx_grad[sj].data(), nb,
+                      lr_factor * config.lr_approx, config.grad_clip, config.tau);
+    });
+
+    // Phase 2: actors, through the stepped critics.
+    own_tasks(n_agents, [&](std::int64_t i, std::int64_t b, BlockScratch& s) {
+      actor_task(static_cast<int>(i), b, s);
+    });
+    for (int i = 0; i < n_agents; ++i) {
+      AgentWork& w = work.agents[static_cast<std::size_t>(i)];
+      add_rows(w.actor_grad.data(),
+               learner.agents[static_cast<std::size_t>(i)].actor.params.size() * sizeof(float));
+      add_rows(w.actor_loss.data(), sizeof(double));
+      if (inferred) add_rows(w.distance.data(), sizeof(double));
+    }
+    exchange();
+    executor.for_each_block(n_agents, [&](std::int64_t i) {
+      const auto si = static_cast<std::size_t>(i);
+      work.agents[si].actor_norm =
+          reduce_and_step(learner.agents[si].actor, work.agents[si].actor_grad.data(), nb,
+                          lr_factor * config.lr_actor, config.grad_clip, config.tau);
+    });
+  };
+
   // The task list: critics, actors, approximations, each network's blocks consecutive (a
   // network finishes early and its step overlaps with later tasks; the small approximation tasks
   // last keep the region's tail short).
   const std::int64_t agent_tasks = n_agents * nb;
   // noexcept: a task that threw would leave the tasks waiting for it spinning (TBB cancels the
   // region, the waiters never see the flag); terminating names the exception instead.
-  executor.for_each_task_in_order(
-      2 * agent_tasks + num_pairs * nb, [&](std::int64_t task) noexcept {
-        BlockScratch& s = scratch();
-        if (task < agent_tasks) {
-          critic_task(static_cast<int>(task / nb), task % nb, s);
-        } else if (task < 2 * agent_tasks) {
-          actor_task(static_cast<int>((task - agent_tasks) / nb), (task - agent_tasks) % nb, s);
-        } else {
-          approx_task((task - 2 * agent_tasks) / nb, (task - 2 * agent_tasks) % nb, s);
-        }
-      });
+  if (!spread) {
+    executor.for_each_task_in_order(
+        2 * agent_tasks + num_pairs * nb, [&](std::int64_t task) noexcept {
+          BlockScratch& s = scratch();
+          if (task < agent_tasks) {
+            critic_task(static_cast<int>(task / nb), task % nb, s);
+          } else if (task < 2 * agent_tasks) {
+            actor_task(static_cast<int>((task - agent_tasks) / nb), (task - agent_tasks) % nb, s);
+          } else {
+            approx_task((task - 2 * agent_tasks) / nb, (task - 2 * agent_tasks) % nb, s);
+          }
+        });
+  } else {
+    update_phases_over_ranks();
+  }
 
   double approx_loss = 0.0;
   if (inferred && num_pairs > 0) {

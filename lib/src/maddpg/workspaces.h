@@ -3,6 +3,7 @@
 #pragma once
 
 #include <atomic>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -78,6 +79,13 @@ BlockScratch make_block_scratch(const MaddpgConfig& config, const CriticLayout& 
                                 const MlpShape& actor, const MlpShape& critic,
                                 const MlpShape& approx);
 
+// One array of per-block results an update spread over ranks exchanges: block b's bytes start
+// at base + b * bytes_per_block.
+struct ExchangedRows {
+  std::byte* base;
+  std::int64_t bytes_per_block;
+};
+
 struct Workspaces {
   int batch = 0;
   int block = 0;
@@ -96,6 +104,12 @@ struct Workspaces {
   // Per (agent j, block b), at j * num_blocks + b: target action a'_j of block b is 0 not
   // claimed, 1 being computed by the task that claimed it, 2 stored in target_action.
   std::vector<std::atomic<int>> target_action_state;
+  // An update spread over ranks (update.cpp): the arrays of one exchange and its staging bytes,
+  // sized on the first such update.
+  std::vector<ExchangedRows> exchanged_rows;
+  std::vector<std::int64_t> exchange_counts;
+  std::vector<std::byte> exchange_mine;
+  std::vector<std::byte> exchange_all;
   MlpShape actor_shape;
   MlpShape critic_shape;
   MlpShape approx_shape;

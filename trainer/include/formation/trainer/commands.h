@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "formation/core/actor_export.h"
+#include "formation/lib/rank_group.h"
 #include "formation/trainer/config.h"
 
 namespace formation::trainer {
@@ -24,6 +25,9 @@ struct TrainRequest {
   // every line starts with the prefix.
   bool live_progress = true;
   std::string progress_prefix;
+  // The ranks this run's updates are spread over (formation train under mpirun), or nullptr for
+  // one process. Same weights either way; rank 0 alone writes the run directory and prints.
+  const par::RankGroup* ranks = nullptr;
 };
 // Returns the exit code (0, or 128+signal when stopped by SIGINT/SIGTERM). Throws UsageError
 // for bad files (before anything in the run directory is written).

@@ -13,7 +13,8 @@ namespace formation::trainer {
 class Progress {
  public:
   // live: redraw one line (stdout is a terminal); otherwise plain lines. `prefix` starts every
-  // line (e.g. "seed 3: " for the runs of a sweep, whose ranks share one output).
+  // line (e.g. "seed 3: " for the runs of a sweep, whose ranks share one output). out nullptr:
+  // prints nothing (the ranks other than 0 of a training run).
   Progress(std::FILE* out, bool live, std::int64_t total_iterations, std::string prefix = {});
   static bool stream_is_terminal(std::FILE* out);
   // Called after every iteration with the latest completed metrics (live mode redraws at most

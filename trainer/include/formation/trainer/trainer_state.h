@@ -61,7 +61,9 @@ struct TrainerState {
 // True when the approximations fit their own latest samples (inferred maddpg, approx-window > 0).
 bool fits_latest_samples(const TrainConfig& config);
 
-void train_iteration(TrainerState& state);
+// One iteration. With ranks (several), every rank calls it on the same state and the updates'
+// gradient blocks are spread over them (maddpg::update): the state stays identical on every rank.
+void train_iteration(TrainerState& state, const par::RankGroup* ranks = nullptr);
 
 // The metrics line of the window so far (then the window restarts).
 MetricsLine close_window(TrainerState& state, double steps_per_second);

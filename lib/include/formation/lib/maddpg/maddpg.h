@@ -26,6 +26,7 @@
 #include "formation/lib/nn/adam.h"
 #include "formation/lib/nn/mlp.h"
 #include "formation/lib/parallel.h"
+#include "formation/lib/rank_group.h"
 #include "formation/lib/replay.h"
 
 namespace formation::maddpg {
@@ -123,8 +124,12 @@ void act(MaddpgLearner& learner, const par::Executor& executor, const float* obs
 
 // One update of every agent from one minibatch (batch == config.batch_size): in inferred mode
 // the approximation step first, then critics (eq. 11-12 / 13), actors (eq. 10), Polyak targets.
+// With a group of several ranks (every rank calls update with the same learner state and
+// minibatch), each rank computes the gradient blocks of its block range
+// (par::block_range_of_rank) and the ranks exchange them: the result on every rank has the bits
+// of the update without ranks.
 UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
-                     const MinibatchView& minibatch);
+                     const MinibatchView& minibatch, const par::RankGroup* ranks = nullptr);
 
 // Which of agent i's trained networks.
 enum class NetRole : std::uint8_t { actor = 0, critic = 1, approx = 2 };

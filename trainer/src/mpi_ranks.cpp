@@ -1,9 +1,11 @@
-#include "formation/trainer/sweep_ranks.h"
+#include "formation/trainer/mpi_ranks.h"
 
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <initializer_list>
+#include <limits>
+#include <stdexcept>
 #include <string>
 #include <thread>
 
@@ -39,7 +41,7 @@ bool launched_by_mpi() { return launcher_rank() >= 0; }
 
 bool built_with_mpi() { return FORMATION_WITH_MPI != 0; }
 
-SweepRanks::SweepRanks() {
+MpiRanks::MpiRanks() {
   if (!launched_by_mpi()) return;
 #if FORMATION_WITH_MPI
   int provided = 0;
@@ -58,13 +60,13 @@ SweepRanks::SweepRanks() {
 #endif
 }
 
-SweepRanks::~SweepRanks() {
+MpiRanks::~MpiRanks() {
 #if FORMATION_WITH_MPI
   if (joined_) MPI_Finalize();
 #endif
 }
 
-std::vector<std::vector<std::byte>> SweepRanks::gather_at_root(
+std::vector<std::vector<std::byte>> MpiRanks::gather_at_root(
     std::span<const std::byte> mine) const {
   std::vector<std::vector<std::byte>> all;
   if (!joined_) {
@@ -95,14 +97,14 @@ std::vector<std::vector<std::byte>> SweepRanks::gather_at_root(
   return all;
 }
 
-int SweepRanks::broadcast_from_root(int value) const {
+int MpiRanks::broadcast_from_root(int value) const {
 #if FORMATION_WITH_MPI
   if (joined_) MPI_Bcast(&value, 1, MPI_INT, 0, MPI_COMM_WORLD);
 #endif
   return value;
 }
 
-std::string SweepRanks::first_text_at_root(const std::string& mine) const {
+std::string MpiRanks::first_text_at_root(const std::string& mine) const {
   const auto* bytes = reinterpret_cast<const std::byte*>(mine.data());
   for (const auto& text : gather_at_root({bytes, mine.size()})) {
     if (!text.empty()) return {reinterpret_cast<const char*>(text.data()), text.size()};
@@ -110,7 +112,7 @@ std::string SweepRanks::first_text_at_root(const std::string& mine) const {
   return {};
 }
 
-void SweepRanks::wait_for_all() const {
+void MpiRanks::wait_for_all() const {
 #if FORMATION_WITH_MPI
   if (!joined_) return;
   MPI_Request request = MPI_REQUEST_NULL;
@@ -120,6 +122,43 @@ void SweepRanks::wait_for_all() const {
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
 #endif
+}
+
+void MpiRanks::allgather(std::span<const std::byte> mine, std::span<std::byte> all,
+                         std::span<const std::int64_t> counts) const {
+  if (!joined_ || size_ == 1) {
+    std::copy(mine.begin(), mine.end(), all.begin());
+    return;
+  }
+#if FORMATION_WITH_MPI
+  std::vector<int>& sizes = gather_sizes_;
+  std::vector<int>& offsets = gather_offsets_;
+  sizes.resize(static_cast<std::size_t>(size_));
+  offsets.resize(static_cast<std::size_t>(size_));
+  long long total = 0;
+  for (int r = 0; r < size_; ++r) {
+    const std::int64_t n = counts[static_cast<std::size_t>(r)];
+    // MPI counts are ints; an update's block results are far smaller (kilobytes).
+    if (n < 0 || total + n > std::numeric_limits<int>::max()) {
+      throw std::length_error("MpiRanks::allgather: more than 2^31 - 1 bytes");
+    }
+    sizes[static_cast<std::size_t>(r)] = static_cast<int>(n);
+    offsets[static_cast<std::size_t>(r)] = static_cast<int>(total);
+    total += n;
+  }
+  MPI_Allgatherv(mine.data(), static_cast<int>(mine.size()), MPI_BYTE, all.data(), sizes.data(),
+                 offsets.data(), MPI_BYTE, MPI_COMM_WORLD);
+#endif
+}
+
+bool MpiRanks::any(bool mine) const {
+  int value = mine ? 1 : 0;
+#if FORMATION_WITH_MPI
+  if (joined_ && size_ > 1) {
+    MPI_Allreduce(MPI_IN_PLACE, &value, 1, MPI_INT, MPI_LOR, MPI_COMM_WORLD);
+  }
+#endif
+  return value != 0;
 }
 
 }  // namespace formation::trainer

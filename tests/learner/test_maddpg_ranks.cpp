@@ -86,6 +86,8 @@ class ThreadRank final : public par::RankGroup {
 struct RankResult {
   std::vector<float> weights;
   std::vector<double> critic_losses;
+  std::vector<double> actor_losses;
+  std::vector<double> grad_norms;  // critic, actor of every update
   std::vector<double> distances;
   std::vector<double> approx_losses;
 };
@@ -100,6 +102,9 @@ RankResult run(const MaddpgConfig& c, const par::ExecutorConfig& ec, const par::
     const UpdateMetrics m =
         update(learner, ex, batches[static_cast<std::size_t>(u % 4)].view(), ranks);
     r.critic_losses.push_back(m.critic_loss);
+    r.actor_losses.push_back(m.actor_loss);
+    r.grad_norms.push_back(m.critic_grad_norm);
+    r.grad_norms.push_back(m.actor_grad_norm);
     r.distances.push_back(m.approx_distance);
     r.approx_losses.push_back(m.approx_loss);
   }
@@ -137,6 +142,8 @@ TEST_P(Ranks, EveryRankHasTheBitsOfOneProcessForEveryGroupSize) {
       const RankResult& g = got[static_cast<std::size_t>(r)];
       EXPECT_TRUE(testing::same_bits(want.weights, g.weights)) << size << " ranks, rank " << r;
       EXPECT_EQ(want.critic_losses, g.critic_losses) << size << " ranks, rank " << r;
+      EXPECT_EQ(want.actor_losses, g.actor_losses) << size << " ranks, rank " << r;
+      EXPECT_EQ(want.grad_norms, g.grad_norms) << size << " ranks, rank " << r;
       EXPECT_EQ(want.distances, g.distances) << size << " ranks, rank " << r;
       EXPECT_EQ(want.approx_losses, g.approx_losses) << size << " ranks, rank " << r;
     }

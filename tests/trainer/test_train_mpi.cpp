@@ -101,5 +101,32 @@ TEST(TrainMpi, ABadRunDirectoryIsOneErrorLineFromRankZero) {
   EXPECT_EQ(sha(out / "actor.bin"), actor_before);  // nothing was written
 }
 
+TEST(TrainMpi, RanksWithDifferentConfigsAreRefusedBeforeAnythingIsWritten) {
+  use_local_mpi();
+  const fs::path out = fresh_dir("train_mpi_mismatch");
+  // MPMD: rank 0 and rank 1 get different seeds.
+  std::vector<std::string> args = {"-np", "1", formation_bin()};
+  for (const std::string& a : tiny_run(out, 10, 1, "omp", "1")) args.push_back(a);
+  args.insert(args.end(), {":", "-np", "1", formation_bin()});
+  for (const std::string& a : tiny_run(out, 10, 1, "omp", "2")) args.push_back(a);
+  const RunResult r = run_program(mpiexec(), args);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(count_lines_starting_with(r.err, "formation: "), 1) << r.err;
+  EXPECT_NE(r.err.find("rank 1 runs another config or build than rank 0"), std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(out / "config.toml"));
+}
+
+TEST(TrainMpi, AFailureOfRankZeroAfterTheStartEndsEveryRankWithItsMessage) {
+  use_local_mpi();
+  // Every rank's checks pass (the directory does not exist), then rank 0 cannot create it: the
+  // other ranks would wait for rank 0 in the first update; MPI_Abort ends them (no hang).
+  const fs::path out = "/proc/formation-train-mpi-test";
+  const RunResult r = run_program(mpiexec(), under_mpirun(2, four_block_run(out, 10)));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(count_lines_starting_with(r.err, "formation: error (rank 0 of 2): "), 1) << r.err;
+  EXPECT_NE(r.err.find("/proc/formation-train-mpi-test"), std::string::npos) << r.err;
+}
+
 }  // namespace
 }  // namespace formation::trainer::testing

@@ -11,10 +11,10 @@
 
 #include "formation/trainer/commands.h"
 #include "formation/trainer/errors.h"
+#include "formation/trainer/mpi_ranks.h"
 #include "formation/trainer/run_dir.h"
 #include "formation/trainer/seed_list.h"
 #include "formation/trainer/sweep.h"
-#include "formation/trainer/mpi_ranks.h"
 
 namespace formation::trainer {
 namespace {
@@ -196,7 +196,30 @@ int run_cli(int argc, char** argv) {
       // Under mpirun the ranks share each update's gradient blocks (the weights of one process).
       const MpiRanks ranks;
       request.ranks = &ranks;
-      const int code = train_command(request);
+      int code = 0;
+      try {
+        code = train_command(request);
+      } catch (const UsageError& e) {
+        // Every rank raised it together (train_command agrees before writing): rank 0 prints,
+        // then all leave together, so that mpirun does not end rank 0 before it has printed.
+        if (prints_errors()) std::fprintf(stderr, "formation: %s\n", one_line(e.what()).c_str());
+        ranks.wait_for_all();
+        return 2;
+      } catch (const AgreedFailure& e) {
+        if (prints_errors()) {
+          std::fprintf(stderr, "formation: error: %s\n", one_line(e.what()).c_str());
+        }
+        ranks.wait_for_all();
+        return 1;
+      } catch (const std::exception& e) {
+        if (ranks.size() == 1) throw;
+        // One rank failed after the start (rank 0 could not write the run directory, memory):
+        // the others wait in collectives for it, so it ends the whole job.
+        std::fprintf(stderr, "formation: error (rank %d of %d): %s\n", ranks.rank(), ranks.size(),
+                     one_line(e.what()).c_str());
+        std::fflush(stderr);
+        ranks.abort(1);
+      }
       ranks.wait_for_all();  // the other ranks sleep while rank 0 writes and evaluates
       return code;
     }

@@ -124,6 +124,13 @@ void MpiRanks::wait_for_all() const {
 #endif
 }
 
+void MpiRanks::abort(int code) const {
+#if FORMATION_WITH_MPI
+  if (joined_) MPI_Abort(MPI_COMM_WORLD, code);
+#endif
+  std::exit(code);
+}
+
 void MpiRanks::allgather(std::span<const std::byte> mine, std::span<std::byte> all,
                          std::span<const std::int64_t> counts) const {
   if (!joined_ || size_ == 1) {

@@ -8,7 +8,9 @@
 #include <string>
 #include <vector>
 
+#include "formation/core/build_info.h"
 #include "formation/core/checkpoint_file.h"
+#include "formation/core/sha256.h"
 #include "formation/trainer/commands.h"
 #include "formation/trainer/errors.h"
 #include "formation/trainer/evaluation.h"
@@ -135,12 +137,35 @@ int train_command(const TrainRequest& request) {
     }
   } catch (const UsageError& e) {
     if (ranks == nullptr) throw;
-    error = e.what();
+    error = std::string("U") + e.what();  // the first letter keeps the kind through the exchange
+  } catch (const std::exception& e) {
+    if (ranks == nullptr) throw;
+    error = std::string("E") + e.what();
   }
   // Also the barrier that keeps rank 0 from writing before every rank has read the checkpoint.
   if (ranks != nullptr) {
     const std::string first = first_error_of(*ranks, error);
-    if (!first.empty()) throw UsageError(first);
+    if (!first.empty()) {
+      if (first[0] == 'U') throw UsageError(first.substr(1));
+      throw AgreedFailure(first.substr(1));
+    }
+    // Every rank must run the same config and build, or the exchanges do not match (different
+    // block counts) or the bits differ (another instruction set).
+    const std::string identity = to_toml(config) + build_info::fingerprint;
+    const std::string mine = sha256_hex(std::as_bytes(std::span(identity.data(), identity.size())));
+    std::string all(mine.size() * static_cast<std::size_t>(ranks->size()), '\0');
+    ranks->allgather(std::as_bytes(std::span(mine.data(), mine.size())),
+                     std::as_writable_bytes(std::span(all.data(), all.size())),
+                     std::vector<std::int64_t>(static_cast<std::size_t>(ranks->size()),
+                                               static_cast<std::int64_t>(mine.size())));
+    for (int r = 1; r < ranks->size(); ++r) {
+      if (all.compare(static_cast<std::size_t>(r) * mine.size(), mine.size(), all, 0,
+                      mine.size()) != 0) {
+        throw UsageError("rank " + std::to_string(r) +
+                         " runs another config or build than rank 0 (valid: the same binary, "
+                         "flags and config file on every rank)");
+      }
+    }
   }
   TrainerState& state = *state_owner;
 

@@ -11,4 +11,10 @@ struct UsageError : std::runtime_error {
   explicit UsageError(const std::string& message) : std::runtime_error(message) {}
 };
 
+// Another failure (exit code 1) that every rank of an MPI run raised together, before anything
+// was written: the CLI prints it once and all ranks leave together, like an agreed UsageError.
+struct AgreedFailure : std::runtime_error {
+  explicit AgreedFailure(const std::string& message) : std::runtime_error(message) {}
+};
+
 }  // namespace formation::trainer

@@ -48,6 +48,8 @@ class MpiRanks final : public par::RankGroup {
   // spinning as MPI's blocking collectives do: a rank whose seeds are done must not take a core
   // from the ranks still training.
   void wait_for_all() const;
+  // Ends every rank of the job with this exit code (MPI_Abort); with one process, exits.
+  [[noreturn]] void abort(int code) const;
 
   // par::RankGroup (MPI_Allgatherv of bytes; MPI_Allreduce with logical or). Blocking MPI
   // collectives: the ranks of one training run are all busy with the same iteration.

@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# formation sweep as a real Slurm job (Debian's slurm-wlm and munge): the test starts its own
+# formation sweep and train as real Slurm jobs (Debian's slurm-wlm and munge): the test starts its own
 # munged, slurmctld and slurmd on loopback, on free ports, with every file in a temporary
 # directory (SLURM_CONF points there; nothing in /etc is touched), submits
 # tools/slurm-sweep.sbatch with 2 tasks (srun --mpi=pmix) and checks that the job's sweep.json
 # is the one of a single process, byte for byte; then cancels a longer sweep job with SIGTERM
 # mid-run (what Slurm does at a job's time limit) and submits it again: the second job finishes
-# it with the files of an uninterrupted sweep. An EXIT trap stops everything it started.
+# it with the files of an uninterrupted sweep; finally a 2-task training job
+# (tools/slurm-train.sbatch) writes the actor.bin of one process. An EXIT trap stops everything
+# it started.
 # Exit 77 (ctest: skipped, the reason printed) when Slurm is not installed or not run as root.
 set -euo pipefail
 : "${FORMATION_BIN:?set by ctest}" "${SOURCE_DIR:?set by ctest}"
@@ -101,7 +103,7 @@ submit() {
   while [ "$1" != -- ]; do flags+=("$1"); shift; done
   shift
   sbatch "${flags[@]}" --ntasks=2 --cpus-per-task=1 --output="$output" \
-    --export=ALL,FORMATION="$FORMATION_BIN" "$SOURCE_DIR/tools/slurm-sweep.sbatch" "$@"
+    --export=ALL,FORMATION="$FORMATION_BIN" "$SOURCE_DIR/tools/${script:-slurm-sweep.sbatch}" "$@"
 }
 # submit_and_wait OUTPUT SWEEP_ARGS...: the job, to its end; fails unless it exits 0.
 submit_and_wait() {
@@ -138,3 +140,15 @@ submit_and_wait "$S/again.out" --out "$S/cut" "${long[@]}"
 grep -q "resuming" "$S/again.out" || fail "the second job resumed nothing"
 cmp -s "$S/whole/sweep.json" "$S/cut/sweep.json" || fail "stopped + resubmitted differs from whole"
 echo "ok: a job stopped by SIGTERM and submitted again wrote the files of an uninterrupted sweep"
+
+# ---- one training run as a 2-task job (tools/slurm-train.sbatch): each update's 4 gradient
+# blocks over the 2 ranks, the actor.bin of one process
+train=(--iterations 40 --formations 8 --batch-size 64 --block-size 16 --replay-capacity 4000
+       --warmup-iterations 4 --log-every 10 --checkpoint-every 10 --actor-hidden 16,16
+       --critic-hidden 16,16 --approx-hidden 16,16 --plot false --eval-episodes 0)
+"$FORMATION_BIN" train --out "$S/train_alone" "${train[@]}" --threads 1 > "$S/train_alone.out" 2>&1 ||
+  fail "single-process training"
+script=slurm-train.sbatch submit_and_wait "$S/train.out" --out "$S/train_slurm" "${train[@]}"
+grep -q "each update over 2 ranks" "$S/train.out" || fail "the training job did not spread its updates"
+cmp -s "$S/train_alone/actor.bin" "$S/train_slurm/actor.bin" || fail "the training job's actor.bin differs"
+echo "ok: the 2-task Slurm training job wrote the actor.bin of one process"

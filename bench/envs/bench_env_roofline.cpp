@@ -18,8 +18,16 @@
 // roofline pays that the same way the step does.) The model below uses whole floats:
 // 8 read-only + 39 read-write + 71 write-only = 188 B read + 440 B written = 628 B.
 //
+// nt:1 writes the write-only rows with non-temporal (streaming) stores instead, which skip the
+// write-allocate read: it measures what that read costs, not a ceiling the step could use. The
+// step keeps ordinary stores on purpose: its outputs are read right after it (the policy reads
+// the observations, the trainer the rewards), and streaming stores would send them to DRAM
+// just before that read.
+//
 //   build/release/bench/envs/bench_envs --benchmark_filter=Roofline
 #include <benchmark/benchmark.h>
+
+#include <immintrin.h>
 
 #include <algorithm>
 #include <vector>
@@ -36,9 +44,23 @@ constexpr int kWriteOnlyRows = 71;
 constexpr int kBytesPerFormation = 4 * (kReadOnlyRows + 2 * kReadWriteRows + kWriteOnlyRows);
 constexpr std::int64_t kBlock = 256;
 
+// dst[0, len) = src[0, len) with streaming stores; dst is 32-byte aligned (rows of a
+// SpreadVector start at a multiple of 64 B and blocks at multiples of 256 floats).
+__attribute__((target("avx"))) void stream_copy(float* __restrict dst, const float* __restrict src,
+                                                std::int64_t len) {
+  std::int64_t k = 0;
+  for (; k + 8 <= len; k += 8) _mm256_stream_ps(dst + k, _mm256_loadu_ps(src + k));
+  for (; k < len; ++k) dst[k] = src[k];
+}
+
 void BM_EnvStepRoofline(benchmark::State& state) {
   const std::int64_t b = state.range(0);
   const int threads = static_cast<int>(state.range(1));
+  const bool streaming = state.range(2) != 0;
+  if (streaming && !__builtin_cpu_supports("avx")) {
+    state.SkipWithError("nt:1 needs AVX, which this CPU does not have");
+    return;
+  }
   SpreadVector<float> read_only(static_cast<std::size_t>(kReadOnlyRows * b), 1.0F);
   SpreadVector<float> read_write(static_cast<std::size_t>(kReadWriteRows * b), 0.0F);
   SpreadVector<float> write_only(static_cast<std::size_t>(kWriteOnlyRows * b), 0.0F);
@@ -60,9 +82,14 @@ void BM_EnvStepRoofline(benchmark::State& state) {
       for (int r = 0; r < kWriteOnlyRows; ++r) {
         float* __restrict row = out + r * b;
         const float* __restrict src = rw + (r % kReadWriteRows) * b;
+        if (streaming) {
+          stream_copy(row, src, len);
+          continue;
+        }
 #pragma GCC ivdep
         for (std::int64_t k = 0; k < len; ++k) row[k] = src[k];
       }
+      if (streaming) _mm_sfence();
     });
   };
   for (int t = 0; t < 3; ++t) pass();
@@ -77,8 +104,8 @@ void BM_EnvStepRoofline(benchmark::State& state) {
   state.counters["threads"] = threads;
 }
 BENCHMARK(BM_EnvStepRoofline)
-    ->ArgNames({"B", "threads"})
-    ->ArgsProduct({{1024, 16384, 262144}, {1, 2}})
+    ->ArgNames({"B", "threads", "nt"})
+    ->ArgsProduct({{1024, 16384, 262144}, {1, 2}, {0, 1}})
     ->UseRealTime()
     ->MeasureProcessCPUTime();
 

@@ -32,6 +32,24 @@ inline std::string mode_name(const ::testing::TestParamInfo<Mode>& info) {
   return std::string(to_string(info.param.first)) + "_" + std::string(to_string(info.param.second));
 }
 
+// The small three-agent learner of the determinism tests (single process and ranks): batch 200
+// cut into blocks of block_size rows, so the block count is the test's choice.
+inline MaddpgConfig three_agent_config(Algo algo, PolicyKnowledge mode, int block_size) {
+  MaddpgConfig c;
+  c.num_agents = 3;
+  c.obs_dim = 5;
+  c.actor_hidden = {16, 16};
+  c.critic_hidden = {16, 16};
+  c.approx_hidden = {16};
+  c.batch_size = 200;
+  c.block_size = block_size;
+  c.algo = algo;
+  c.policy_knowledge = mode;
+  c.max_act_batch = 100;
+  c.seed = 21;
+  return c;
+}
+
 // An owning SoA minibatch (ld = batch).
 struct OwnedMinibatch {
   int batch = 0;

@@ -17,19 +17,7 @@ namespace formation::maddpg {
 namespace {
 
 MaddpgConfig small_config(Algo algo, PolicyKnowledge mode) {
-  MaddpgConfig c;
-  c.num_agents = 3;
-  c.obs_dim = 5;
-  c.actor_hidden = {16, 16};
-  c.critic_hidden = {16, 16};
-  c.approx_hidden = {16};
-  c.batch_size = 200;
-  c.block_size = 48;  // 48, 48, 48, 48, 8: five blocks
-  c.algo = algo;
-  c.policy_knowledge = mode;
-  c.max_act_batch = 100;
-  c.seed = 21;
-  return c;
+  return testing::three_agent_config(algo, mode, 48);  // 48, 48, 48, 48, 8: five blocks
 }
 
 // What every thread-rank of one group shares.

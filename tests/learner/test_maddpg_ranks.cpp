@@ -100,16 +100,22 @@ RankResult run(const MaddpgConfig& c, const par::ExecutorConfig& ec, const par::
   return r;
 }
 
-// Every rank of a group of `size` thread-ranks; rank r runs r % 2 + 1 threads on OpenMP for
-// even r, TBB for odd r.
-std::vector<RankResult> run_group(const MaddpgConfig& c, int size, bool poison = false) {
+// How the ranks of a group run their own updates: mixed = rank r runs r % 2 + 1 threads on
+// OpenMP for even r, TBB for odd r; serial = 1 thread each, so every thread of the test is a
+// std::thread that ThreadSanitizer sees (it does not see libgomp's or libtbb's hand-offs).
+enum class RankExecutors { mixed, serial };
+
+// Every rank of a group of `size` thread-ranks.
+std::vector<RankResult> run_group(const MaddpgConfig& c, int size, bool poison = false,
+                                  RankExecutors executors = RankExecutors::mixed) {
   SharedExchange shared(size);
   std::vector<RankResult> results(static_cast<std::size_t>(size));
   std::vector<std::thread> threads;
   for (int r = 0; r < size; ++r) {
     threads.emplace_back([&, r] {
       const ThreadRank rank(shared, r, poison);
-      const par::ExecutorConfig ec{r % 2 + 1,
+      const int threads_of_rank = executors == RankExecutors::serial ? 1 : r % 2 + 1;
+      const par::ExecutorConfig ec{threads_of_rank,
                                    r % 2 == 0 ? par::Backend::openmp : par::Backend::tbb};
       results[static_cast<std::size_t>(r)] = run(c, ec, &rank);
     });
@@ -120,12 +126,12 @@ std::vector<RankResult> run_group(const MaddpgConfig& c, int size, bool poison =
 
 class Ranks : public ::testing::TestWithParam<testing::Mode> {};
 
-TEST_P(Ranks, EveryRankHasTheBitsOfOneProcessForEveryGroupSize) {
-  const MaddpgConfig c = small_config(GetParam().first, GetParam().second);
+void expect_every_rank_has_the_bits_of_one_process(testing::Mode mode, RankExecutors executors) {
+  const MaddpgConfig c = small_config(mode.first, mode.second);
   const RankResult want = run(c, {1, par::Backend::openmp}, nullptr);
   // 2 and 3 split the five blocks unevenly (3+2, 2+2+1); 7 leaves two ranks without a block.
   for (int size : {1, 2, 3, 7}) {
-    const std::vector<RankResult> got = run_group(c, size);
+    const std::vector<RankResult> got = run_group(c, size, /*poison=*/false, executors);
     for (int r = 0; r < size; ++r) {
       const RankResult& g = got[static_cast<std::size_t>(r)];
       EXPECT_TRUE(testing::same_bits(want.weights, g.weights)) << size << " ranks, rank " << r;
@@ -136,6 +142,16 @@ TEST_P(Ranks, EveryRankHasTheBitsOfOneProcessForEveryGroupSize) {
       EXPECT_EQ(want.approx_losses, g.approx_losses) << size << " ranks, rank " << r;
     }
   }
+}
+
+TEST_P(Ranks, EveryRankHasTheBitsOfOneProcessForEveryGroupSize) {
+  expect_every_rank_has_the_bits_of_one_process(GetParam(), RankExecutors::mixed);
+}
+
+// The same with single-threaded ranks: the run to give ThreadSanitizer (tsan preset,
+// --gtest_filter='*SerialRanks*'), which checks the exchange between ranks for races.
+TEST_P(Ranks, SerialRanksHaveTheBitsOfOneProcessForEveryGroupSize) {
+  expect_every_rank_has_the_bits_of_one_process(GetParam(), RankExecutors::serial);
 }
 
 TEST_P(Ranks, EachRankComputesOnlyItsOwnBlocks) {

@@ -6,17 +6,20 @@
 //
 // Bytes per formation-step of FormationBatch::step for N = 4 (observation 12 floats per agent),
 // counted from step_kernel_body.h, as the program reads and writes them:
-//   read only     actions 8 floats                                               32 B
-//   read + write  x, y, theta, cos, sin, estimate x/y/theta, episode_return:
-//                 9 per robot = 36 floats; episode_step, min distance, time to
-//                 formation (3 x 4 B) + collided (1 B) per formation            157 B each way
-//   write only    last action x/y, last v/omega (16 floats), observations
-//                 (48 floats), rewards (4 floats); formation error, collision
-//                 pairs (2 x 4 B), terminal, episode_end (2 x 1 B)              282 B
-//   total         189 B read + 439 B written = 628 B
-// (a write-allocating cache also reads the 282 write-only bytes before writing them; the
+//   read only     actions 8 floats, the old heading cos/sin (observation fields 2
+//                 and 3 of s, their only home) 8 floats                          64 B
+//   read + write  x, y, theta, estimate x/y/theta, episode_return: 7 per robot =
+//                 28 floats; episode_step, min distance, time to formation
+//                 (3 x 4 B) + collided (1 B) per formation                      125 B each way
+//   write only    observations (48 floats: the applied action and the new
+//                 cos/sin included), rewards (4 floats); formation error,
+//                 collision pairs (2 x 4 B), episode_end (1 B)                  217 B
+//   total         189 B read + 342 B written = 531 B
+// (a write-allocating cache also reads the 217 write-only bytes before writing them; the
 // roofline pays that the same way the step does.) The model below uses whole floats:
-// 8 read-only + 39 read-write + 71 write-only = 188 B read + 440 B written = 628 B.
+// 16 read-only + 31 read-write + 54 write-only = 188 B read + 340 B written = 528 B.
+// Until 2026-12-18 the step also kept cos/sin, the applied action and (v, omega) in the state:
+// 8 + 39 + 71 rows, 628 B (docs/envs.md, "Fewer bytes").
 //
 // nt:1 writes the write-only rows with non-temporal (streaming) stores instead, which skip the
 // write-allocate read: it measures what that read costs, not a ceiling the step could use. The
@@ -38,9 +41,9 @@
 namespace formation::envs {
 namespace {
 
-constexpr int kReadOnlyRows = 8;
-constexpr int kReadWriteRows = 39;
-constexpr int kWriteOnlyRows = 71;
+constexpr int kReadOnlyRows = 16;
+constexpr int kReadWriteRows = 31;
+constexpr int kWriteOnlyRows = 54;
 constexpr int kBytesPerFormation = 4 * (kReadOnlyRows + 2 * kReadWriteRows + kWriteOnlyRows);
 constexpr std::int64_t kBlock = 256;
 

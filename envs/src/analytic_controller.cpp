@@ -46,6 +46,8 @@ void analytic_actions(const par::Executor& executor, const FormationBatch& batch
   const FormationModel& model = batch.model();
   const FormationParams& p = model.params;
   const FormationState& s = batch.state();
+  const float* obs = batch.observations().data();  // fields 2, 3: each robot's heading cos/sin
+  const std::int64_t obs_dim = model.observation_dim;
   const int n = model.num_robots;
   const std::int64_t b = batch.num_formations();
   const std::int64_t block_size = batch.block_size();
@@ -60,8 +62,8 @@ void analytic_actions(const par::Executor& executor, const FormationBatch& batch
       const std::int64_t at = i * b + k0;
       const float* __restrict x = s.robot_x.data() + at;
       const float* __restrict y = s.robot_y.data() + at;
-      const float* __restrict cs = s.robot_cos.data() + at;
-      const float* __restrict sn = s.robot_sin.data() + at;
+      const float* __restrict cs = obs + (i * obs_dim + 2) * b + k0;
+      const float* __restrict sn = obs + (i * obs_dim + 3) * b + k0;
       const float* __restrict ex = s.estimate_x.data() + at;
       const float* __restrict ey = s.estimate_y.data() + at;
       const float* __restrict et = s.estimate_theta.data() + at;

@@ -113,8 +113,7 @@ FormationBatch::FormationBatch(const FormationParams& params, int num_formations
   s.num_formations = num_formations;
   for (SpreadVector<float>* v :
        {&s.robot_x, &s.robot_y, &s.robot_theta, &s.estimate_x, &s.estimate_y, &s.estimate_theta,
-        &s.robot_cos, &s.robot_sin, &s.last_action_x, &s.last_action_y, &s.last_v, &s.last_omega,
-        &s.episode_return, &rewards_, &completed_return_}) {
+        &s.last_v, &s.last_omega, &s.episode_return, &rewards_, &completed_return_}) {
     *v = sized(nb);
   }
   s.episode_step.assign(static_cast<std::size_t>(b), 0);
@@ -128,7 +127,7 @@ FormationBatch::FormationBatch(const FormationParams& params, int num_formations
   formation_error_ = sized(b);
   collision_pairs_.assign(static_cast<std::size_t>(b), 0);
   for (SpreadVector<float>* v : {&completed_final_error_, &completed_final_axle_error_,
-                                &completed_min_distance_, &completed_time_to_formation_}) {
+                                 &completed_min_distance_, &completed_time_to_formation_}) {
     *v = sized(b);
   }
   completed_collided_.assign(static_cast<std::size_t>(b), 0);
@@ -201,16 +200,11 @@ bool FormationBatch::start_episode(int k) {
   }
   for (int i = 0; i < n; ++i) {
     const auto at = static_cast<std::size_t>(i * b + k);
-    const fastmath::SinCos heading = fastmath::sincos(s.robot_theta[at]);
-    s.robot_cos[at] = heading.cos;
-    s.robot_sin[at] = heading.sin;
     const Estimate e =
         initial_estimate(s.robot_x[at], s.robot_y[at], p.offsets[static_cast<std::size_t>(i)]);
     s.estimate_x[at] = e.x;
     s.estimate_y[at] = e.y;
     s.estimate_theta[at] = e.theta;
-    s.last_action_x[at] = 0.0F;
-    s.last_action_y[at] = 0.0F;
     s.last_v[at] = 0.0F;
     s.last_omega[at] = 0.0F;
     s.episode_return[at] = 0.0F;
@@ -222,7 +216,8 @@ bool FormationBatch::start_episode(int k) {
   return accepted;
 }
 
-void FormationBatch::write_observations_of(int k, float* obs) const {
+void FormationBatch::write_observations_of(int k, float* obs, const float* last_action_x,
+                                           const float* last_action_y) const {
   const FormationParams& p = model_.params;
   const int n = model_.num_robots;
   const std::int64_t b = num_formations_;
@@ -234,8 +229,9 @@ void FormationBatch::write_observations_of(int k, float* obs) const {
     const Vec2 desired =
         desired_position({s.estimate_x[at], s.estimate_y[at], s.estimate_theta[at]},
                          p.offsets[static_cast<std::size_t>(i)]);
-    write_observation(i, n, desired, hand, sc.cos, sc.sin,
-                      {s.last_action_x[at], s.last_action_y[at]}, s.robot_x.data() + k,
+    const Vec2 last_action =
+        last_action_x == nullptr ? Vec2{0.0F, 0.0F} : Vec2{last_action_x[at], last_action_y[at]};
+    write_observation(i, n, desired, hand, sc.cos, sc.sin, last_action, s.robot_x.data() + k,
                       s.robot_y.data() + k, b, p.sensing_radius,
                       obs + static_cast<std::int64_t>(i) * model_.observation_dim * b + k, b);
   }
@@ -251,7 +247,8 @@ void FormationBatch::step(const par::Executor& executor, std::span<const float> 
   const int next = (current_obs_ + 1) % 3;
   float* next_obs = observation_buffers_[next].data();
   const std::int64_t blocks = par::num_blocks_for(num_formations_, block_size_);
-  const detail::StepBlockData data = step_data();
+  detail::StepBlockData data = step_data();
+  data.observations = observation_buffers_[current_obs_].data();
   executor.for_each_block(
       blocks, [&](std::int64_t block) { step_kernel_(data, block, actions.data(), next_obs); });
   bool any_end = false;
@@ -282,7 +279,7 @@ detail::StepBlockData FormationBatch::step_data() {
   d.block_size = block_size_;
   d.state = &state_;
   d.rewards = rewards_.data();
-  d.terminal = terminal_.data();
+  d.record_twist = record_twist_;
   d.episode_end = episode_end_.data();
   d.formation_error = formation_error_.data();
   d.collision_pairs = collision_pairs_.data();
@@ -362,11 +359,15 @@ RobotSnapshot FormationBatch::robot(int i, int k) const {
   const FormationState& s = state_;
   RobotSnapshot r;
   r.pose = {s.robot_x[at], s.robot_y[at], s.robot_theta[at]};
-  r.hand =
-      hand_point(r.pose.x, r.pose.y, s.robot_cos[at], s.robot_sin[at], model_.params.hand_offset);
+  const fastmath::SinCos heading = fastmath::sincos(r.pose.theta);  // the observed cos/sin
+  r.hand = hand_point(r.pose.x, r.pose.y, heading.cos, heading.sin, model_.params.hand_offset);
   r.estimate = {s.estimate_x[at], s.estimate_y[at], s.estimate_theta[at]};
   r.desired = desired_position(r.estimate, model_.params.offsets[static_cast<std::size_t>(i)]);
-  r.last_action = {s.last_action_x[at], s.last_action_y[at]};
+  const std::span<const float> obs = observations();
+  const std::size_t field = (static_cast<std::size_t>(i) * model_.observation_dim + 4) *
+                                static_cast<std::size_t>(num_formations_) +
+                            static_cast<std::size_t>(k);
+  r.last_action = {obs[field], obs[field + static_cast<std::size_t>(num_formations_)]};
   r.last_twist = {s.last_v[at], s.last_omega[at]};
   return r;
 }
@@ -398,22 +399,38 @@ EpisodeSummary FormationBatch::completed_episode(int k) const {
 void FormationBatch::restore(const FormationState& saved) {
   const std::size_t b = static_cast<std::size_t>(num_formations_);
   const std::size_t nb = static_cast<std::size_t>(model_.num_robots) * b;
-  bool ok = saved.num_robots == model_.num_robots && saved.num_formations == num_formations_;
-  for (const SpreadVector<float>* v :
-       {&saved.robot_x, &saved.robot_y, &saved.robot_theta, &saved.estimate_x, &saved.estimate_y,
-        &saved.estimate_theta, &saved.last_action_x, &saved.last_action_y, &saved.last_v,
-        &saved.last_omega, &saved.episode_return}) {
-    ok = ok && v->size() == nb;
-  }
-  ok = ok && saved.episode_step.size() == b && saved.episode_index.size() == b &&
-       saved.episode_min_distance.size() == b && saved.episode_collided.size() == b &&
-       saved.episode_time_to_formation.size() == b;
-  if (!ok) {
+  if (saved.num_robots != model_.num_robots || saved.num_formations != num_formations_) {
     throw std::invalid_argument(
         "env state: " + std::to_string(saved.num_robots) + " robots x " +
         std::to_string(saved.num_formations) + " formations does not match the batch's " +
         std::to_string(model_.num_robots) + " x " + std::to_string(num_formations_));
   }
+  const auto check_size = [](const char* name, std::size_t size, std::size_t expected) {
+    if (size != expected) {
+      // The likely slip for the last actions: passing state() (where they are empty).
+      const bool live_state = size == 0 && std::string(name).starts_with("last_action");
+      throw std::invalid_argument(
+          "env state: " + std::string(name) + " has " + std::to_string(size) +
+          " values, expected " + std::to_string(expected) +
+          (live_state ? " (state() holds no last actions; restore takes saved_state())" : ""));
+    }
+  };
+  check_size("robot_x", saved.robot_x.size(), nb);
+  check_size("robot_y", saved.robot_y.size(), nb);
+  check_size("robot_theta", saved.robot_theta.size(), nb);
+  check_size("estimate_x", saved.estimate_x.size(), nb);
+  check_size("estimate_y", saved.estimate_y.size(), nb);
+  check_size("estimate_theta", saved.estimate_theta.size(), nb);
+  check_size("last_action_x", saved.last_action_x.size(), nb);
+  check_size("last_action_y", saved.last_action_y.size(), nb);
+  check_size("last_v", saved.last_v.size(), nb);
+  check_size("last_omega", saved.last_omega.size(), nb);
+  check_size("episode_return", saved.episode_return.size(), nb);
+  check_size("episode_step", saved.episode_step.size(), b);
+  check_size("episode_index", saved.episode_index.size(), b);
+  check_size("episode_min_distance", saved.episode_min_distance.size(), b);
+  check_size("episode_collided", saved.episode_collided.size(), b);
+  check_size("episode_time_to_formation", saved.episode_time_to_formation.size(), b);
   const auto finite_field = [](const char* name, const SpreadVector<float>& v, float limit) {
     for (std::size_t at = 0; at < v.size(); ++at) {
       if (!(std::fabs(v[at]) <= limit)) {  // false for NaN too
@@ -445,19 +462,32 @@ void FormationBatch::restore(const FormationState& saved) {
     }
   }
   state_ = saved;
-  state_.robot_cos.resize(nb);
-  state_.robot_sin.resize(nb);
-  for (std::size_t at = 0; at < nb; ++at) {
-    const fastmath::SinCos heading = fastmath::sincos(state_.robot_theta[at]);
-    state_.robot_cos[at] = heading.cos;
-    state_.robot_sin[at] = heading.sin;
-  }
   current_obs_ = 0;
   next_obs_ = 1;
   std::fill(observation_buffers_[1].begin(), observation_buffers_[1].end(), 0.0F);
   for (int k = 0; k < num_formations_; ++k) {
-    write_observations_of(k, observation_buffers_[current_obs_].data());
+    write_observations_of(k, observation_buffers_[current_obs_].data(), saved.last_action_x.data(),
+                          saved.last_action_y.data());
   }
+  // Their home from now on is the observations (see FormationState).
+  state_.last_action_x = SpreadVector<float>();
+  state_.last_action_y = SpreadVector<float>();
+}
+
+FormationState FormationBatch::saved_state() const {
+  FormationState saved = state_;
+  const std::size_t b = static_cast<std::size_t>(num_formations_);
+  const std::size_t od = static_cast<std::size_t>(model_.observation_dim);
+  const std::span<const float> obs = observations();
+  saved.last_action_x.resize(static_cast<std::size_t>(model_.num_robots) * b);
+  saved.last_action_y.resize(saved.last_action_x.size());
+  for (std::size_t i = 0; i < static_cast<std::size_t>(model_.num_robots); ++i) {
+    std::copy_n(obs.begin() + static_cast<std::ptrdiff_t>((i * od + 4) * b), b,
+                saved.last_action_x.begin() + static_cast<std::ptrdiff_t>(i * b));
+    std::copy_n(obs.begin() + static_cast<std::ptrdiff_t>((i * od + 5) * b), b,
+                saved.last_action_y.begin() + static_cast<std::ptrdiff_t>(i * b));
+  }
+  return saved;
 }
 
 }  // namespace formation::envs

@@ -23,8 +23,14 @@ struct StepBlockData {
   std::int64_t num_formations = 0;
   std::int64_t block_size = 0;
   FormationState* state = nullptr;
+  // s, the observations the actions answer (FormationBatch::observations()): the step reads each
+  // robot's old heading cos/sin from its fields 2 and 3, their only home.
+  const float* observations = nullptr;
   float* rewards = nullptr;
-  std::uint8_t* terminal = nullptr;
+  // state->last_v / last_omega are written only when true; otherwise the twist lives in chunk
+  // scratch (it is read back within the step only), which saves 2 x 4 B of stores and as many
+  // write-allocate reads per robot-step.
+  bool record_twist = false;
   std::uint8_t* episode_end = nullptr;
   float* formation_error = nullptr;
   std::int32_t* collision_pairs = nullptr;

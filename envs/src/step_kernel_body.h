@@ -37,6 +37,8 @@ enum ChunkRow : int {
   sum_theta,
   sum_error,
   min_distance2,
+  twist_v,  // applied (v, omega) of the robot in hand, when the state does not record them
+  twist_omega,
   kFixedRows  // then the new estimates: 3 rows per robot (x, y, theta)
 };
 
@@ -156,6 +158,9 @@ template <int kDegree>
   }
 
   // 1. Limits, conversion to (v, omega), exact unicycle integration, the new heading's sincos.
+  // The heading's cos/sin and the applied action live in the observations only (fields 2, 3 and
+  // 4, 5): the old cos/sin are read from s (io.observations); the applied action and the new
+  // cos/sin are written to s' and read back from there (in L1) later in the step.
   std::uint64_t nonfinite = 0;
   for (int i = 0; i < n_robots; ++i) {
     const std::int64_t at = i * b + k0;
@@ -164,12 +169,14 @@ template <int kDegree>
     float* __restrict x = s.robot_x.data() + at;
     float* __restrict y = s.robot_y.data() + at;
     float* __restrict th = s.robot_theta.data() + at;
-    float* __restrict cs = s.robot_cos.data() + at;
-    float* __restrict sn = s.robot_sin.data() + at;
-    float* __restrict lax = s.last_action_x.data() + at;
-    float* __restrict lay = s.last_action_y.data() + at;
-    float* __restrict lv = s.last_v.data() + at;
-    float* __restrict lw = s.last_omega.data() + at;
+    const float* __restrict cs = io.observations + (i * obs_dim + 2) * b + k0;
+    const float* __restrict sn = io.observations + (i * obs_dim + 3) * b + k0;
+    float* __restrict new_cs = next_obs + (i * obs_dim + 2) * b + k0;
+    float* __restrict new_sn = next_obs + (i * obs_dim + 3) * b + k0;
+    float* __restrict lax = next_obs + (i * obs_dim + 4) * b + k0;
+    float* __restrict lay = next_obs + (i * obs_dim + 5) * b + k0;
+    float* __restrict lv = io.record_twist ? s.last_v.data() + at : row(twist_v);
+    float* __restrict lw = io.record_twist ? s.last_omega.data() + at : row(twist_omega);
     // Non-finite flags go to a scratch row (an in-loop counter would keep the loop scalar).
     // Four short loops rather than one: one loop over everything runs out of SSE/AVX2
     // registers and spills (measured slower with 16 registers; no faster with AVX-512's 32).
@@ -196,8 +203,8 @@ template <int kDegree>
 #pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) {
       const fastmath::SinCos heading = fastmath::sincos(th[k]);
-      cs[k] = heading.cos;
-      sn[k] = heading.sin;
+      new_cs[k] = heading.cos;
+      new_sn[k] = heading.sin;
     }
     std::int32_t bad = 0;
     for (std::int64_t k = 0; k < len; ++k) bad += flags[k];
@@ -316,8 +323,8 @@ template <int kDegree>
     }
   }
 
-  // 4. Per robot: the new estimate into the state, desired point, errors, the first six
-  // observation fields, reward and return.
+  // 4. Per robot: the new estimate into the state, desired point, errors, observation fields
+  // 0 and 1 (2..5 were written in step 1), reward and return.
 #pragma GCC ivdep
   for (std::int64_t k = 0; k < len; ++k) sum_e[k] = 0.0F;
   // Locals, not p.*: a store through a float pointer may alias params, which would make GCC
@@ -327,10 +334,6 @@ template <int kDegree>
     const std::int64_t at = i * b + k0;
     const float* __restrict x = s.robot_x.data() + at;
     const float* __restrict y = s.robot_y.data() + at;
-    const float* __restrict cs = s.robot_cos.data() + at;
-    const float* __restrict sn = s.robot_sin.data() + at;
-    const float* __restrict lax = s.last_action_x.data() + at;
-    const float* __restrict lay = s.last_action_y.data() + at;
     const float* __restrict nx = row(kFixedRows + 3 * i + 0);
     const float* __restrict ny = row(kFixedRows + 3 * i + 1);
     const float* __restrict nt = row(kFixedRows + 3 * i + 2);
@@ -339,6 +342,10 @@ template <int kDegree>
     float* __restrict et = s.estimate_theta.data() + at;
     const std::int32_t* __restrict close = counts + static_cast<std::int64_t>(i) * stride;
     float* __restrict o = next_obs + (i * obs_dim) * b + k0;
+    const float* __restrict cs = o + 2 * b;
+    const float* __restrict sn = o + 3 * b;
+    const float* __restrict lax = o + 4 * b;
+    const float* __restrict lay = o + 5 * b;
     float* __restrict rew = io.rewards + at;
     float* __restrict ret = s.episode_return.data() + at;
     const Vec2 f = p.offsets[static_cast<std::size_t>(i)];
@@ -355,10 +362,6 @@ template <int kDegree>
       sum_e[k] += e;
       o[0 * b + k] = err_x;
       o[1 * b + k] = err_y;
-      o[2 * b + k] = cs[k];
-      o[3 * b + k] = sn[k];
-      o[4 * b + k] = lax[k];
-      o[5 * b + k] = lay[k];
       const float r = agent_reward(e, close[k], {lax[k], lay[k]}, weights);
       rew[k] = r;
       ret[k] += r;
@@ -375,7 +378,6 @@ template <int kDegree>
   float* __restrict min_dist = s.episode_min_distance.data() + k0;
   std::uint8_t* __restrict collided = s.episode_collided.data() + k0;
   float* __restrict ttf = s.episode_time_to_formation.data() + k0;
-  std::uint8_t* __restrict terminal = io.terminal + k0;
   std::uint8_t* __restrict ends = io.episode_end + k0;
 #pragma GCC ivdep
   for (std::int64_t k = 0; k < len; ++k) {
@@ -389,7 +391,6 @@ template <int kDegree>
     collided[k] = static_cast<std::uint8_t>(collided[k] | (pairs_col[k] > 0 ? 1 : 0));
     const bool first_in_formation = ttf[k] < 0.0F && mean_error < threshold;
     ttf[k] = first_in_formation ? static_cast<float>(steps) * dt : ttf[k];
-    terminal[k] = 0;
     ends[k] = steps >= horizon ? 1 : 0;
   }
   std::uint8_t any_end = 0;
@@ -447,8 +448,8 @@ template <int kDegree>
 
 // Writes every observation field of formations [k0, k0 + len) from the state (after a reset of
 // all of them): the same robot_model.h functions as FormationBatch::write_observations_of, in
-// loops over formations. robot_cos/robot_sin hold fastmath::sincos(robot_theta), the value
-// write_observations_of computes.
+// loops over formations (the heading's sincos included, vectorized like step 1's). A fresh
+// episode has applied no action yet: fields 4 and 5 are zero.
 [[gnu::always_inline]] inline void observe_body(const StepBlockData& io, std::int64_t block,
                                                 float* obs) {
   const FormationModel& model = *io.model;
@@ -464,25 +465,28 @@ template <int kDegree>
     const std::int64_t at = i * b + k0;
     const float* __restrict x = s.robot_x.data() + at;
     const float* __restrict y = s.robot_y.data() + at;
-    const float* __restrict cs = s.robot_cos.data() + at;
-    const float* __restrict sn = s.robot_sin.data() + at;
-    const float* __restrict lax = s.last_action_x.data() + at;
-    const float* __restrict lay = s.last_action_y.data() + at;
+    const float* __restrict th = s.robot_theta.data() + at;
     const float* __restrict ex = s.estimate_x.data() + at;
     const float* __restrict ey = s.estimate_y.data() + at;
     const float* __restrict et = s.estimate_theta.data() + at;
     float* __restrict o = obs + (i * obs_dim) * b + k0;
+    float* __restrict cs = o + 2 * b;
+    float* __restrict sn = o + 3 * b;
     const Vec2 f = p.offsets[static_cast<std::size_t>(i)];
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const fastmath::SinCos heading = fastmath::sincos(th[k]);
+      cs[k] = heading.cos;
+      sn[k] = heading.sin;
+    }
 #pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) {
       const Vec2 desired = desired_position({ex[k], ey[k], et[k]}, f);
       const Vec2 hand = hand_point(x[k], y[k], cs[k], sn[k], d);
       o[0 * b + k] = desired.x - hand.x;
       o[1 * b + k] = desired.y - hand.y;
-      o[2 * b + k] = cs[k];
-      o[3 * b + k] = sn[k];
-      o[4 * b + k] = lax[k];
-      o[5 * b + k] = lay[k];
+      o[4 * b + k] = 0.0F;
+      o[5 * b + k] = 0.0F;
     }
   }
   const float sensing = p.sensing_radius;

@@ -44,6 +44,7 @@ void run_equivalence(std::uint64_t seed, fe::GraphKind graph, int batch_size, in
   const int dim = fe::observation_dim(n);
   formation::par::Executor executor;
   fe::FormationBatch batch(f.params, batch_size, seed);
+  batch.set_record_twist(true);  // (v, omega) are compared too
   const std::int64_t b = batch_size;
 
   // The batch side's policies.
@@ -110,8 +111,9 @@ void run_equivalence(std::uint64_t seed, fe::GraphKind graph, int batch_size, in
     for (int i = 0; i < n; ++i) {
       const fd::TickResult& r = ticks[static_cast<std::size_t>(i)];
       ASSERT_EQ(r.state, fd::GateState::running) << "step " << step << " robot " << i;
-      expect_bitwise(static_cast<float>(r.action_x), s.last_action_x[at(i)], "a_x", step, i);
-      expect_bitwise(static_cast<float>(r.action_y), s.last_action_y[at(i)], "a_y", step, i);
+      const fe::Vec2 applied = batch.robot(i, k).last_action;
+      expect_bitwise(static_cast<float>(r.action_x), applied.x, "a_x", step, i);
+      expect_bitwise(static_cast<float>(r.action_y), applied.y, "a_y", step, i);
       expect_bitwise(static_cast<float>(r.v_model), s.last_v[at(i)], "v", step, i);
       expect_bitwise(static_cast<float>(r.omega_model), s.last_omega[at(i)], "omega", step, i);
       // The robot's own next pose by the model: what the env integrated.

@@ -67,6 +67,7 @@ TEST(FormationBatch, MatchesTheScalarReferenceBitForBit) {
   const int b = 7;
   const std::uint64_t seed = 42;
   FormationBatch batch(params, b, seed, rng::Stream::initial_state, /*block_size=*/3);
+  batch.set_record_twist(true);
   const FormationModel& model = batch.model();
   const int n = model.num_robots;
   const int od = model.observation_dim;
@@ -167,7 +168,7 @@ TEST(FormationBatch, AutoResetAtTheHorizon) {
   const par::Executor executor;
   std::vector<float> act(static_cast<std::size_t>(batch.action_size()), 0.2F);
   // Stagger the episodes: formation k has already taken 2k steps.
-  FormationState state = batch.state();
+  FormationState state = batch.saved_state();
   state.episode_step = {0, 2, 4};
   batch.restore(state);
   const int expected_end[3] = {5, 3, 1};
@@ -199,7 +200,7 @@ TEST(FormationBatch, AutoResetAtTheHorizon) {
         EXPECT_EQ(bits(batch.state().robot_x[i * b + k]), bits(fresh.robots[i].pose.x));
         EXPECT_EQ(bits(batch.state().robot_theta[i * b + k]), bits(fresh.robots[i].pose.theta));
         EXPECT_EQ(bits(batch.state().estimate_y[i * b + k]), bits(fresh.robots[i].estimate.y));
-        EXPECT_EQ(batch.state().last_action_x[i * b + k], 0.0F);
+        EXPECT_EQ(batch.robot(i, k).last_action.x, 0.0F);
       }
       expect_same_bits(now, reference_observations(model, fresh), "reset observations");
       // next_observations is pre-reset: the last applied action (0.2, 0.2) is in it.
@@ -229,7 +230,7 @@ TEST(FormationBatch, ObservationLayout) {
     params.sensing_radius = sensing;
     const int b = 2;
     FormationBatch batch(params, b, 1);
-    FormationState s = batch.state();
+    FormationState s = batch.saved_state();
     // Formation 1: a hand-made state.
     const float x[4] = {0.0F, 1.0F, -2.5F, 0.5F}, y[4] = {0.0F, 0.5F, 1.0F, -1.0F};
     const float th[4] = {0.3F, -1.2F, 3.0F, 2.0F};
@@ -288,7 +289,7 @@ TEST(FormationBatch, ObservationLayout) {
 FormationBatch still_formation(const FormationParams& params, const float* x, const float* y,
                                const float* th) {
   FormationBatch batch(params, 1, 1);
-  FormationState s = batch.state();
+  FormationState s = batch.saved_state();
   for (int i = 0; i < params.num_robots; ++i) {
     s.robot_x[i] = x[i];
     s.robot_y[i] = y[i];
@@ -391,6 +392,7 @@ TEST(FormationBatch, ControlRewardTermAlone) {
 
 TEST(FormationBatch, NoNaNEverEntersTheState) {
   FormationBatch batch(FormationParams{}, 64, 5, rng::Stream::initial_state, 16);
+  batch.set_record_twist(true);
   const par::Executor executor;
   std::vector<float> act(static_cast<std::size_t>(batch.action_size()));
   const float specials[] = {NAN, INFINITY, -INFINITY, 3e38F, -3e38F, 1e-40F, 0.0F, 1e20F};
@@ -406,10 +408,10 @@ TEST(FormationBatch, NoNaNEverEntersTheState) {
       }
     }
     batch.step(executor, act);
-    const FormationState& s = batch.state();
+    const FormationState s = batch.saved_state();
     for (const SpreadVector<float>* v :
          {&s.robot_x, &s.robot_y, &s.robot_theta, &s.estimate_x, &s.estimate_y, &s.estimate_theta,
-          &s.last_v, &s.last_omega, &s.episode_return}) {
+          &s.last_action_x, &s.last_action_y, &s.last_v, &s.last_omega, &s.episode_return}) {
       for (float value : *v) ASSERT_TRUE(std::isfinite(value)) << step;
     }
     for (std::size_t q = 0; q < s.last_v.size(); ++q) {
@@ -442,7 +444,7 @@ RunResult run_batch(int b, int threads, par::Backend backend, int steps, int blo
     r.error.insert(r.error.end(), batch.formation_error().begin(), batch.formation_error().end());
     r.ends.insert(r.ends.end(), batch.episode_end().begin(), batch.episode_end().end());
   }
-  r.state = batch.state();
+  r.state = batch.saved_state();
   r.obs.assign(batch.observations().begin(), batch.observations().end());
   r.next_obs.assign(batch.next_observations().begin(), batch.next_observations().end());
   return r;
@@ -455,6 +457,8 @@ void expect_same_state(const FormationState& a, const FormationState& b) {
   expect_same_bits(a.estimate_x, b.estimate_x, "estimate_x");
   expect_same_bits(a.estimate_y, b.estimate_y, "estimate_y");
   expect_same_bits(a.estimate_theta, b.estimate_theta, "estimate_theta");
+  expect_same_bits(a.last_action_x, b.last_action_x, "last_action_x");
+  expect_same_bits(a.last_action_y, b.last_action_y, "last_action_y");
   expect_same_bits(a.last_v, b.last_v, "last_v");
   expect_same_bits(a.last_omega, b.last_omega, "last_omega");
   expect_same_bits(a.episode_return, b.episode_return, "episode_return");
@@ -514,24 +518,27 @@ using testing::message_of_call;
 
 TEST(FormationBatch, RestoreChecksTheState) {
   FormationBatch batch(FormationParams{}, 3, 1);
-  FormationState s = batch.state();
+  FormationState s = batch.saved_state();
   s.robot_theta[4] = 4.0F;
   EXPECT_EQ(message_of_call([&] { batch.restore(s); }),
             "env state: robot_theta[4] = 4 is outside the valid range [-pi, pi]");
-  s = batch.state();
+  s = batch.saved_state();
   s.estimate_y[2] = NAN;
   EXPECT_EQ(message_of_call([&] { batch.restore(s); }),
             "env state: estimate_y[2] = nan is not finite");
-  s = batch.state();
+  s = batch.saved_state();
   s.episode_step[1] = 100;
   EXPECT_EQ(message_of_call([&] { batch.restore(s); }),
             "env state: episode_step 100 is outside the valid range 0..99");
-  s = batch.state();
+  s = batch.saved_state();
   s.robot_x.pop_back();
   EXPECT_EQ(message_of_call([&] { batch.restore(s); }),
-            "env state: 4 robots x 3 formations does not match the batch's 4 x 3");
+            "env state: robot_x has 11 values, expected 12");
+  EXPECT_EQ(message_of_call([&] { batch.restore(batch.state()); }),
+            "env state: last_action_x has 0 values, expected 12 (state() holds no last actions; "
+            "restore takes saved_state())");
   FormationBatch other(FormationParams{}, 5, 1);
-  EXPECT_EQ(message_of_call([&] { batch.restore(other.state()); }),
+  EXPECT_EQ(message_of_call([&] { batch.restore(other.saved_state()); }),
             "env state: 4 robots x 5 formations does not match the batch's 4 x 3");
   EXPECT_EQ(message_of_call([&] { batch.robot(4, 0); }),
             "robot: (4, 0) is outside the valid range (0..3, 0..2)");
@@ -549,7 +556,7 @@ TEST(FormationBatch, RestoreContinuesBitForBit) {
     a.step(executor, act);
   }
   FormationBatch b(FormationParams{}, 5, 3);
-  b.restore(a.state());
+  b.restore(a.saved_state());
   expect_same_bits(std::vector<float>(b.observations().begin(), b.observations().end()),
                    std::vector<float>(a.observations().begin(), a.observations().end()),
                    "restored observations");
@@ -558,7 +565,7 @@ TEST(FormationBatch, RestoreContinuesBitForBit) {
     a.step(executor, act);
     b.step(executor, act);
   }
-  expect_same_state(b.state(), a.state());
+  expect_same_state(b.saved_state(), a.saved_state());
 }
 
 TEST(FormationBatch, RobotSnapshot) {

@@ -1,7 +1,7 @@
 // Runtime ISA dispatch: every compiled copy of the batched step (baseline = the build's -march,
 // AVX2, AVX-512) produces the same bits as the baseline copy, for every output and every state
 // field, over random, extreme and non-finite actions and across auto-resets. A copy this CPU
-// cannot run is skipped with the reason printed.
+// cannot run is skipped with the reason printed. Recording the twist changes no other bit.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -46,8 +46,6 @@ void expect_same_state(const FormationState& a, const FormationState& b, const s
   expect_same(a.robot_x, b.robot_x, at + " robot_x");
   expect_same(a.robot_y, b.robot_y, at + " robot_y");
   expect_same(a.robot_theta, b.robot_theta, at + " robot_theta");
-  expect_same(a.robot_cos, b.robot_cos, at + " robot_cos");
-  expect_same(a.robot_sin, b.robot_sin, at + " robot_sin");
   expect_same(a.estimate_x, b.estimate_x, at + " estimate_x");
   expect_same(a.estimate_y, b.estimate_y, at + " estimate_y");
   expect_same(a.estimate_theta, b.estimate_theta, at + " estimate_theta");
@@ -121,6 +119,8 @@ void expect_isa_matches_baseline(KernelIsa isa) {
     FormationBatch got(c.params, c.num_formations, 11, rng::Stream::initial_state, c.block_size,
                        isa);
     ASSERT_EQ(got.kernel_isa(), isa);
+    want.set_record_twist(true);
+    got.set_record_twist(true);
     std::vector<float> act(static_cast<std::size_t>(want.action_size()));
     int ends = 0;
     for (int step = 0; step < 250; ++step) {
@@ -149,7 +149,7 @@ void expect_isa_matches_baseline(KernelIsa isa) {
         ASSERT_EQ(bits(a.min_distance), bits(b.min_distance)) << at;
         ASSERT_EQ(bits(a.time_to_formation), bits(b.time_to_formation)) << at;
       }
-      expect_same_state(want.state(), got.state(), at);
+      expect_same_state(want.saved_state(), got.saved_state(), at);
     }
     EXPECT_GT(ends, 0);  // resets were crossed
     EXPECT_GT(want.nonfinite_actions(), 0U);
@@ -190,6 +190,41 @@ TEST(KernelIsa, AnUnavailablePathIsAClearError) {
     return;
   }
   GTEST_SKIP() << "every compiled path is available on this CPU: nothing to refuse";
+}
+
+// Recording the applied twist (FormationBatch::set_record_twist) is a store more, on every path:
+// it changes no output and no other state bit, and without it last_v / last_omega stay zero.
+TEST(KernelIsa, RecordingTheTwistChangesNoOtherBit) {
+  const par::Executor executor({2, par::Backend::tbb});
+  for (KernelIsa isa : {KernelIsa::baseline, KernelIsa::avx2, KernelIsa::avx512}) {
+    if (!kernel_isa_available(isa)) continue;
+    SCOPED_TRACE(to_string(isa));
+    FormationBatch recording(varied_params(), 37, 5, rng::Stream::initial_state, 16, isa);
+    FormationBatch plain(varied_params(), 37, 5, rng::Stream::initial_state, 16, isa);
+    recording.set_record_twist(true);
+    ASSERT_TRUE(recording.record_twist());
+    ASSERT_FALSE(plain.record_twist());
+    std::vector<float> act(static_cast<std::size_t>(plain.action_size()));
+    bool some_twist = false;
+    for (int step = 0; step < 130; ++step) {  // two episodes and some
+      fill_actions(act, step);
+      recording.step(executor, act);
+      plain.step(executor, act);
+      const std::string at = "step " + std::to_string(step);
+      expect_same(recording.next_observations(), plain.next_observations(), at + " next_obs");
+      expect_same(recording.observations(), plain.observations(), at + " observations");
+      expect_same(recording.rewards(), plain.rewards(), at + " rewards");
+      FormationState want = recording.saved_state();
+      const FormationState got = plain.saved_state();
+      for (float v : got.last_v) ASSERT_EQ(bits(v), 0U) << at;
+      for (float w : got.last_omega) ASSERT_EQ(bits(w), 0U) << at;
+      for (float v : want.last_v) some_twist = some_twist || v != 0.0F;
+      want.last_v = got.last_v;
+      want.last_omega = got.last_omega;
+      expect_same_state(want, got, at);
+    }
+    EXPECT_TRUE(some_twist) << "the recording batch stored no twist";
+  }
 }
 
 TEST(KernelIsa, Avx2MatchesBaselineBitForBit) { expect_isa_matches_baseline(KernelIsa::avx2); }

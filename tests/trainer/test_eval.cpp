@@ -108,6 +108,7 @@ TEST_F(TrainerEval, TrajectoriesCsvMatchesTheFigures) {
   }
   EXPECT_EQ(rows, 101 * 4);          // steps 0..T for 4 robots
   EXPECT_LE(max_speed, 1.0 + 1e-5);  // |v| <= v_max
+  EXPECT_GT(max_speed, 0.1);         // the twist is recorded (set_record_twist), not left zero
   const double final_error = error_sum[100] / 4;
   EXPECT_NEAR(final_error, figure(r.out, "analytic", "mean_final_error"), 1e-3);
 }

@@ -94,6 +94,7 @@ ControllerFigures evaluate_controller(const par::Executor& executor,
   const int T = params.horizon;
   params.horizon = T + 1;
   envs::FormationBatch batch(params, episodes, seed, rng::Stream::evaluation);
+  batch.set_record_twist(trajectories != nullptr);  // the trajectory rows carry (v, omega)
   const int B = episodes;
   const int N = batch.num_robots();
   const int O = batch.observation_dim();

@@ -72,7 +72,7 @@ void save_full_checkpoint(const std::filesystem::path& path, const TrainerState&
   maddpg::save_learner(s.learner, writer);
   s.replay.save(writer, "replay");
   writer.add_section("env.state", [&](SectionWriter& w) {
-    const envs::FormationState& e = s.batch.state();
+    const envs::FormationState e = s.batch.saved_state();  // with the last actions
     w.value(static_cast<std::int32_t>(e.num_robots));
     w.value(static_cast<std::int32_t>(e.num_formations));
     for_each_env_field(e, [&](const char*, const auto& v) {
@@ -145,7 +145,7 @@ void load_full_checkpoint(const std::filesystem::path& path, TrainerState& s) {
   });
   maddpg::load_learner(s.learner, reader);
   s.replay.load(reader, "replay");
-  envs::FormationState env = s.batch.state();
+  envs::FormationState env = s.batch.saved_state();  // every field sized for this batch
   reader.read_section("env.state", [&](SectionReader& r) {
     const auto robots = r.value<std::int32_t>();
     const auto formations = r.value<std::int32_t>();

@@ -58,12 +58,19 @@ struct FormationState {
   int num_robots = 0;
   int num_formations = 0;
   SpreadVector<float> robot_x, robot_y, robot_theta;  // axle pose
-  // fastmath::sincos(robot_theta), kept so that a step computes it once (derived: restore()
-  // recomputes it).
-  SpreadVector<float> robot_cos, robot_sin;
+  // (The heading's fastmath::sincos is derived data with one home, fields 2 and 3 of
+  // FormationBatch::observations(): a step reads the old one there and computes the new one
+  // once. Keeping a copy here too cost 32 B of stores per formation-step.)
   SpreadVector<float> estimate_x, estimate_y, estimate_theta;  // s_i^r
-  SpreadVector<float> last_action_x, last_action_y;            // applied a_i of the last step
-  SpreadVector<float> last_v, last_omega;                      // applied (v, omega) of the last step
+  // Applied a_i of the last step (zero at an episode's start). Its home in a live batch is
+  // fields 4 and 5 of observations(), so in FormationBatch::state() these two are EMPTY (a copy
+  // here cost 2 x 4 B of stores and as many write-allocate reads per robot-step);
+  // FormationBatch::saved_state() fills them, and restore() takes them.
+  SpreadVector<float> last_action_x, last_action_y;
+  // Applied (v, omega) of the last step, written only while FormationBatch::record_twist() is
+  // on (otherwise zero, or the values of the last recorded step). A diagnostic: no later step
+  // reads it.
+  SpreadVector<float> last_v, last_omega;
   SpreadVector<std::int32_t> episode_step;    // steps taken in the current episode (0..T-1)
   SpreadVector<std::uint64_t> episode_index;  // number of the current episode (the rng counter)
   // Accumulators of the current episode.
@@ -94,7 +101,7 @@ struct RobotSnapshot {
   Estimate estimate;  // s_i^r
   Vec2 desired;       // p_i^d from the robot's own estimate
   Vec2 last_action;   // applied a_i of the last step
-  Twist last_twist;   // applied (v, omega) of the last step
+  Twist last_twist;   // applied (v, omega) of the last step (FormationState::last_v)
 };
 
 class FormationBatch {
@@ -113,6 +120,12 @@ class FormationBatch {
 
   // Every formation starts its next episode now (episode counter + 1); outputs are cleared.
   void reset_all();
+
+  // Whether step() stores the applied twist in state().last_v / last_omega (default off: it is
+  // a diagnostic for trajectory files and tests, and storing it is about 7% of the step's
+  // memory traffic). Changes no other output or state bit.
+  void set_record_twist(bool on) { record_twist_ = on; }
+  bool record_twist() const { return record_twist_; }
 
   // ---- sizes and model --------------------------------------------------------------------
   const FormationModel& model() const { return model_; }
@@ -142,7 +155,7 @@ class FormationBatch {
   std::span<const float> rewards() const { return rewards_; }
   std::span<const std::uint8_t> terminal() const {
     return terminal_;
-  }  // always 0 (no terminal state)
+  }  // always 0 (no terminal state; written once, never by a step)
   std::span<const std::uint8_t> episode_end() const {
     return episode_end_;
   }  // time limit: bootstrap
@@ -157,10 +170,15 @@ class FormationBatch {
   std::span<const float> completed_return() const { return completed_return_; }  // N x B
 
   // ---- state --------------------------------------------------------------------------------
+  // The live state, without copying: every field but last_action_x/y, which are empty (see
+  // FormationState).
   const FormationState& state() const { return state_; }
+  // A complete copy, last actions included (from observations()): what a checkpoint saves and
+  // restore() takes. Allocates.
+  FormationState saved_state() const;
   // Continue from a saved state (same params and B): checks every size, that every float is
   // finite, headings in [-pi, pi] and episode steps in 0..T-1 (std::invalid_argument naming the
-  // field); robot_cos/robot_sin are recomputed. Observations are recomputed from the state.
+  // field). Observations (the heading's cos/sin with them) are recomputed from the state.
   void restore(const FormationState& state);
   // Robot i of formation k now.
   RobotSnapshot robot(int i, int k) const;
@@ -170,7 +188,10 @@ class FormationBatch {
   // Draws formation k's initial state for its episode state_.episode_index[k]; returns false
   // when the rejection rounds ran out (the last draw is kept).
   bool start_episode(int k);
-  void write_observations_of(int k, float* obs) const;
+  // Formation k's observations from the state into obs; its last actions from
+  // last_action_x/y[i * B + k], or zero (a fresh episode) when they are null.
+  void write_observations_of(int k, float* obs, const float* last_action_x = nullptr,
+                             const float* last_action_y = nullptr) const;
   detail::StepBlockData step_data();
   void finish_block(const detail::StepBlockData& data, std::int64_t block, const float* next_obs,
                     float* obs);
@@ -184,6 +205,7 @@ class FormationBatch {
   void (*observe_kernel_)(const detail::StepBlockData&, std::int64_t block, float* obs) = nullptr;
   int num_formations_ = 0;
   int block_size_ = 0;
+  bool record_twist_ = false;
   std::uint64_t seed_ = 0;
   rng::Stream stream_ = rng::Stream::initial_state;
   FormationState state_;

@@ -133,7 +133,11 @@ void Executor::for_each_block(std::int64_t num_blocks, const Body& body) const {
           [&](const oneapi::tbb::blocked_range<std::int64_t>& r) {
             for (std::int64_t b = r.begin(); b != r.end(); ++b) body(b);
           },
-          oneapi::tbb::simple_partitioner());
+          // Blocks are independent, so the partitioner moves no bit. auto_partitioner hands each
+          // thread a few contiguous runs of blocks and splits further only when a thread steals;
+          // simple_partitioner's one task per block cost the env step 5% at B = 16384 on 2
+          // threads (docs/envs.md, "Fewer bytes").
+          oneapi::tbb::auto_partitioner());
     });
   }
 }

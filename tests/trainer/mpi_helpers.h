@@ -1,9 +1,14 @@
 // Running the formation binary under a real mpirun (Debian's Open MPI) on loopback.
 #pragma once
 
+#include <sys/types.h>
+
+#include <chrono>
 #include <cstdlib>
+#include <fstream>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "process_helpers.h"
@@ -27,6 +32,22 @@ inline void use_local_mpi() {
   setenv("OMPI_MCA_btl_tcp_if_include", "lo", 1);
   setenv("OMPI_MCA_oob_tcp_if_include", "lo", 1);
   setenv("OMPI_MCA_mpi_yield_when_idle", "1", 1);
+}
+
+// The direct children of `parent` (mpirun's ranks on one node), from /proc; waits up to ~10 s
+// for `count` of them to appear. Empty when they do not.
+inline std::vector<pid_t> child_processes(pid_t parent, std::size_t count) {
+  const std::string path =
+      "/proc/" + std::to_string(parent) + "/task/" + std::to_string(parent) + "/children";
+  std::vector<pid_t> pids;
+  for (int attempt = 0; attempt < 2000; ++attempt) {
+    pids.clear();
+    std::ifstream in(path);
+    for (pid_t pid = 0; in >> pid;) pids.push_back(pid);
+    if (pids.size() >= count) return pids;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return {};
 }
 
 // mpirun's arguments for `ranks` processes of formation with these arguments.

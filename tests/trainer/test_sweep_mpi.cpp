@@ -1,5 +1,5 @@
 // formation sweep under a real mpirun (Debian's Open MPI, loopback only): 1, 2 and 3 ranks give
-// the files of one process, byte for byte; a sweep stopped under mpirun with 2 ranks and
+// the files of one process, byte for byte; a sweep whose 2 ranks are stopped by SIGTERM and
 // finished with 3 gives the files of an uninterrupted one.
 #include <gtest/gtest.h>
 
@@ -53,9 +53,13 @@ TEST(SweepMpi, StoppedWithTwoRanksAndFinishedWithThreeEqualsUninterrupted) {
   for (int i = 0; i < 4000 && list_checkpoints(seed1).empty(); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
-  // mpirun passes SIGTERM on to every rank (then SIGKILLs stragglers): the ranks stop at their
-  // next iteration with a checkpoint, or are killed between atomic writes; either can resume.
-  ::kill(pid, SIGTERM);
+  // The ranks themselves get the SIGTERM, as from a batch system's time limit or scancel.
+  // (Signalled, mpirun would forward it only after odls_base_sigkill_timeout, 1 s, and SIGKILL
+  // the ranks 1 s later: on a loaded machine that can cut a rank off before the stop report;
+  // test_train_mpi signals mpirun.) Every rank stops at its next iteration with a checkpoint.
+  const std::vector<pid_t> ranks = child_processes(pid, 2);
+  ASSERT_EQ(ranks.size(), 2U) << "mpirun's 2 ranks did not appear";
+  for (pid_t rank : ranks) ::kill(rank, SIGTERM);
   // Seed 1's first checkpoint is at iteration 10 of 400, and 4 seeds share 2 ranks: far from done.
   EXPECT_NE(wait_exit(pid), 0);
   EXPECT_FALSE(fs::exists(cut / "sweep.json"));

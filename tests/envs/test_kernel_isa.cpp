@@ -64,6 +64,19 @@ void expect_same_state(const FormationState& a, const FormationState& b, const s
   ASSERT_EQ(a.initial_state_fallbacks, b.initial_state_fallbacks) << at;
 }
 
+// Every output buffer of the last step.
+void expect_same_outputs(const FormationBatch& want, const FormationBatch& got,
+                         const std::string& at) {
+  expect_same(want.next_observations(), got.next_observations(), at + " next_observations");
+  expect_same(want.observations(), got.observations(), at + " observations");
+  expect_same(want.rewards(), got.rewards(), at + " rewards");
+  expect_same(want.terminal(), got.terminal(), at + " terminal");
+  expect_same(want.episode_end(), got.episode_end(), at + " episode_end");
+  expect_same(want.formation_error(), got.formation_error(), at + " formation_error");
+  expect_same(want.collision_pairs(), got.collision_pairs(), at + " collision_pairs");
+  expect_same(want.completed_return(), got.completed_return(), at + " completed_return");
+}
+
 // Actions of one step: mostly uniform in [-2, 2] (some beyond v_max), about 3% each NaN, +-inf,
 // huge, tiny (subnormal) or exactly zero.
 void fill_actions(std::vector<float>& act, int step) {
@@ -128,14 +141,7 @@ void expect_isa_matches_baseline(KernelIsa isa) {
       want.step(executor, act);
       got.step(executor, act);
       const std::string at = "step " + std::to_string(step);
-      expect_same(want.next_observations(), got.next_observations(), at + " next_observations");
-      expect_same(want.observations(), got.observations(), at + " observations");
-      expect_same(want.rewards(), got.rewards(), at + " rewards");
-      expect_same(want.terminal(), got.terminal(), at + " terminal");
-      expect_same(want.episode_end(), got.episode_end(), at + " episode_end");
-      expect_same(want.formation_error(), got.formation_error(), at + " formation_error");
-      expect_same(want.collision_pairs(), got.collision_pairs(), at + " collision_pairs");
-      expect_same(want.completed_return(), got.completed_return(), at + " completed_return");
+      expect_same_outputs(want, got, at);
       for (int k = 0; k < c.num_formations; ++k) {
         if (want.episode_end()[static_cast<std::size_t>(k)] == 0) continue;
         ++ends;
@@ -211,9 +217,7 @@ TEST(KernelIsa, RecordingTheTwistChangesNoOtherBit) {
       recording.step(executor, act);
       plain.step(executor, act);
       const std::string at = "step " + std::to_string(step);
-      expect_same(recording.next_observations(), plain.next_observations(), at + " next_obs");
-      expect_same(recording.observations(), plain.observations(), at + " observations");
-      expect_same(recording.rewards(), plain.rewards(), at + " rewards");
+      expect_same_outputs(recording, plain, at);
       FormationState want = recording.saved_state();
       const FormationState got = plain.saved_state();
       for (float v : got.last_v) ASSERT_EQ(bits(v), 0U) << at;

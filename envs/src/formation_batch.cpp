@@ -6,6 +6,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 #include "formation/envs/robot_model.h"
 #include "step_kernel.h"
@@ -405,55 +406,29 @@ void FormationBatch::restore(const FormationState& saved) {
         std::to_string(saved.num_formations) + " formations does not match the batch's " +
         std::to_string(model_.num_robots) + " x " + std::to_string(num_formations_));
   }
-  const auto check_size = [](const char* name, std::size_t size, std::size_t expected) {
-    if (size != expected) {
+  const float pi = 3.14159265358979323846F;
+  for_each_state_array(saved, [&](const StateArrayInfo& info, const auto& v) {
+    const std::size_t expected = info.per_robot ? nb : b;
+    if (v.size() != expected) {
       // The likely slip for the last actions: passing state() (where they are empty).
-      const bool live_state = size == 0 && std::string(name).starts_with("last_action");
+      const bool live_state = v.empty() && std::string(info.name).starts_with("last_action");
       throw std::invalid_argument(
-          "env state: " + std::string(name) + " has " + std::to_string(size) +
+          "env state: " + std::string(info.name) + " has " + std::to_string(v.size()) +
           " values, expected " + std::to_string(expected) +
           (live_state ? " (state() holds no last actions; restore takes saved_state())" : ""));
     }
-  };
-  check_size("robot_x", saved.robot_x.size(), nb);
-  check_size("robot_y", saved.robot_y.size(), nb);
-  check_size("robot_theta", saved.robot_theta.size(), nb);
-  check_size("estimate_x", saved.estimate_x.size(), nb);
-  check_size("estimate_y", saved.estimate_y.size(), nb);
-  check_size("estimate_theta", saved.estimate_theta.size(), nb);
-  check_size("last_action_x", saved.last_action_x.size(), nb);
-  check_size("last_action_y", saved.last_action_y.size(), nb);
-  check_size("last_v", saved.last_v.size(), nb);
-  check_size("last_omega", saved.last_omega.size(), nb);
-  check_size("episode_return", saved.episode_return.size(), nb);
-  check_size("episode_step", saved.episode_step.size(), b);
-  check_size("episode_index", saved.episode_index.size(), b);
-  check_size("episode_min_distance", saved.episode_min_distance.size(), b);
-  check_size("episode_collided", saved.episode_collided.size(), b);
-  check_size("episode_time_to_formation", saved.episode_time_to_formation.size(), b);
-  const auto finite_field = [](const char* name, const SpreadVector<float>& v, float limit) {
-    for (std::size_t at = 0; at < v.size(); ++at) {
-      if (!(std::fabs(v[at]) <= limit)) {  // false for NaN too
-        throw std::invalid_argument(
-            "env state: " + std::string(name) + "[" + std::to_string(at) +
-            "] = " + format_value(static_cast<double>(v[at])) +
-            (limit < 4.0F ? " is outside the valid range [-pi, pi]" : " is not finite"));
+    if constexpr (std::is_same_v<typename std::decay_t<decltype(v)>::value_type, float>) {
+      const float limit = info.angle ? pi : std::numeric_limits<float>::max();
+      for (std::size_t at = 0; at < v.size(); ++at) {
+        if (!(std::fabs(v[at]) <= limit)) {  // false for NaN too
+          throw std::invalid_argument(
+              "env state: " + std::string(info.name) + "[" + std::to_string(at) +
+              "] = " + format_value(static_cast<double>(v[at])) +
+              (info.angle ? " is outside the valid range [-pi, pi]" : " is not finite"));
+        }
       }
     }
-  };
-  const float pi = 3.14159265358979323846F;
-  const float any = std::numeric_limits<float>::max();
-  finite_field("robot_x", saved.robot_x, any);
-  finite_field("robot_y", saved.robot_y, any);
-  finite_field("robot_theta", saved.robot_theta, pi);
-  finite_field("estimate_x", saved.estimate_x, any);
-  finite_field("estimate_y", saved.estimate_y, any);
-  finite_field("estimate_theta", saved.estimate_theta, pi);
-  finite_field("last_action_x", saved.last_action_x, any);
-  finite_field("last_action_y", saved.last_action_y, any);
-  finite_field("last_v", saved.last_v, any);
-  finite_field("last_omega", saved.last_omega, any);
-  finite_field("episode_return", saved.episode_return, any);
+  });
   for (std::int32_t step : saved.episode_step) {
     if (step < 0 || step >= model_.params.horizon) {
       throw std::invalid_argument("env state: episode_step " + std::to_string(step) +

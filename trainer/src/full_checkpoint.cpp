@@ -25,27 +25,6 @@ void read_counters(SectionReader& r, TrainCounters& c) {
   }
 }
 
-// One list of the env state's vectors drives both save and load, so no field is left out of one.
-template <class State, class Fn>
-void for_each_env_field(State& s, Fn&& fn) {
-  fn("robot_x", s.robot_x);
-  fn("robot_y", s.robot_y);
-  fn("robot_theta", s.robot_theta);
-  fn("estimate_x", s.estimate_x);
-  fn("estimate_y", s.estimate_y);
-  fn("estimate_theta", s.estimate_theta);
-  fn("last_action_x", s.last_action_x);
-  fn("last_action_y", s.last_action_y);
-  fn("last_v", s.last_v);
-  fn("last_omega", s.last_omega);
-  fn("episode_step", s.episode_step);
-  fn("episode_index", s.episode_index);
-  fn("episode_return", s.episode_return);
-  fn("episode_min_distance", s.episode_min_distance);
-  fn("episode_collided", s.episode_collided);
-  fn("episode_time_to_formation", s.episode_time_to_formation);
-}
-
 }  // namespace
 
 void save_full_checkpoint(const std::filesystem::path& path, const TrainerState& s) {
@@ -75,7 +54,7 @@ void save_full_checkpoint(const std::filesystem::path& path, const TrainerState&
     const envs::FormationState e = s.batch.saved_state();  // with the last actions
     w.value(static_cast<std::int32_t>(e.num_robots));
     w.value(static_cast<std::int32_t>(e.num_formations));
-    for_each_env_field(e, [&](const char*, const auto& v) {
+    envs::for_each_state_array(e, [&](const envs::StateArrayInfo&, const auto& v) {
       using T = typename std::decay_t<decltype(v)>::value_type;
       w.values<T>(std::span<const T>(v));
     });
@@ -154,9 +133,9 @@ void load_full_checkpoint(const std::filesystem::path& path, TrainerState& s) {
                  " formations",
              std::to_string(env.num_robots) + " x " + std::to_string(env.num_formations));
     }
-    for_each_env_field(env, [&](const char* name, auto& v) {
+    envs::for_each_state_array(env, [&](const envs::StateArrayInfo& info, auto& v) {
       using T = typename std::decay_t<decltype(v)>::value_type;
-      r.values_exact<T>(std::span<T>(v), name);
+      r.values_exact<T>(std::span<T>(v), info.name);
     });
     r.value(env.nonfinite_actions);
     r.value(env.initial_state_fallbacks);

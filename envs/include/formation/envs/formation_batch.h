@@ -83,6 +83,36 @@ struct FormationState {
   std::uint64_t initial_state_fallbacks = 0;  // starts that exhausted max_initial_attempts
 };
 
+// What for_each_state_array tells about one array of a FormationState.
+struct StateArrayInfo {
+  const char* name;  // the field's name (checkpoint sections and error messages use it)
+  bool per_robot;    // N x B values; otherwise B
+  bool angle;        // a heading, in [-pi, pi]
+};
+
+// Calls fn(info, array) for every array of the state, in one fixed order (the checkpoint's): the
+// one list that restore()'s checks and the checkpoint's save and load all walk, so no field is
+// left out of one of them. State is FormationState or const FormationState.
+template <class State, class Fn>
+void for_each_state_array(State& s, Fn&& fn) {
+  fn(StateArrayInfo{"robot_x", true, false}, s.robot_x);
+  fn(StateArrayInfo{"robot_y", true, false}, s.robot_y);
+  fn(StateArrayInfo{"robot_theta", true, true}, s.robot_theta);
+  fn(StateArrayInfo{"estimate_x", true, false}, s.estimate_x);
+  fn(StateArrayInfo{"estimate_y", true, false}, s.estimate_y);
+  fn(StateArrayInfo{"estimate_theta", true, true}, s.estimate_theta);
+  fn(StateArrayInfo{"last_action_x", true, false}, s.last_action_x);
+  fn(StateArrayInfo{"last_action_y", true, false}, s.last_action_y);
+  fn(StateArrayInfo{"last_v", true, false}, s.last_v);
+  fn(StateArrayInfo{"last_omega", true, false}, s.last_omega);
+  fn(StateArrayInfo{"episode_step", false, false}, s.episode_step);
+  fn(StateArrayInfo{"episode_index", false, false}, s.episode_index);
+  fn(StateArrayInfo{"episode_return", true, false}, s.episode_return);
+  fn(StateArrayInfo{"episode_min_distance", false, false}, s.episode_min_distance);
+  fn(StateArrayInfo{"episode_collided", false, false}, s.episode_collided);
+  fn(StateArrayInfo{"episode_time_to_formation", false, false}, s.episode_time_to_formation);
+}
+
 // Summary of one finished episode of one formation.
 struct EpisodeSummary {
   std::uint64_t episode = 0;        // the formation's episode number (0-based)

@@ -46,7 +46,7 @@ function(formation_test name)
   endif()
   add_test(NAME ${name} COMMAND ${name} --gtest_color=no)
   # ctest runs tests side by side on 2 cores: OpenMP's default spin-waiting at barriers then
-  # burns the core the other thread needs (measured: a 2-thread env step 100x slower).
+  # burns the core a descheduled partner thread needs, and every multi-threaded test crawls.
   set_tests_properties(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}"
                                           ENVIRONMENT "OMP_WAIT_POLICY=passive")
 endfunction()

@@ -2,7 +2,7 @@
 # Every Google Benchmark binary of the release build, one after another, each writing its JSON to
 # OUT/<binary>.json (default bench/results/run-<UTC date-time>). Builds first. Extra arguments go
 # to every binary (e.g. --benchmark_repetitions=3). Run it on an idle machine: the binaries use
-# both cores, and anything else running moves their figures (README, "Benchmarks").
+# both cores, and anything else running moves their figures (docs/benchmarks.md).
 #   tools/bench.sh [OUT] [google-benchmark flags...]
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)

@@ -18,8 +18,8 @@
 // (a write-allocating cache also reads the 217 write-only bytes before writing them; the
 // roofline pays that the same way the step does.) The model below uses whole floats:
 // 16 read-only + 31 read-write + 54 write-only = 188 B read + 340 B written = 528 B.
-// Until 2026-12-18 the step also kept cos/sin, the applied action and (v, omega) in the state:
-// 8 + 39 + 71 rows, 628 B (docs/envs.md, "Fewer bytes").
+// (Why the state keeps no copies of cos/sin, the applied action and (v, omega): docs/envs.md,
+// "One home for derived data".)
 //
 // nt:1 writes the write-only rows with non-temporal (streaming) stores instead, which skip the
 // write-allocate read: it measures what that read costs, not a ceiling the step could use. The

@@ -4,8 +4,8 @@
 // chains per thread, enough to cover the FMA latency on every x86 we know, so the rate is the
 // FMA pipes' throughput). `flops` counts 16 per FMA (8 lanes x 2). Two threads at twice one
 // thread's rate mean two real cores; a rate that halves between runs means a neighbour of the
-// VM is sharing the core at that moment (seen on these machines: such runs are why the README
-// quotes minima of alternating runs).
+// VM is sharing the core at that moment (why docs/benchmarks.md quotes minima of alternating
+// runs).
 //
 // BM_DependentAddClock: a chain of dependent 64-bit integer adds, one cycle each on every x86,
 // so `items_per_second` is the core clock in Hz while it runs (the basis of the cycle counts in
@@ -51,7 +51,7 @@ void BM_VectorFmaPeak(benchmark::State& state) {
   }
   const int threads = static_cast<int>(state.range(0));
   const par::Executor executor({threads, par::Backend::openmp});
-  constexpr std::int64_t kIterations = 1 << 22;  // ~40 M FMAs per thread, ~7 ms at 6 G/s
+  constexpr std::int64_t kIterations = 1 << 22;  // ~40 M FMAs per thread: milliseconds per run
   std::vector<float> sink(static_cast<std::size_t>(threads));
   for (auto _ : state) {
     executor.for_each_block(threads, [&](std::int64_t block) {

@@ -178,8 +178,9 @@ template <int kDegree>
     float* __restrict lv = io.record_twist ? s.last_v.data() + at : row(twist_v);
     float* __restrict lw = io.record_twist ? s.last_omega.data() + at : row(twist_omega);
     // Non-finite flags go to a scratch row (an in-loop counter would keep the loop scalar).
-    // Four short loops rather than one: one loop over everything runs out of SSE/AVX2
-    // registers and spills (measured slower with 16 registers; no faster with AVX-512's 32).
+    // Four short loops rather than one: one loop over everything keeps more values live than
+    // the 16 SSE/AVX2 vector registers hold, and spills; AVX-512's 32 would hold them, but the
+    // fused loop gains nothing there, so every path shares the split.
 #pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) {
       flags[k] = action_is_finite(ax[k], ay[k]) ? 0 : 1;

@@ -60,11 +60,11 @@ struct FormationState {
   SpreadVector<float> robot_x, robot_y, robot_theta;  // axle pose
   // (The heading's fastmath::sincos is derived data with one home, fields 2 and 3 of
   // FormationBatch::observations(): a step reads the old one there and computes the new one
-  // once. Keeping a copy here too cost 32 B of stores per formation-step.)
+  // once. A copy here too would cost 32 B of stores per formation-step.)
   SpreadVector<float> estimate_x, estimate_y, estimate_theta;  // s_i^r
   // Applied a_i of the last step (zero at an episode's start). Its home in a live batch is
   // fields 4 and 5 of observations(), so in FormationBatch::state() these two are EMPTY (a copy
-  // here cost 2 x 4 B of stores and as many write-allocate reads per robot-step);
+  // here would cost 2 x 4 B of stores and as many write-allocate reads per robot-step);
   // FormationBatch::saved_state() fills them, and restore() takes them.
   SpreadVector<float> last_action_x, last_action_y;
   // Applied (v, omega) of the last step, written only while FormationBatch::record_twist() is
@@ -152,8 +152,8 @@ class FormationBatch {
   void reset_all();
 
   // Whether step() stores the applied twist in state().last_v / last_omega (default off: it is
-  // a diagnostic for trajectory files and tests, and storing it is about 7% of the step's
-  // memory traffic). Changes no other output or state bit.
+  // a diagnostic for trajectory files and tests, and storing it costs 2 x 4 B of stores and as
+  // many write-allocate reads per robot-step). Changes no other output or state bit.
   void set_record_twist(bool on) { record_twist_ = on; }
   bool record_twist() const { return record_twist_; }
 

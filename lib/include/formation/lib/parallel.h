@@ -134,9 +134,10 @@ void Executor::for_each_block(std::int64_t num_blocks, const Body& body) const {
             for (std::int64_t b = r.begin(); b != r.end(); ++b) body(b);
           },
           // Blocks are independent, so the partitioner moves no bit. auto_partitioner hands each
-          // thread a few contiguous runs of blocks and splits further only when a thread steals;
-          // simple_partitioner's one task per block cost the env step 5% at B = 16384 on 2
-          // threads (docs/envs.md, "Fewer bytes").
+          // thread a few contiguous runs of blocks and splits further only when a thread steals:
+          // fewer tasks than simple_partitioner's one per block, and unlike static_partitioner
+          // it keeps work stealing for a thread slowed by another process (docs/envs.md,
+          // "Parallel blocks").
           oneapi::tbb::auto_partitioner());
     });
   }

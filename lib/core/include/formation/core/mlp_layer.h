@@ -13,7 +13,7 @@
 // Bits are promised for the same batch (row count): Eigen picks its product kernel from the
 // shapes at run time (a 1-row X goes through its matrix-vector kernel, small products through a
 // coefficient loop), so row k of a 1024-row forward need not equal a 1-row forward of that row.
-// See docs/io.md for what we measured.
+// docs/io.md ("MLP forward") says how large the difference is.
 //
 // X and Y bind through Eigen::Ref with an outer stride, so column blocks of a column-major matrix
 // (for example the observation columns of a minibatch) are used in place. Passing an expression

@@ -6,8 +6,8 @@
 // N x B row does too. A loop that reads x[k], y[k], theta[k] and writes obs[k] then touches
 // addresses equal modulo 4 KiB: they compete for the same L1 sets (8 ways for ~10-40 streams),
 // and a load whose address matches an older store's in the low 12 bits waits for it (4K
-// aliasing). Measured on the environment step (AVX2, Zen 3, minimum of 7-9 alternating runs):
-// 5-12% faster with its fields spread, at B = 1024 and 16384.
+// aliasing). What spreading them gains on the environment step: docs/envs.md, "Arrays spread
+// over the page".
 //
 // Where an array starts changes no value (every loop over these arrays is elementwise), so the
 // spread is a pure speed choice: consecutive large allocations move by 17 cache lines, a step

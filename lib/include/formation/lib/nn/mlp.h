@@ -53,8 +53,8 @@ MatrixView<T> rows(Matrix<T>& m, std::int64_t row, std::int64_t n) {
 // Allocated once; blocks of rows are used by independent tasks. Storage is block-major: rows
 // [row, row + n) of a layer are one contiguous (n x width) column-major matrix at offset
 // row * width, so a block's products and zero-fills touch one dense piece of memory (Eigen
-// zero-fills every product's destination; per-column fills of short strided columns cost ~5% of
-// an update). Read a block back with the same (row, n) it was written with.
+// zero-fills every product's destination, and one dense fill is far cheaper than a fill per short
+// strided column). Read a block back with the same (row, n) it was written with.
 template <class T>
 struct MlpWorkspace {
   int max_rows = 0;

@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <csignal>
 #include <cstring>
 #include <filesystem>
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "checkpoint_bytes.h"
+#include "formation/core/atomic_file.h"
 #include "io_test_files.h"
 #include "support/alloc_counter.h"
 
@@ -401,13 +403,13 @@ TEST(CheckpointFile, ErrorsNameTheMissingFile) {
   }
 }
 
-// ---- atomic writes ----------------------------------------------------------------------------
+// ---- atomic writes (atomic_file.h; its own tests are in test_atomic_file.cpp) ------------------
 
-std::vector<fs::path> temp_files(const fs::path& dir) {
-  std::vector<fs::path> out;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    if (e.path().filename().string().find(".tmp.") != std::string::npos) out.push_back(e.path());
-  }
+// The names in dir, sorted: a temporary of any name left behind shows up here.
+std::vector<std::string> names_in(const fs::path& dir) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir)) out.push_back(e.path().filename().string());
+  std::sort(out.begin(), out.end());
   return out;
 }
 
@@ -437,8 +439,9 @@ TEST(CheckpointFileAtomic, FailedWriteLeavesTheOldFileAndNoTemporary) {
     try {
       big_writer().write(p);
       code = 1;  // should have failed
-    } catch (const CheckpointError& e) {
-      code = std::string(e.what()).find("write failed") != std::string::npos ? 0 : 2;
+    } catch (const FileWriteError& e) {
+      code = std::string(e.what()).rfind(p.string() + ": cannot write: write failed: ", 0) == 0 ? 0
+                                                                                                : 2;
     }
     ::_exit(code);
   }
@@ -447,54 +450,8 @@ TEST(CheckpointFileAtomic, FailedWriteLeavesTheOldFileAndNoTemporary) {
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 0) << "1: write succeeded, 2: wrong message";
   EXPECT_EQ(read_file(p), old);
-  EXPECT_TRUE(temp_files(dir.path()).empty());
+  EXPECT_EQ(names_in(dir.path()), std::vector<std::string>{"state.ckpt"});
   read_sample(CheckpointReader(p, CheckpointKind::learner_state));
-}
-
-TEST(CheckpointFileAtomic, FailedRenameLeavesNoTemporary) {
-  TempDir dir;
-  const fs::path p = dir.path() / "occupied";
-  fs::create_directories(p / "inside");  // rename(file, non-empty directory) fails
-  try {
-    sample_writer().write(p);
-    ADD_FAILURE() << "rename over a directory succeeded";
-  } catch (const CheckpointError& e) {
-    EXPECT_EQ(
-        std::string(e.what()).rfind(p.string() + ": cannot write checkpoint: rename failed", 0), 0U)
-        << e.what();
-  }
-  EXPECT_TRUE(fs::is_directory(p / "inside"));
-  EXPECT_TRUE(temp_files(dir.path()).empty());
-}
-
-TEST(CheckpointFileAtomic, MissingDirectoryFailsCleanly) {
-  TempDir dir;
-  const fs::path p = dir.path() / "no" / "such" / "dir.ckpt";
-  try {
-    sample_writer().write(p);
-    ADD_FAILURE() << "wrote into a missing directory";
-  } catch (const CheckpointError& e) {
-    EXPECT_EQ(
-        std::string(e.what()).rfind(p.string() + ": cannot write checkpoint: creating the "
-                                                 "temporary file failed: No such file or directory",
-                                    0),
-        0U)
-        << e.what();
-  }
-}
-
-TEST(CheckpointFileAtomic, ReadOnlyDirectoryFailsCleanly) {
-  TempDir dir;
-  if (::geteuid() == 0) GTEST_SKIP() << "root ignores directory permissions";
-  const fs::path p = dir.path() / "ro" / "state.ckpt";
-  fs::create_directories(p.parent_path());
-  sample_writer().write(p);
-  const std::vector<std::byte> old = read_file(p);
-  fs::permissions(p.parent_path(), fs::perms::owner_read | fs::perms::owner_exec);
-  EXPECT_THROW(big_writer().write(p), CheckpointError);
-  fs::permissions(p.parent_path(), fs::perms::owner_all);
-  EXPECT_EQ(read_file(p), old);
-  EXPECT_TRUE(temp_files(p.parent_path()).empty());
 }
 
 TEST(CheckpointFileAtomic, ReplacesAnExistingFile) {
@@ -503,7 +460,7 @@ TEST(CheckpointFileAtomic, ReplacesAnExistingFile) {
   sample_writer(0).write(p);
   sample_writer(1).write(p);
   EXPECT_EQ(read_file(p), sample_writer(1).bytes());
-  EXPECT_TRUE(temp_files(dir.path()).empty());
+  EXPECT_EQ(names_in(dir.path()), std::vector<std::string>{"state.ckpt"});
 }
 
 }  // namespace

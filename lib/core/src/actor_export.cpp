@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "formation/core/atomic_file.h"
 #include "formation/core/checkpoint_file.h"
 #include "formation/core/mlp_shape_io.h"
 

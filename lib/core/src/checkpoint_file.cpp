@@ -1,5 +1,7 @@
 #include "formation/core/checkpoint_file.h"
 
+#include "formation/core/atomic_file.h"
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -238,58 +240,6 @@ std::vector<std::byte> CheckpointWriter::bytes() const {
   return out;
 }
 
-namespace {
-// Writes the pieces, in order, to `path` atomically (see the header comment).
-void write_pieces_atomically(const std::filesystem::path& path,
-                             std::span<const std::span<const std::byte>> pieces) {
-  const std::filesystem::path tmp =
-      path.string() + ".tmp." + std::to_string(static_cast<long long>(::getpid()));
-  auto fail = [&](const std::string& step, int err) {
-    ::unlink(tmp.c_str());
-    throw CheckpointError(path.string() + ": cannot write checkpoint: " + step + " failed: " +
-                          system_reason(err) + " (temporary file " + tmp.string() + ")");
-  };
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) {
-    const int err = errno;
-    throw CheckpointError(path.string() +
-                          ": cannot write checkpoint: creating the temporary file "
-                          "failed: " +
-                          system_reason(err) + " (temporary file " + tmp.string() + ")");
-  }
-  for (const std::span<const std::byte> piece : pieces) {
-    const std::byte* p = piece.data();
-    std::size_t left = piece.size();
-    while (left > 0) {
-      const ssize_t w = ::write(fd, p, std::min<std::size_t>(left, std::size_t{1} << 30));
-      if (w < 0) {
-        if (errno == EINTR) continue;
-        const int err = errno;
-        ::close(fd);
-        fail("write", err);
-      }
-      p += w;
-      left -= static_cast<std::size_t>(w);
-    }
-  }
-  if (::fsync(fd) != 0) {
-    const int err = errno;
-    ::close(fd);
-    fail("fsync", err);
-  }
-  if (::close(fd) != 0) fail("close", errno);
-  if (::rename(tmp.c_str(), path.c_str()) != 0) fail("rename", errno);
-  std::filesystem::path dir = path.parent_path();
-  if (dir.empty()) dir = ".";
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd >= 0) {
-    // The file is already in place; a failing directory fsync only weakens durability.
-    ::fsync(dfd);
-    ::close(dfd);
-  }
-}
-}  // namespace
-
 void CheckpointWriter::write(const std::filesystem::path& path) const {
   // Header and table, then every section straight from its buffer: no copy of the payload.
   const std::vector<std::byte> head = head_();
@@ -300,11 +250,6 @@ void CheckpointWriter::write(const std::filesystem::path& path) const {
     pieces.emplace_back(reinterpret_cast<const std::byte*>(s.bytes.data()), s.bytes.size());
   }
   write_pieces_atomically(path, pieces);
-}
-
-void write_file_atomically(const std::filesystem::path& path, std::span<const std::byte> bytes) {
-  const std::span<const std::byte> one[] = {bytes};
-  write_pieces_atomically(path, one);
 }
 
 // ---- SectionReader -----------------------------------------------------------------------------

@@ -54,8 +54,8 @@ inline constexpr int actor_action_dim = 2;
 // every weight finite, every scale finite and > 0.
 void validate(const ActorExport& actors);
 
-// validate() then write atomically (checkpoint_file.h). Throws std::invalid_argument for invalid
-// content, CheckpointError for I/O failures.
+// validate() then write atomically (atomic_file.h). Throws std::invalid_argument for invalid
+// content, FileWriteError for I/O failures.
 void save_actor_export(const std::filesystem::path& path, const ActorExport& actors);
 // The file's bytes (what save_actor_export writes).
 std::vector<std::byte> actor_export_bytes(const ActorExport& actors);

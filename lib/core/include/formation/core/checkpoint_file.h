@@ -26,9 +26,9 @@
 //
 // Files are byte-identical for the same content: no timestamps, no padding with garbage.
 //
-// Writes are atomic: the file is built in memory, written to `<path>.tmp.<pid>`, fsync'ed,
-// renamed over `<path>`, and the directory is fsync'ed. A reader sees the old file or the new
-// one, never half; a failed write removes its temporary file and leaves the old file untouched.
+// Writes are atomic (atomic_file.h): the file is built in memory and replaces `<path>` through a
+// temporary in the same directory. A reader sees the old file or the new one, never half; a
+// failed write removes its temporary file and leaves the old file untouched.
 #pragma once
 
 #include <Eigen/Core>
@@ -121,7 +121,7 @@ class CheckpointWriter {
   // The whole file as bytes (what write() puts on disk).
   std::vector<std::byte> bytes() const;
   // Atomic write (see the file comment), straight from the section buffers. Throws
-  // CheckpointError naming the path and the system's reason on failure.
+  // FileWriteError (atomic_file.h) naming the path and the system's reason on failure.
   void write(const std::filesystem::path& path) const;
 
   CheckpointKind kind() const { return kind_; }
@@ -137,9 +137,6 @@ class CheckpointWriter {
   std::vector<Section> sections_;
   std::set<std::string, std::less<>> names_;
 };
-
-// Writes `bytes` to `path` atomically (temporary file, fsync, rename, fsync of the directory).
-void write_file_atomically(const std::filesystem::path& path, std::span<const std::byte> bytes);
 
 // ---- reading -----------------------------------------------------------------------------------
 

@@ -161,7 +161,8 @@ void save_learner(const MaddpgLearner& learner, CheckpointWriter& writer);
 void load_learner(MaddpgLearner& learner, const CheckpointReader& reader);
 
 // A whole learner_state file of the learner plus its replay buffer (sections "learner.*" and
-// "replay.*"), written atomically; and back. Errors throw CheckpointError naming the file.
+// "replay.*"), written atomically; and back. Errors throw CheckpointError (reading) or
+// FileWriteError (writing) naming the file.
 void save_checkpoint(const std::filesystem::path& path, const MaddpgLearner& learner,
                      const replay::ReplayBuffer& buffer);
 void load_checkpoint(const std::filesystem::path& path, MaddpgLearner& learner,

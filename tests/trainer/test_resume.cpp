@@ -1,15 +1,20 @@
 // Exact resume: K iterations, stop, resume to 2K gives the actor.bin of an uninterrupted 2K run;
 // also when a real training process is killed with SIGKILL at random moments, and every time the
-// latest checkpoint loads.
+// latest checkpoint loads. Killed writes leave temporaries that resume and --force remove.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <random>
+#include <stdexcept>
+#include <string>
 #include <thread>
+#include <vector>
 
+#include "formation/core/atomic_file.h"
 #include "formation/core/rng.h"
 #include "formation/trainer/run_dir.h"
 #include "process_helpers.h"
@@ -78,10 +83,10 @@ TEST(TrainerResume, SigkillAtRandomMomentsThenResumeEqualsUninterrupted) {
   ASSERT_EQ(run(tiny_run(full, iterations)).exit_code, 0);
   // Kill moments are drawn relative to how long the whole run takes on this machine, so that
   // the first one lands inside the run on a fast idle machine as on a loaded one.
-  const auto full_ms = std::max<std::int64_t>(
-      20, std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() -
-                                                                 started)
-              .count());
+  const auto full_ms =
+      std::max<std::int64_t>(20, std::chrono::duration_cast<std::chrono::milliseconds>(
+                                     std::chrono::steady_clock::now() - started)
+                                     .count());
 
   // Random moments on purpose (any moment must be safe); the seed is printed so that a failure
   // can be replayed with FORMATION_KILL_SEED.
@@ -127,6 +132,133 @@ TEST(TrainerResume, SigkillAtRandomMomentsThenResumeEqualsUninterrupted) {
   EXPECT_EQ(count_lines(read_text(killed / "metrics.jsonl")), iterations / 5);
   EXPECT_EQ(metrics_without_speed(full / "metrics.jsonl"),
             metrics_without_speed(killed / "metrics.jsonl"));
+}
+
+// The names in dir, sorted.
+std::vector<std::string> names_in(const fs::path& dir) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir)) out.push_back(e.path().filename().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// The leftover temporaries of a run directory and its checkpoints/, as "dir/name".
+std::vector<std::string> leftovers_of(const fs::path& run) {
+  std::vector<std::string> out;
+  for (const fs::path& dir : {run, run / "checkpoints"}) {
+    if (!fs::is_directory(dir)) continue;
+    for (const std::string& name : names_in(dir)) {
+      if (is_leftover_temporary(name)) out.push_back(dir.filename().string() + "/" + name);
+    }
+  }
+  return out;
+}
+
+// True when the run directory holds its four entries and checkpoints/ nothing but checkpoints:
+// no temporary of any name.
+::testing::AssertionResult holds_only_run_files(const fs::path& run) {
+  const std::vector<std::string> expected = {"actor.bin", "checkpoints", "config.toml",
+                                             "metrics.jsonl"};
+  const std::vector<std::string> names = names_in(run);
+  std::string listing;
+  for (const std::string& n : names) listing += " " + n;
+  if (names != expected) return ::testing::AssertionFailure() << run << " holds" << listing;
+  const std::vector<std::string> in_checkpoints = names_in(run / "checkpoints");
+  if (in_checkpoints.size() != list_checkpoints(RunPaths{run}).size()) {
+    std::string all;
+    for (const std::string& n : in_checkpoints) all += " " + n;
+    return ::testing::AssertionFailure() << run << "/checkpoints holds" << all;
+  }
+  return ::testing::AssertionSuccess();
+}
+
+std::vector<std::string> with_value(std::vector<std::string> args, const std::string& flag,
+                                    const std::string& value) {
+  const auto at = std::find(args.begin(), args.end(), flag);
+  if (at == args.end() || at + 1 == args.end()) throw std::runtime_error(flag + ": not in args");
+  *(at + 1) = value;
+  return args;
+}
+
+// A checkpoint every iteration: most of the run's time goes into the atomic writes of the
+// checkpoint and actor.bin, so the SIGKILLs land inside them and leave temporaries. After every
+// kill a resume (to the latest checkpoint: it trains nothing) must remove them all, and the run
+// continued to the end must give the uninterrupted run's actor.bin.
+TEST(TrainerResume, SigkilledWritesLeaveNoTemporaryAfterResume) {
+  const int iterations = 120;
+  const fs::path full = fresh_dir("kill_writes_full");
+  const fs::path killed = fresh_dir("kill_writes_run");
+  const std::vector<std::string> fresh =
+      with_value(tiny_run(killed, iterations), "--checkpoint-every", "1");
+  const auto started = std::chrono::steady_clock::now();
+  ASSERT_EQ(run(with_value(tiny_run(full, iterations), "--checkpoint-every", "1")).exit_code, 0);
+  const auto full_ms =
+      std::max<std::int64_t>(20, std::chrono::duration_cast<std::chrono::milliseconds>(
+                                     std::chrono::steady_clock::now() - started)
+                                     .count());
+
+  const char* fixed_seed = std::getenv("FORMATION_KILL_SEED");
+  const std::uint64_t seed =
+      fixed_seed != nullptr ? std::stoull(fixed_seed) : std::random_device{}();
+  std::printf("SIGKILL moments from FORMATION_KILL_SEED=%llu\n",
+              static_cast<unsigned long long>(seed));
+  rng::Lane pick(seed, rng::Stream::test, 0);
+  std::vector<std::string> args = fresh;
+  int kills = 0, leftovers_seen = 0;
+  const int rounds = 8;
+  for (int round = 0; round < rounds; ++round) {
+    const double fraction = 0.03 + 0.2 * static_cast<double>(pick.next_uniform01());
+    const int delay = static_cast<int>(fraction * static_cast<double>(full_ms));
+    const pid_t pid = spawn(args, killed.string() + ".out", killed.string() + ".err");
+    std::this_thread::sleep_for(std::chrono::milliseconds(delay));
+    ::kill(pid, SIGKILL);
+    if (wait_exit(pid) == 128 + SIGKILL) ++kills;
+    const std::vector<std::string> leftovers = leftovers_of(killed);  // may be there
+    leftovers_seen += static_cast<int>(leftovers.size());
+    for (const std::string& l : leftovers) std::printf("round %d: left %s\n", round, l.c_str());
+    const auto list = list_checkpoints(RunPaths{killed});
+    if (list.empty()) {  // killed before the first checkpoint: start over
+      fs::remove_all(killed);
+      args = fresh;
+      continue;
+    }
+    const RunResult resumed = run({"train", "--resume", killed.string(), "--iterations",
+                                   std::to_string(list.back().iteration)});
+    ASSERT_EQ(resumed.exit_code, 0) << "round " << round << ": " << resumed.err;
+    EXPECT_TRUE(holds_only_run_files(killed)) << "round " << round;
+    args = {"train", "--resume", killed.string(), "--iterations", std::to_string(iterations)};
+  }
+  std::printf("%d of %d runs killed, %d leftover temporaries seen before a resume\n", kills, rounds,
+              leftovers_seen);
+  EXPECT_GE(kills, 1);
+  const RunResult finish = run(args);
+  ASSERT_EQ(finish.exit_code, 0) << finish.err;
+  EXPECT_TRUE(holds_only_run_files(killed));
+  EXPECT_EQ(sha(full / "actor.bin"), sha(killed / "actor.bin"));
+  EXPECT_EQ(metrics_without_speed(full / "metrics.jsonl"),
+            metrics_without_speed(killed / "metrics.jsonl"));
+}
+
+// What a killed write of actor.bin and of a checkpoint leaves (the names io_test_atomic_file
+// shows a killed write leaves): --force and --resume remove both before they start.
+TEST(TrainerResume, ForceAndResumeRemoveLeftoverTemporaries) {
+  const fs::path out = fresh_dir("leftovers");
+  ASSERT_EQ(run(tiny_run(out, 10)).exit_code, 0);
+  const auto plant = [&] {
+    std::ofstream(out / ".actor.bin.tmp-13937-4") << "partial";
+    std::ofstream(out / "checkpoints" / ".ckpt-000000000010.bin.tmp-13937-3") << "partial";
+    ASSERT_EQ(leftovers_of(out).size(), 2U);
+  };
+  plant();
+  const RunResult resumed = run({"train", "--resume", out.string(), "--iterations", "20"});
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_TRUE(holds_only_run_files(out));
+  plant();
+  std::vector<std::string> forced = tiny_run(out, 10);
+  forced.push_back("--force");
+  const RunResult replaced = run(forced);
+  ASSERT_EQ(replaced.exit_code, 0) << replaced.err;
+  EXPECT_TRUE(holds_only_run_files(out));
 }
 
 }  // namespace

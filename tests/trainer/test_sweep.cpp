@@ -216,7 +216,7 @@ TEST(Sweep, ForceRetrainsOnlyWhatCannotBeContinued) {
   }
   fs::remove_all(out / "seed-4");
   fs::create_directories(out / "seed-4" / "checkpoints");
-  { std::ofstream(out / "seed-4" / ".tmp-config.toml.123") << "partial"; }
+  { std::ofstream(out / "seed-4" / ".config.toml.tmp-123-0") << "partial"; }
 
   // Without --force: the first bad seed is named, nothing trains.
   const RunResult refused = run(tiny_sweep(out, "1-4", 30));
@@ -238,7 +238,7 @@ TEST(Sweep, ForceRetrainsOnlyWhatCannotBeContinued) {
   EXPECT_EQ(actor_of(1), seed1);  // retrained with the sweep's own config: the same bits
   EXPECT_EQ(actor_of(2), seed2);
   EXPECT_EQ(actor_of(3), seed3);
-  EXPECT_FALSE(fs::exists(out / "seed-4" / ".tmp-config.toml.123"));
+  EXPECT_FALSE(fs::exists(out / "seed-4" / ".config.toml.tmp-123-0"));
 }
 
 }  // namespace

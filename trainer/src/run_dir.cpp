@@ -1,8 +1,5 @@
 #include "formation/trainer/run_dir.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
@@ -11,6 +8,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "formation/core/atomic_file.h"
+
 namespace formation::trainer {
 namespace {
 
@@ -18,57 +17,12 @@ namespace {
   throw std::runtime_error(path.string() + ": " + what + " (" + std::strerror(errno) + ")");
 }
 
-void fsync_dir(const fs::path& dir) {
-  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
-  if (fd < 0) return;  // best effort: some file systems do not allow it
-  ::fsync(fd);
-  ::close(fd);
-}
-
-constexpr const char* kTempPrefix = ".tmp-";
-
 }  // namespace
 
 fs::path RunPaths::checkpoint(std::int64_t iteration) const {
   char name[64];
   std::snprintf(name, sizeof(name), "ckpt-%012lld.bin", static_cast<long long>(iteration));
   return checkpoints() / name;
-}
-
-void write_file_atomic(const fs::path& path, std::span<const std::byte> bytes) {
-  const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
-  const fs::path temp = dir / (std::string(kTempPrefix) + path.filename().string() + "." +
-                               std::to_string(::getpid()));
-  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) io_fail(temp, "cannot create");
-  const std::byte* data = bytes.data();
-  std::size_t left = bytes.size();
-  while (left > 0) {
-    const ssize_t n = ::write(fd, data, left);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      ::close(fd);
-      ::unlink(temp.c_str());
-      io_fail(temp, "write failed");
-    }
-    data += n;
-    left -= static_cast<std::size_t>(n);
-  }
-  if (::fsync(fd) != 0) {
-    ::close(fd);
-    ::unlink(temp.c_str());
-    io_fail(temp, "fsync failed");
-  }
-  ::close(fd);
-  if (::rename(temp.c_str(), path.c_str()) != 0) {
-    ::unlink(temp.c_str());
-    io_fail(path, "rename failed");
-  }
-  fsync_dir(dir);
-}
-
-void write_file_atomic(const fs::path& path, const std::string& text) {
-  write_file_atomic(path, std::as_bytes(std::span(text.data(), text.size())));
 }
 
 std::vector<std::byte> read_file_bytes(const fs::path& path) {
@@ -100,12 +54,9 @@ std::vector<CheckpointEntry> list_checkpoints(const RunPaths& paths) {
   return out;
 }
 
-void remove_temporaries(const fs::path& dir) {
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) return;
-  for (const auto& entry : fs::directory_iterator(dir)) {
-    if (entry.path().filename().string().rfind(kTempPrefix, 0) == 0) fs::remove(entry.path(), ec);
-  }
+void remove_leftover_temporaries(const RunPaths& paths) {
+  formation::remove_leftover_temporaries(paths.dir);
+  formation::remove_leftover_temporaries(paths.checkpoints());
 }
 
 void rotate_checkpoints(const RunPaths& paths, int keep) {
@@ -115,7 +66,7 @@ void rotate_checkpoints(const RunPaths& paths, int keep) {
     std::error_code ec;
     fs::remove(list[i].path, ec);
   }
-  remove_temporaries(paths.checkpoints());
+  formation::remove_leftover_temporaries(paths.checkpoints());
 }
 
 bool is_empty_or_missing(const fs::path& dir) {
@@ -143,7 +94,7 @@ void truncate_metrics(const fs::path& metrics, std::int64_t last_iteration) {
     const long long it = std::atoll(line.c_str() + tag.size());
     if (it <= last_iteration) kept += line + "\n";
   }
-  write_file_atomic(metrics, kept);
+  write_file_atomically(metrics, kept);
 }
 
 }  // namespace formation::trainer

@@ -7,6 +7,7 @@
 #include <utility>
 #include <vector>
 
+#include "formation/core/atomic_file.h"
 #include "formation/core/sha256.h"
 #include "formation/trainer/commands.h"
 #include "formation/trainer/errors.h"
@@ -90,11 +91,11 @@ std::string result_text(const TrainConfig& c) {
   return out;
 }
 
-// True for what a run stopped before its first config.toml leaves behind: nothing but temporary
-// files (".tmp-*") and an empty or temporary-only checkpoints/.
+// True for what a run stopped before its first config.toml leaves behind: nothing but leftover
+// temporaries (atomic_file.h) and an empty or temporary-only checkpoints/.
 bool only_leftovers(const fs::path& dir) {
   const auto temporary = [](const fs::directory_entry& e) {
-    return e.is_regular_file() && e.path().filename().string().starts_with(".tmp-");
+    return e.is_regular_file() && is_leftover_temporary(e.path().filename().string());
   };
   for (const fs::directory_entry& e : fs::directory_iterator(dir)) {
     if (temporary(e)) continue;
@@ -255,6 +256,8 @@ SeedReport run_seed(const SeedPlan& plan, std::size_t entry, int eval_episodes,
   report.entry = entry;
   report.seed = plan.seed;
   try {
+    // A seed that trains removes them again in train_command; a finished one only here.
+    remove_leftover_temporaries(plan.paths);
     if (plan.start != SeedStart::finished) {
       TrainRequest train;
       train.config = plan.config;
@@ -342,8 +345,8 @@ int summarise(const SweepRequest& request, const std::vector<std::vector<std::by
                                                      EvalController::analytic_avoidance,
                                                      summary.eval_episodes, summary.eval_seed);
     fs::create_directories(request.out);
-    write_file_atomic(request.out / "sweep.json", sweep_json(summary));
-    write_file_atomic(request.out / "sweep.csv", sweep_csv(summary));
+    write_file_atomically(request.out / "sweep.json", sweep_json(summary));
+    write_file_atomically(request.out / "sweep.csv", sweep_csv(summary));
     std::printf("formation sweep: %zu seeds, wrote %s and sweep.csv\n%s", n,
                 (request.out / "sweep.json").c_str(), sweep_table(summary).c_str());
   }
@@ -395,6 +398,7 @@ int sweep_command(const SweepRequest& request) {
     std::error_code ec;
     fs::remove(request.out / "sweep.json", ec);
     fs::remove(request.out / "sweep.csv", ec);
+    formation::remove_leftover_temporaries(request.out);
   }
 
   install_stop_handlers();

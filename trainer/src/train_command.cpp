@@ -6,8 +6,10 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "formation/core/atomic_file.h"
 #include "formation/core/build_info.h"
 #include "formation/core/checkpoint_file.h"
 #include "formation/core/sha256.h"
@@ -175,13 +177,13 @@ int train_command(const TrainRequest& request) {
     fs::create_directories(paths.dir);
     if (!request.resume && request.force) remove_run_files(paths);
     fs::create_directories(paths.checkpoints());
-    remove_temporaries(paths.dir);
-    remove_temporaries(paths.checkpoints());
-    write_file_atomic(paths.config(), to_toml(config));
+    // What a killed write left (--resume, --force, or a sweep continuing the seed).
+    remove_leftover_temporaries(paths);
+    write_file_atomically(paths.config(), to_toml(config));
     if (request.resume) {
       truncate_metrics(paths.metrics(), state.counters.iteration);
     } else {
-      write_file_atomic(paths.metrics(), std::string());
+      write_file_atomically(paths.metrics(), std::string_view());
     }
     metrics.emplace(paths.metrics());
   }

@@ -1,13 +1,12 @@
 // The run directory: config.toml, metrics.jsonl, checkpoints/ckpt-<iteration>.bin, actor.bin and
-// the learning-curve PNG. Files are replaced atomically (temporary file in the same directory,
-// fsync, rename, fsync of the directory), so a SIGKILL at any moment leaves either the old or the
-// new file, never a torn one.
+// the learning-curve PNG. Files are replaced through formation::write_file_atomically
+// (core/atomic_file.h), so a SIGKILL at any moment leaves either the old or the new file, never a
+// torn one; what it may leave besides is a temporary, which the next command removes.
 #pragma once
 
 #include <cstdint>
 #include <filesystem>
 #include <optional>
-#include <span>
 #include <string>
 #include <vector>
 
@@ -25,9 +24,6 @@ struct RunPaths {
   fs::path checkpoint(std::int64_t iteration) const;
 };
 
-// Writes bytes to path atomically. Throws std::runtime_error naming the file.
-void write_file_atomic(const fs::path& path, std::span<const std::byte> bytes);
-void write_file_atomic(const fs::path& path, const std::string& text);
 std::vector<std::byte> read_file_bytes(const fs::path& path);  // throws naming the file
 
 // Full checkpoints present, sorted by iteration (oldest first).
@@ -38,7 +34,10 @@ struct CheckpointEntry {
 std::vector<CheckpointEntry> list_checkpoints(const RunPaths& paths);
 // Deletes all but the newest `keep` checkpoints and leftover temporary files.
 void rotate_checkpoints(const RunPaths& paths, int keep);
-void remove_temporaries(const fs::path& dir);
+// The leftover temporaries (formation::is_leftover_temporary) of the run directory and of its
+// checkpoints/: what `formation train` (fresh, --force, --resume) and the sweep remove before
+// they write.
+void remove_leftover_temporaries(const RunPaths& paths);
 
 // True when dir does not exist or is an empty directory.
 bool is_empty_or_missing(const fs::path& dir);

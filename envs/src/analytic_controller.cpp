@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "formation/core/percentile.h"
+
 namespace formation::envs {
 
 namespace {
@@ -15,16 +17,6 @@ void require_positive(const char* key, float value) {
     throw std::invalid_argument(std::string(key) + ": " + format_value(static_cast<double>(value)) +
                                 " is outside the valid range (0, inf)");
   }
-}
-
-double quantile(std::vector<double> values, double q) {
-  if (values.empty()) return -1.0;
-  std::sort(values.begin(), values.end());
-  const double pos = q * static_cast<double>(values.size() - 1);
-  const auto lo = static_cast<std::size_t>(pos);
-  const std::size_t hi = std::min(lo + 1, values.size() - 1);
-  const double frac = pos - static_cast<double>(lo);
-  return values[lo] * (1.0 - frac) + values[hi] * frac;
 }
 
 }  // namespace
@@ -142,8 +134,8 @@ AnalyticReport evaluate_analytic(const par::Executor& executor, const FormationP
   report.fraction_reached = reached / count;
   report.fraction_collided = collided / count;
   report.fraction_deadlocked = deadlocked / count;
-  report.median_time_to_formation = quantile(times, 0.5);
-  report.p95_time_to_formation = quantile(times, 0.95);
+  report.median_time_to_formation = percentile(times, 0.5).value_or(-1.0);
+  report.p95_time_to_formation = percentile(times, 0.95).value_or(-1.0);
   report.mean_final_error = sum_error / count;
   report.mean_return = sum_return / count;
   report.min_distance = min_distance;

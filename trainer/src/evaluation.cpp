@@ -4,19 +4,13 @@
 #include <cmath>
 
 #include "formation/core/mlp_inference.h"
+#include "formation/core/percentile.h"
 #include "formation/envs/formation_batch.h"
 #include "formation/envs/robot_model.h"
 #include "formation/trainer/json_number.h"
 
 namespace formation::trainer {
 namespace {
-
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return -1;
-  std::sort(v.begin(), v.end());
-  const auto rank = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size())));
-  return v[std::min(v.size() - 1, rank == 0 ? 0 : rank - 1)];
-}
 
 double mean(const std::vector<double>& v) {
   if (v.empty()) return -1;
@@ -176,7 +170,7 @@ ControllerFigures evaluate_controller(const par::Executor& executor,
   f.controller = name;
   f.episodes = B;
   f.mean_final_error = mean(final_error);
-  f.p95_final_error = percentile(final_error, 0.95);
+  f.p95_final_error = percentile(final_error, 0.95).value_or(-1);
   std::vector<double> reached;
   int under = 0, coll = 0;
   for (int k = 0; k < B; ++k) {
@@ -190,8 +184,8 @@ ControllerFigures evaluate_controller(const par::Executor& executor,
   f.min_distance = min_distance;
   f.fraction_in_formation = static_cast<double>(reached.size()) / B;
   f.time_to_formation_mean = mean(reached);
-  f.time_to_formation_median = percentile(reached, 0.5);
-  f.time_to_formation_p95 = percentile(reached, 0.95);
+  f.time_to_formation_median = percentile(reached, 0.5).value_or(-1);
+  f.time_to_formation_p95 = percentile(reached, 0.95).value_or(-1);
   f.mean_return = mean(returns);
   return f;
 }

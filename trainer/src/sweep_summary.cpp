@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <numeric>
 
+#include "formation/core/percentile.h"
 #include "formation/trainer/json_number.h"
 
 namespace formation::trainer {
@@ -33,8 +34,7 @@ Spread spread_of(std::vector<double> values) {
   s.std = values.size() > 1 ? std::sqrt(squares / (n - 1)) : 0.0;
   s.min = values.front();
   s.max = values.back();
-  const std::size_t mid = values.size() / 2;
-  s.median = values.size() % 2 == 1 ? values[mid] : 0.5 * (values[mid - 1] + values[mid]);
+  s.median = *percentile(values, 0.5);
   return s;
 }
 

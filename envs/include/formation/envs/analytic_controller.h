@@ -57,7 +57,7 @@ struct AnalyticReport {
   double fraction_collided = 0.0;          // some pair closer than r_col at some step
   double fraction_deadlocked = 0.0;        // final mean error > formation_threshold
   double median_time_to_formation = -1.0;  // s, over episodes that got into formation
-  double p95_time_to_formation = -1.0;
+  double p95_time_to_formation = -1.0;     // both: core/percentile.h
   double mean_final_error = 0.0;
   double mean_return = 0.0;
   double min_distance = 0.0;  // over all episodes

@@ -24,7 +24,7 @@ struct ControllerFigures {
   std::string controller;
   int episodes = 0;
   double mean_final_error = 0;         // m, mean over episodes of the final mean_i ||h_i - p_i^d||
-  double p95_final_error = 0;          // m, 95th percentile (nearest rank)
+  double p95_final_error = 0;          // m, 95th percentile (core/percentile.h)
   double fraction_under_0_2 = 0;       // episodes whose final error < 0.2 m
   double collision_fraction = 0;       // episodes where two axle centres came closer than r_col
   double min_distance = 0;             // m, smallest axle distance seen over all episodes and steps

@@ -7,6 +7,7 @@ set -euo pipefail
 
 core=(g++ cmake make pkgconf ccache
       libeigen3-dev libtbb-dev libcereal-dev libcli11-dev librandom123-dev libxxhash-dev libssl-dev
+      nlohmann-json3-dev
       libgtest-dev libgmock-dev libbenchmark-dev
       python3-matplotlib python3-numpy)
 ros=(libroscpp-dev libstd-msgs-dev libgeometry-msgs-dev libnav-msgs-dev

@@ -1,11 +1,13 @@
 #include <cstdio>
 
+#include "figures_json.h"
 #include "formation/core/checkpoint_file.h"
 #include "formation/trainer/commands.h"
 #include "formation/trainer/errors.h"
 #include "formation/trainer/evaluation.h"
 #include "formation/trainer/full_checkpoint.h"
 #include "formation/trainer/trainer_state.h"
+#include "json_text.h"
 
 namespace formation::trainer {
 
@@ -82,13 +84,14 @@ int eval_command(const EvalRequest& request) {
   if (csv != nullptr) std::fclose(csv);
 
   if (request.json) {
-    std::string s = "{\"checkpoint\":\"" + request.checkpoint.string() + "\"";
-    s += ",\"episodes\":" + std::to_string(request.episodes);
-    s += ",\"seed\":" + std::to_string(request.seed);
-    s += ",\"iteration\":" + std::to_string(actors.iteration);
-    s += ",\"primary\":\"" + std::string(learned_first ? "learned" : "analytic") + "\"";
-    for (const ControllerFigures& f : figures) s += ",\"" + f.controller + "\":" + figures_json(f);
-    std::printf("%s}\n", s.c_str());
+    nlohmann::ordered_json j;
+    j["checkpoint"] = request.checkpoint.string();
+    j["episodes"] = request.episodes;
+    j["seed"] = request.seed;
+    j["iteration"] = actors.iteration;
+    j["primary"] = learned_first ? "learned" : "analytic";
+    for (const ControllerFigures& f : figures) j[f.controller] = figures_json(f);
+    std::printf("%s\n", json_text(j).c_str());
   } else {
     std::printf("formation eval: %s (iteration %llu), %d held-out episodes, seed %llu\n",
                 request.checkpoint.c_str(), static_cast<unsigned long long>(actors.iteration),

@@ -6,7 +6,6 @@
 #include "formation/core/mlp_inference.h"
 #include "formation/envs/formation_batch.h"
 #include "formation/envs/robot_model.h"
-#include "formation/trainer/json_number.h"
 
 namespace formation::trainer {
 namespace {
@@ -24,8 +23,6 @@ double mean(const std::vector<double>& v) {
   for (double x : v) s += x;
   return s / static_cast<double>(v.size());
 }
-
-std::string num(double v) { return json_number(v); }
 
 void write_rows(std::FILE* f, const char* name, const envs::FormationBatch& batch,
                 const envs::FormationParams& params, int step, int episodes) {
@@ -194,22 +191,6 @@ ControllerFigures evaluate_controller(const par::Executor& executor,
   f.time_to_formation_p95 = percentile(reached, 0.95);
   f.mean_return = mean(returns);
   return f;
-}
-
-std::string figures_json(const ControllerFigures& f) {
-  std::string s = "{\"controller\":\"" + f.controller + "\"";
-  s += ",\"episodes\":" + std::to_string(f.episodes);
-  s += ",\"mean_final_error\":" + num(f.mean_final_error);
-  s += ",\"p95_final_error\":" + num(f.p95_final_error);
-  s += ",\"fraction_under_0_2\":" + num(f.fraction_under_0_2);
-  s += ",\"collision_fraction\":" + num(f.collision_fraction);
-  s += ",\"min_distance\":" + num(f.min_distance);
-  s += ",\"fraction_in_formation\":" + num(f.fraction_in_formation);
-  s += ",\"time_to_formation_mean\":" + num(f.time_to_formation_mean);
-  s += ",\"time_to_formation_median\":" + num(f.time_to_formation_median);
-  s += ",\"time_to_formation_p95\":" + num(f.time_to_formation_p95);
-  s += ",\"mean_return\":" + num(f.mean_return);
-  return s + "}";
 }
 
 std::string figures_text(const ControllerFigures& f) {

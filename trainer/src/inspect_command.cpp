@@ -6,31 +6,13 @@
 #include "formation/trainer/commands.h"
 #include "formation/trainer/errors.h"
 #include "formation/trainer/full_checkpoint.h"
+#include "json_text.h"
 
 namespace formation::trainer {
 
 ActorExport load_actors(const std::filesystem::path& path);  // eval_command.cpp
 
 namespace {
-
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (c == '\n') {
-      out += "\\n";
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buffer[8];
-      std::snprintf(buffer, sizeof(buffer), "\\u%04x", c);
-      out += buffer;
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
-}
 
 // SHA-256 over every actor's parameters in robot order (little-endian floats as stored).
 std::string weights_sha256(const ActorExport& a) {
@@ -84,35 +66,26 @@ int inspect_command(const std::filesystem::path& file, bool json) {
   const std::string weights_sha = weights_sha256(actors);
 
   if (json) {
-    std::string s = "{\"file\":" + json_string(file.string());
-    s += ",\"format_version\":" + std::to_string(version);
-    s += ",\"kind\":\"" + std::string(to_string(kind)) + "\"";
-    s += ",\"build_fingerprint\":" + json_string(fingerprint);
-    s += ",\"num_robots\":" + std::to_string(actors.num_robots);
-    s += ",\"observation_dim\":" + std::to_string(actors.observation_dim);
-    s += ",\"observation_layout\":" + json_string(actors.observation_layout);
-    s += ",\"actor_shapes\":[";
-    for (std::size_t i = 0; i < actors.shapes.size(); ++i) {
-      s += (i ? "," : "") + json_string(shape_text(actors.shapes[i]));
-    }
-    s += "],\"seed\":" + std::to_string(actors.seed);
-    s += ",\"iteration\":" + std::to_string(actors.iteration);
-    s += ",\"weights_sha256\":\"" + weights_sha + "\"";
-    s += ",\"file_sha256\":\"" + file_sha + "\"";
-    s += ",\"sections\":{";
-    for (std::size_t i = 0; i < sections.size(); ++i) {
-      s += (i ? "," : "") + json_string(sections[i].first) + ":" +
-           std::to_string(sections[i].second);
-    }
-    s += "},\"env_params\":{";
-    bool first = true;
-    for (const auto& [k, v] : actors.env_params) {
-      s += (first ? "" : ",") + json_string(k) + ":" + json_string(v);
-      first = false;
-    }
-    s += "}";
-    if (!config_toml.empty()) s += ",\"config\":" + json_string(config_toml);
-    std::printf("%s}\n", s.c_str());
+    nlohmann::ordered_json j;
+    j["file"] = file.string();
+    j["format_version"] = version;
+    j["kind"] = std::string(to_string(kind));
+    j["build_fingerprint"] = fingerprint;
+    j["num_robots"] = actors.num_robots;
+    j["observation_dim"] = actors.observation_dim;
+    j["observation_layout"] = actors.observation_layout;
+    j["actor_shapes"] = nlohmann::ordered_json::array();
+    for (const MlpShape& shape : actors.shapes) j["actor_shapes"].push_back(shape_text(shape));
+    j["seed"] = actors.seed;
+    j["iteration"] = actors.iteration;
+    j["weights_sha256"] = weights_sha;
+    j["file_sha256"] = file_sha;
+    j["sections"] = nlohmann::ordered_json::object();  // in the file's order
+    for (const auto& [name, size] : sections) j["sections"][name] = size;
+    j["env_params"] = nlohmann::ordered_json::object();  // sorted by key
+    for (const auto& [k, v] : actors.env_params) j["env_params"][k] = v;
+    if (!config_toml.empty()) j["config"] = config_toml;
+    std::printf("%s\n", json_text(j).c_str());
     return 0;
   }
   std::printf("file:              %s\n", file.c_str());

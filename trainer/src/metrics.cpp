@@ -1,33 +1,77 @@
 #include "formation/trainer/metrics.h"
 
 #include <cerrno>
-#include <cmath>
 #include <cstring>
+#include <fstream>
+#include <sstream>
 #include <stdexcept>
 
-#include "formation/trainer/json_number.h"
+#include "formation/trainer/errors.h"
+#include "json_text.h"
 
 namespace formation::trainer {
-namespace {
-std::string num(double v) { return json_number(v, 9); }
-}  // namespace
 
+// The keys of docs/trainer.md, in that order (tests/trainer/test_json_keys.cpp pins them).
 std::string to_json(const MetricsLine& m) {
-  std::string s = "{\"iteration\":" + std::to_string(m.iteration);
-  s += ",\"env_steps\":" + std::to_string(m.env_steps);
-  s += ",\"episodes\":" + std::to_string(m.episodes);
-  s += ",\"interval_episodes\":" + std::to_string(m.interval_episodes);
-  s += ",\"episode_reward\":" + num(m.episode_reward);
-  s += ",\"formation_error\":" + num(m.formation_error);
-  s += ",\"collision_fraction\":" + num(m.collision_fraction);
-  s += ",\"collisions_per_episode\":" + num(m.collisions_per_episode);
-  s += ",\"critic_loss\":" + num(m.critic_loss);
-  s += ",\"actor_loss\":" + num(m.actor_loss);
-  s += ",\"approx_loss\":" + num(m.approx_loss);
-  s += ",\"approx_distance\":" + num(m.approx_distance);
-  s += ",\"noise_std\":" + num(m.noise_std);
-  s += ",\"steps_per_second\":" + num(m.steps_per_second);
-  return s + "}";
+  nlohmann::ordered_json j;
+  j["iteration"] = m.iteration;
+  j["env_steps"] = m.env_steps;
+  j["episodes"] = m.episodes;
+  j["interval_episodes"] = m.interval_episodes;
+  j["episode_reward"] = m.episode_reward;
+  j["formation_error"] = m.formation_error;
+  j["collision_fraction"] = m.collision_fraction;
+  j["collisions_per_episode"] = m.collisions_per_episode;
+  j["critic_loss"] = m.critic_loss;
+  j["actor_loss"] = m.actor_loss;
+  j["approx_loss"] = m.approx_loss;
+  j["approx_distance"] = m.approx_distance;
+  j["noise_std"] = m.noise_std;
+  j["steps_per_second"] = m.steps_per_second;
+  return json_text(j);
+}
+
+std::string metrics_lines_through(const std::filesystem::path& path, std::int64_t last_iteration) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return {};
+  std::ifstream in(path, std::ios::binary);
+  if (!in.is_open()) {
+    throw UsageError(path.string() + ": cannot read (valid: the metrics.jsonl of formation train)");
+  }
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  const std::string text = buffer.str();
+  std::string kept;
+  std::size_t pos = 0;
+  for (int number = 1;; ++number) {
+    const std::size_t end = text.find('\n', pos);
+    if (end == std::string::npos) break;  // nothing left, or a torn last line (killed mid-write)
+    const std::string line = text.substr(pos, end - pos);
+    pos = end + 1;
+    const std::string where = path.string() + ":" + std::to_string(number) + ": ";
+    const std::string valid =
+        " (valid: one JSON object per line with a non-negative integer \"iteration\", as "
+        "formation train writes)";
+    nlohmann::json object;
+    try {
+      object = nlohmann::json::parse(line);
+    } catch (const nlohmann::json::exception& e) {
+      // nlohmann's message without its "[json.exception.parse_error.101] " tag.
+      const std::string what = e.what();
+      const std::size_t tag_end = what.find("] ");
+      throw UsageError(where + "not JSON: " +
+                       (tag_end == std::string::npos ? what : what.substr(tag_end + 2)) + valid);
+    }
+    // nlohmann reads every non-negative integer as unsigned.
+    const auto iteration = object.is_object() ? object.find("iteration") : object.end();
+    if (iteration == object.end() || !iteration->is_number_unsigned()) {
+      throw UsageError(where + "no non-negative integer \"iteration\"" + valid);
+    }
+    if (iteration->get<std::uint64_t>() <= static_cast<std::uint64_t>(last_iteration)) {
+      kept += line + "\n";
+    }
+  }
+  return kept;
 }
 
 MetricsWriter::MetricsWriter(const std::filesystem::path& path) {

@@ -8,7 +8,6 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
-#include <sstream>
 #include <stdexcept>
 
 namespace formation::trainer {
@@ -122,28 +121,6 @@ bool is_empty_or_missing(const fs::path& dir) {
   std::error_code ec;
   if (!fs::exists(dir, ec)) return true;
   return fs::is_directory(dir, ec) && fs::is_empty(dir, ec);
-}
-
-void truncate_metrics(const fs::path& metrics, std::int64_t last_iteration) {
-  std::error_code ec;
-  if (!fs::exists(metrics, ec)) return;
-  std::ifstream in(metrics, std::ios::binary);
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  const std::string text = buffer.str();
-  std::string kept;
-  std::size_t pos = 0;
-  while (pos < text.size()) {
-    const std::size_t end = text.find('\n', pos);
-    if (end == std::string::npos) break;  // a torn last line (killed mid-write)
-    const std::string line = text.substr(pos, end - pos);
-    pos = end + 1;
-    const std::string tag = "{\"iteration\":";
-    if (line.rfind(tag, 0) != 0) continue;
-    const long long it = std::atoll(line.c_str() + tag.size());
-    if (it <= last_iteration) kept += line + "\n";
-  }
-  write_file_atomic(metrics, kept);
 }
 
 }  // namespace formation::trainer

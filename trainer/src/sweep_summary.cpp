@@ -5,17 +5,30 @@
 #include <cstdio>
 #include <numeric>
 
-#include "formation/trainer/json_number.h"
+#include "figures_json.h"
+#include "json_text.h"
 
 namespace formation::trainer {
 namespace {
 
-std::string num(double v) { return json_number(v); }
+// A figure in sweep.csv: 6 significant digits; a non-finite one (a diverged run) is null, as in
+// sweep.json.
+std::string csv_number(double v) {
+  if (!std::isfinite(v)) return "null";
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), "%.6g", v);
+  return buffer;
+}
 
-std::string spread_json(const Spread& s) {
-  return "{\"count\":" + std::to_string(s.count) + ",\"mean\":" + num(s.mean) +
-         ",\"std\":" + num(s.std) + ",\"min\":" + num(s.min) + ",\"median\":" + num(s.median) +
-         ",\"max\":" + num(s.max) + "}";
+nlohmann::ordered_json spread_json(const Spread& s) {
+  nlohmann::ordered_json j;
+  j["count"] = s.count;
+  j["mean"] = s.mean;
+  j["std"] = s.std;
+  j["min"] = s.min;
+  j["median"] = s.median;
+  j["max"] = s.max;
+  return j;
 }
 
 }  // namespace
@@ -65,31 +78,27 @@ Spread spread_of_metric(const SweepSummary& summary, const SpreadMetric& metric)
   return spread_of(std::move(values));
 }
 
+// The keys of docs/trainer.md, in that order (tests/trainer/test_json_keys.cpp pins them).
 std::string sweep_json(const SweepSummary& summary) {
-  std::string s = "{\"seeds\":[";
-  for (std::size_t i = 0; i < summary.runs.size(); ++i) {
-    s += (i ? "," : "") + std::to_string(summary.runs[i].seed);
+  nlohmann::ordered_json j;
+  j["seeds"] = nlohmann::ordered_json::array();
+  for (const SeedOutcome& r : summary.runs) j["seeds"].push_back(r.seed);
+  j["config_sha256"] = summary.config_sha256;
+  j["eval"] = {{"episodes", summary.eval_episodes}, {"seed", summary.eval_seed}};
+  j["runs"] = nlohmann::ordered_json::array();
+  for (const SeedOutcome& r : summary.runs) {
+    j["runs"].push_back({{"seed", r.seed},
+                         {"iteration", r.iteration},
+                         {"actor_sha256", r.actor_sha256},
+                         {"learned", figures_json(r.learned)}});
   }
-  s += "],\"config_sha256\":\"" + summary.config_sha256 + "\"";
-  s += ",\"eval\":{\"episodes\":" + std::to_string(summary.eval_episodes) +
-       ",\"seed\":" + std::to_string(summary.eval_seed) + "}";
-  s += ",\"runs\":[";
-  for (std::size_t i = 0; i < summary.runs.size(); ++i) {
-    const SeedOutcome& r = summary.runs[i];
-    s += std::string(i ? "," : "") + "\n  {\"seed\":" + std::to_string(r.seed) +
-         ",\"iteration\":" + std::to_string(r.iteration) + ",\"actor_sha256\":\"" + r.actor_sha256 +
-         "\",\"learned\":" + figures_json(r.learned) + "}";
-  }
-  s += "],\n \"spread\":{";
-  bool first = true;
+  j["spread"] = nlohmann::ordered_json::object();
   for (const SpreadMetric& m : spread_metrics()) {
-    s += std::string(first ? "" : ",") + "\n  \"" + m.key +
-         "\":" + spread_json(spread_of_metric(summary, m));
-    first = false;
+    j["spread"][m.key] = spread_json(spread_of_metric(summary, m));
   }
-  s += "},\n \"analytic\":" + figures_json(summary.analytic) +
-       ",\n \"analytic_avoidance\":" + figures_json(summary.analytic_avoidance) + "}\n";
-  return s;
+  j["analytic"] = figures_json(summary.analytic);
+  j["analytic_avoidance"] = figures_json(summary.analytic_avoidance);
+  return json_text(j, 2) + "\n";
 }
 
 std::string sweep_csv(const SweepSummary& summary) {
@@ -98,7 +107,7 @@ std::string sweep_csv(const SweepSummary& summary) {
   s += "\n";
   for (const SeedOutcome& r : summary.runs) {
     s += std::to_string(r.seed) + "," + std::to_string(r.iteration) + "," + r.actor_sha256;
-    for (const SpreadMetric& m : spread_metrics()) s += "," + num(m.of(r.learned));
+    for (const SpreadMetric& m : spread_metrics()) s += "," + csv_number(m.of(r.learned));
     s += "\n";
   }
   return s;

@@ -15,6 +15,7 @@
 #include "formation/trainer/errors.h"
 #include "formation/trainer/evaluation.h"
 #include "formation/trainer/full_checkpoint.h"
+#include "formation/trainer/metrics.h"
 #include "formation/trainer/progress.h"
 #include "formation/trainer/run_dir.h"
 #include "formation/trainer/signals.h"
@@ -102,6 +103,7 @@ int train_command(const TrainRequest& request) {
   // ---- everything is checked before the run directory is touched
   std::optional<CheckpointEntry> latest;
   std::unique_ptr<TrainerState> state_owner;
+  std::string kept_metrics;  // metrics.jsonl as the run continues it: empty for a new run
   std::string error;
   try {
     if (paths.dir.empty()) throw UsageError("--out: empty (valid: a directory path)");
@@ -134,6 +136,9 @@ int train_command(const TrainRequest& request) {
             "--iterations = " + std::to_string(config.run.iterations) + " is invalid; valid: >= " +
             std::to_string(state_owner->counters.iteration) + " (the checkpoint's iteration)");
       }
+      // The lines logged after the checkpoint are logged again by the resumed run.
+      if (lead)
+        kept_metrics = metrics_lines_through(paths.metrics(), state_owner->counters.iteration);
     }
   } catch (const UsageError& e) {
     if (ranks == nullptr) throw;
@@ -178,11 +183,7 @@ int train_command(const TrainRequest& request) {
     remove_temporaries(paths.dir);
     remove_temporaries(paths.checkpoints());
     write_file_atomic(paths.config(), to_toml(config));
-    if (request.resume) {
-      truncate_metrics(paths.metrics(), state.counters.iteration);
-    } else {
-      write_file_atomic(paths.metrics(), std::string());
-    }
+    write_file_atomic(paths.metrics(), kept_metrics);
     metrics.emplace(paths.metrics());
   }
 

@@ -48,7 +48,6 @@ ControllerFigures evaluate_controller(const par::Executor& executor,
                                       const envs::AnalyticControllerParams& analytic = {},
                                       TrajectorySink* trajectories = nullptr);
 
-std::string figures_json(const ControllerFigures& f);
 std::string figures_text(const ControllerFigures& f);
 
 }  // namespace formation::trainer

@@ -1,5 +1,5 @@
-// One metrics.jsonl line per logging interval. The first key is always "iteration" (resume
-// truncates the file by it). Keys are stable; docs/trainer.md lists them.
+// One metrics.jsonl line per logging interval, and reading the file back on resume. Keys and
+// their order are stable; docs/trainer.md lists them.
 #pragma once
 
 #include <cstdint>
@@ -27,7 +27,14 @@ struct MetricsLine {
   std::int64_t interval_episodes = 0;  // episodes the means are over
 };
 
-std::string to_json(const MetricsLine& line);
+std::string to_json(const MetricsLine& line);  // one line, without the newline
+
+// For a resume from the checkpoint of last_iteration (>= 0): the lines of the metrics file at
+// path whose "iteration" is <= last_iteration, byte for byte, each with its newline. A torn last
+// line (no newline: killed mid-write) is dropped; a missing file reads as empty. Any other line
+// that is not a JSON object with a non-negative integer "iteration" throws UsageError
+// "<path>:<line>: ...".
+std::string metrics_lines_through(const std::filesystem::path& path, std::int64_t last_iteration);
 
 // Appends lines and flushes each one (a kill loses at most a torn last line; resume drops it).
 class MetricsWriter {

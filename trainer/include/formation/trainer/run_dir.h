@@ -43,7 +43,4 @@ void remove_temporaries(const fs::path& dir);
 // True when dir does not exist or is an empty directory.
 bool is_empty_or_missing(const fs::path& dir);
 
-// Keeps the metrics lines whose "iteration" is <= last_iteration (and drops a torn last line).
-void truncate_metrics(const fs::path& metrics, std::int64_t last_iteration);
-
 }  // namespace formation::trainer

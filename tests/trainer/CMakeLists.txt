@@ -4,9 +4,9 @@ formation_test(trainer_test_config SOURCES test_config.cpp LIBS formation::train
                TIMEOUT 60)
 formation_test(trainer_test_seed_list SOURCES test_seed_list.cpp LIBS formation::trainer
                LABELS trainer TIMEOUT 60)
-foreach(name cli resume determinism eval sweep)
-  formation_test(trainer_test_${name} SOURCES test_${name}.cpp LIBS formation::trainer
-                 LABELS trainer TIMEOUT 300)
+foreach(name cli resume determinism eval sweep json_keys)
+  formation_test(trainer_test_${name} SOURCES test_${name}.cpp
+                 LIBS formation::trainer nlohmann_json::nlohmann_json LABELS trainer TIMEOUT 300)
   set_property(TEST trainer_test_${name} APPEND PROPERTY ENVIRONMENT
                "FORMATION_BIN=$<TARGET_FILE:formation>")
   add_dependencies(trainer_test_${name} formation)

@@ -3,6 +3,9 @@
 // writes a file that loads back to the same config and the same run.
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <sstream>
+
 #include "process_helpers.h"
 
 namespace formation::trainer::testing {
@@ -95,6 +98,51 @@ TEST(TrainerCli, CorruptedCheckpointIsRejectedAndNothingOverwritten) {
   const std::string actor_bytes = read_text(out / "actor.bin");
   std::ofstream(actor_copy, std::ios::binary) << actor_bytes.substr(0, actor_bytes.size() / 3);
   expect_usage_error(run({"eval", "--checkpoint", actor_copy.string()}), "truncated_actor.bin");
+}
+
+// Resume reads metrics.jsonl back: a line it cannot read is named by file and line, and the run
+// is refused before anything is written.
+TEST(TrainerCli, MalformedMetricsLineIsRejectedAndNothingOverwritten) {
+  const fs::path out = fresh_dir("bad_metrics");
+  ASSERT_EQ(run(tiny_run(out, 10)).exit_code, 0);
+  const std::string metrics = read_text(out / "metrics.jsonl");
+  const std::string first_line = metrics.substr(0, metrics.find('\n') + 1);
+  const std::string config_before = read_text(out / "config.toml");
+  const std::string actor_before = sha(out / "actor.bin");
+  for (const std::string bad : {"garbage", "{\"iteration\":", "[5]", "{\"iteration\":-5}",
+                                "{\"iteration\":\"5\"}", "{\"env_steps\":40}", ""}) {
+    std::ofstream(out / "metrics.jsonl", std::ios::binary | std::ios::trunc)
+        << first_line << bad << "\n";
+    const RunResult r = run({"train", "--resume", out.string(), "--iterations", "20"});
+    expect_usage_error(r, "metrics.jsonl:2: ", "valid:");
+    EXPECT_EQ(read_text(out / "metrics.jsonl"), first_line + bad + "\n") << bad;
+  }
+  EXPECT_EQ(read_text(out / "config.toml"), config_before);
+  EXPECT_EQ(sha(out / "actor.bin"), actor_before);
+}
+
+// Resume keeps the lines up to the checkpoint's iteration, byte for byte, and drops a torn last
+// line; the resumed run logs the rest again.
+TEST(TrainerCli, ResumeKeepsTheMetricsUpToTheCheckpoint) {
+  const fs::path out = fresh_dir("resume_metrics");
+  ASSERT_EQ(run(tiny_run(out, 20)).exit_code, 0);
+  std::stringstream lines(read_text(out / "metrics.jsonl"));
+  std::string line, kept;
+  for (int i = 0; i < 2 && std::getline(lines, line); ++i) kept += line + "\n";  // 5 and 10
+  ASSERT_TRUE(fs::remove(out / "checkpoints" / "ckpt-000000000020.bin"));
+  {
+    std::ofstream torn(out / "metrics.jsonl", std::ios::binary | std::ios::app);
+    torn << "{\"iteration\":25,\"env_st";
+  }
+  const RunResult r = run({"train", "--resume", out.string(), "--iterations", "20"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string after = read_text(out / "metrics.jsonl");
+  EXPECT_EQ(after.substr(0, kept.size()), kept);
+  EXPECT_EQ(count_lines(after), 4) << after;
+  EXPECT_NE(after.find("{\"iteration\":15,"), std::string::npos) << after;
+  EXPECT_NE(after.find("{\"iteration\":20,"), std::string::npos) << after;
+  EXPECT_EQ(after.find("\"iteration\":25"), std::string::npos) << after;
+  EXPECT_EQ(after.back(), '\n');
 }
 
 TEST(TrainerCli, EvalFlagErrors) {

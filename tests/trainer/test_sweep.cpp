@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <thread>
 
 #include "formation/trainer/run_dir.h"
@@ -66,20 +67,22 @@ TEST(Sweep, EachSeedIsTheTrainRunOfThatSeed) {
   const fs::path out = fresh_dir("sweep_equals_train");
   const RunResult r = run(tiny_sweep(out, "5,2", 30));
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const std::string json = read_text(out / "sweep.json");
-  EXPECT_TRUE(contains(json, "\"seeds\":[5,2]")) << json;
-  for (const std::string seed : {"5", "2"}) {
-    const fs::path alone = fresh_dir("sweep_train_" + seed);
-    ASSERT_EQ(run(tiny_run(alone, 30, 1, "omp", seed)).exit_code, 0);
+  const nlohmann::json json = nlohmann::json::parse(read_text(out / "sweep.json"));
+  EXPECT_EQ(json.at("seeds"), nlohmann::json::array({5, 2})) << json;
+  for (const int seed : {5, 2}) {
+    const std::string name = std::to_string(seed);
+    const fs::path alone = fresh_dir("sweep_train_" + name);
+    ASSERT_EQ(run(tiny_run(alone, 30, 1, "omp", name)).exit_code, 0);
     const std::string expected = sha(alone / "actor.bin");
-    EXPECT_EQ(sha(out / ("seed-" + seed) / "actor.bin"), expected) << "seed " << seed;
-    EXPECT_TRUE(contains(
-        json, "{\"seed\":" + seed + ",\"iteration\":30,\"actor_sha256\":\"" + expected + "\""))
-        << json;
+    EXPECT_EQ(sha(out / ("seed-" + name) / "actor.bin"), expected) << "seed " << seed;
+    const nlohmann::json& entry = json.at("runs").at(seed == 5 ? 0 : 1);
+    EXPECT_EQ(entry.at("seed"), seed) << json;
+    EXPECT_EQ(entry.at("iteration"), 30) << json;
+    EXPECT_EQ(entry.at("actor_sha256"), expected) << json;
   }
   EXPECT_EQ(count_lines(read_text(out / "sweep.csv")), 3);  // header and one line per seed
-  EXPECT_TRUE(contains(json, "\"eval\":{\"episodes\":20,\"seed\":12345}"));
-  EXPECT_TRUE(contains(json, "\"analytic_avoidance\":{\"controller\":\"analytic_avoidance\""));
+  EXPECT_EQ(json.at("eval"), nlohmann::json({{"episodes", 20}, {"seed", 12345}})) << json;
+  EXPECT_EQ(json.at("analytic_avoidance").at("controller"), "analytic_avoidance") << json;
   EXPECT_TRUE(contains(r.out, "mean_final_error")) << r.out;
   // Every line of a seed's run names the seed (the ranks of a sweep share one output).
   EXPECT_TRUE(contains(r.out, "seed 5: formation train: training")) << r.out;

@@ -56,11 +56,13 @@ std::string metrics_lines_through(const std::filesystem::path& path, std::int64_
     try {
       object = nlohmann::json::parse(line);
     } catch (const nlohmann::json::exception& e) {
-      // nlohmann's message without its "[json.exception.parse_error.101] " tag.
-      const std::string what = e.what();
-      const std::size_t tag_end = what.find("] ");
-      throw UsageError(where + "not JSON: " +
-                       (tag_end == std::string::npos ? what : what.substr(tag_end + 2)) + valid);
+      // nlohmann's message after its "[json.exception.parse_error.101] parse error at line 1, "
+      // (the line is the file's, named above): "column 1: syntax error ...".
+      std::string what = e.what();
+      if (const std::size_t at = what.find("column "); at != std::string::npos) {
+        what = what.substr(at);
+      }
+      throw UsageError(where + "not JSON, " + what + valid);
     }
     // nlohmann reads every non-negative integer as unsigned.
     const auto iteration = object.is_object() ? object.find("iteration") : object.end();

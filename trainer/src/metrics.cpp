@@ -41,6 +41,9 @@ std::string metrics_lines_through(const std::filesystem::path& path, std::int64_
   std::stringstream buffer;
   buffer << in.rdbuf();
   const std::string text = buffer.str();
+  const std::string valid =
+      " (valid: one JSON object per line with a non-negative integer \"iteration\", as "
+      "formation train writes)";
   std::string kept;
   std::size_t pos = 0;
   for (int number = 1;; ++number) {
@@ -49,9 +52,6 @@ std::string metrics_lines_through(const std::filesystem::path& path, std::int64_
     const std::string line = text.substr(pos, end - pos);
     pos = end + 1;
     const std::string where = path.string() + ":" + std::to_string(number) + ": ";
-    const std::string valid =
-        " (valid: one JSON object per line with a non-negative integer \"iteration\", as "
-        "formation train writes)";
     nlohmann::json object;
     try {
       object = nlohmann::json::parse(line);

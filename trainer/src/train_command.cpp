@@ -17,6 +17,7 @@
 #include "formation/trainer/errors.h"
 #include "formation/trainer/evaluation.h"
 #include "formation/trainer/full_checkpoint.h"
+#include "formation/trainer/metrics.h"
 #include "formation/trainer/progress.h"
 #include "formation/trainer/run_dir.h"
 #include "formation/trainer/signals.h"
@@ -104,6 +105,7 @@ int train_command(const TrainRequest& request) {
   // ---- everything is checked before the run directory is touched
   std::optional<CheckpointEntry> latest;
   std::unique_ptr<TrainerState> state_owner;
+  std::string kept_metrics;  // metrics.jsonl as the run continues it: empty for a new run
   std::string error;
   try {
     if (paths.dir.empty()) throw UsageError("--out: empty (valid: a directory path)");
@@ -136,6 +138,9 @@ int train_command(const TrainRequest& request) {
             "--iterations = " + std::to_string(config.run.iterations) + " is invalid; valid: >= " +
             std::to_string(state_owner->counters.iteration) + " (the checkpoint's iteration)");
       }
+      // The lines logged after the checkpoint are logged again by the resumed run.
+      if (lead)
+        kept_metrics = metrics_lines_through(paths.metrics(), state_owner->counters.iteration);
     }
   } catch (const UsageError& e) {
     if (ranks == nullptr) throw;
@@ -180,11 +185,7 @@ int train_command(const TrainRequest& request) {
     // What a killed write left (--resume, --force, or a sweep continuing the seed).
     remove_leftover_temporaries(paths);
     write_file_atomically(paths.config(), to_toml(config));
-    if (request.resume) {
-      truncate_metrics(paths.metrics(), state.counters.iteration);
-    } else {
-      write_file_atomically(paths.metrics(), std::string_view());
-    }
+    write_file_atomically(paths.metrics(), kept_metrics);
     metrics.emplace(paths.metrics());
   }
 

@@ -42,7 +42,4 @@ void remove_leftover_temporaries(const RunPaths& paths);
 // True when dir does not exist or is an empty directory.
 bool is_empty_or_missing(const fs::path& dir);
 
-// Keeps the metrics lines whose "iteration" is <= last_iteration (and drops a torn last line).
-void truncate_metrics(const fs::path& metrics, std::int64_t last_iteration);
-
 }  // namespace formation::trainer

@@ -6,7 +6,7 @@
 set -euo pipefail
 
 core=(g++ cmake make pkgconf ccache
-      libeigen3-dev libtbb-dev libcereal-dev libcli11-dev librandom123-dev libxxhash-dev libssl-dev
+      libeigen3-dev libtbb-dev libcereal-dev libcli11-dev libtomlplusplus-dev librandom123-dev libxxhash-dev libssl-dev
       libgtest-dev libgmock-dev libbenchmark-dev
       python3-matplotlib python3-numpy)
 ros=(libroscpp-dev libstd-msgs-dev libgeometry-msgs-dev libnav-msgs-dev

@@ -8,7 +8,7 @@ target_compile_options(formation_trainer PRIVATE -Wno-restrict)
 target_include_directories(formation_trainer PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(formation_trainer PUBLIC formation::envs formation::lib CLI11::CLI11
-                                        PRIVATE formation::deploy)
+                                        PRIVATE tomlplusplus::tomlplusplus)
 # MPI (FORMATION_BUILD_MPI = AUTO | ON | OFF): under mpirun `formation sweep` spreads its seeds
 # over the ranks and `formation train` spreads each update's gradient blocks over them. Only
 # mpi_ranks.cpp calls MPI, and only when the process was started by mpirun.

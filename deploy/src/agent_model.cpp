@@ -4,7 +4,13 @@
 #include <stdexcept>
 #include <string>
 
+#include "formation/envs/formation_params_schema.h"
+
 namespace formation::deploy {
+
+envs::FormationParams formation_params_from_export(const ActorExport& actors) {
+  return envs::params_from_texts(actors.env_params, "actor export: env");
+}
 
 void check_export_for_robot(const ActorExport& actors, const envs::FormationModel& model, int robot,
                             int expected_robots, const std::string& source) {

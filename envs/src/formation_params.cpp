@@ -1,18 +1,18 @@
 #include "formation/envs/formation_params.h"
 
+#include "formation/envs/formation_params_schema.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <stdexcept>
 #include <string>
 
 namespace formation::envs {
 
 namespace {
-
-constexpr int kMaxRobots = 64;
-constexpr int kMaxHorizon = 1000000;
 
 std::string num(double value) { return format_value(value); }
 
@@ -33,22 +33,6 @@ std::string format_value(double value) {
 }
 
 namespace {
-
-void require_positive(const char* key, float value) {
-  if (!(value > 0.0F) || !std::isfinite(value)) {
-    fail(std::string(key) + ": " + num(value) + " is outside the valid range (0, inf)");
-  }
-}
-
-void require_non_negative(const char* key, float value) {
-  if (!(value >= 0.0F) || !std::isfinite(value)) {
-    fail(std::string(key) + ": " + num(value) + " is outside the valid range [0, inf)");
-  }
-}
-
-void require_finite(const char* key, float value) {
-  if (!std::isfinite(value)) fail(std::string(key) + ": " + num(value) + " is not finite");
-}
 
 std::string edge_text(const Edge& e) {
   std::string text = "(";  // built up piecewise: GCC 12 warns falsely on "(" + std::string
@@ -106,6 +90,7 @@ void validate_edges(const std::vector<Edge>& edges, int n) {
 
 // The first robot not reachable from robot 0, or -1 when the graph is connected.
 int first_unreachable(const std::vector<Edge>& edges, int n) {
+  if (n < 1) return -1;
   std::vector<std::uint8_t> reached(static_cast<std::size_t>(n), 0);
   reached[0] = 1;
   for (bool grew = true; grew;) {
@@ -127,48 +112,10 @@ int first_unreachable(const std::vector<Edge>& edges, int n) {
 
 }  // namespace
 
-std::string_view to_string(GraphKind kind) {
-  switch (kind) {
-    case GraphKind::ring:
-      return "ring";
-    case GraphKind::complete:
-      return "complete";
-    case GraphKind::line:
-      return "line";
-    case GraphKind::star:
-      return "star";
-    case GraphKind::custom:
-      return "custom";
-  }
-  return "?";
-}
-
-GraphKind graph_kind_from_string(std::string_view name) {
-  for (GraphKind kind : {GraphKind::ring, GraphKind::complete, GraphKind::line, GraphKind::star,
-                         GraphKind::custom}) {
-    if (name == to_string(kind)) return kind;
-  }
-  fail("graph: '" + std::string(name) + "' is not one of ring, complete, line, star, custom");
-}
+std::string_view to_string(GraphKind kind) { return schema::name_of(graph_kind_names, kind); }
 
 std::string_view to_string(ReferenceKind kind) {
-  switch (kind) {
-    case ReferenceKind::static_point:
-      return "static";
-    case ReferenceKind::line:
-      return "line";
-    case ReferenceKind::circle:
-      return "circle";
-  }
-  return "?";
-}
-
-ReferenceKind reference_kind_from_string(std::string_view name) {
-  for (ReferenceKind kind :
-       {ReferenceKind::static_point, ReferenceKind::line, ReferenceKind::circle}) {
-    if (name == to_string(kind)) return kind;
-  }
-  fail("reference.kind: '" + std::string(name) + "' is not one of static, line, circle");
+  return schema::name_of(reference_kind_names, kind);
 }
 
 ReferencePoint reference_at(const ReferenceParams& r, double t) {
@@ -236,31 +183,22 @@ std::vector<Edge> graph_edges(const FormationParams& params) {
 }
 
 void validate(const FormationParams& p) {
-  if (p.num_robots < 2 || p.num_robots > kMaxRobots) {
-    fail("num_robots: " + std::to_string(p.num_robots) + " is outside the valid range 2.." +
-         std::to_string(kMaxRobots));
-  }
+  schema::check_ranges(p, [](const auto& params, auto&& visit) { for_each_param(params, visit); });
   const int n = p.num_robots;
-  require_positive("dt", p.dt);
-  require_positive("hand_offset", p.hand_offset);
-  require_positive("v_max", p.v_max);
-  require_positive("omega_max", p.omega_max);
   // One step turns at most 1 rad (57 degrees): the integration's small-angle polynomials
   // (robot_model.h) are exact to float rounding there, and a P3DX turns far less.
   if (!(static_cast<double>(p.dt) * static_cast<double>(p.omega_max) <= 1.0)) {
-    fail("omega_max: dt*omega_max = " +
+    fail("omega-max: dt * omega-max = " +
          num(static_cast<double>(p.dt) * static_cast<double>(p.omega_max)) +
          " is outside the valid range (0, 1] (at most 1 rad of turn per step)");
   }
 
   if (static_cast<int>(p.offsets.size()) != n) {
     fail("offsets: " + std::to_string(p.offsets.size()) +
-         " entries for num_robots = " + std::to_string(n) + " (need exactly one per robot)");
+         " entries for robots = " + std::to_string(n) + " (need exactly one per robot)");
   }
   for (int i = 0; i < n; ++i) {
     const Vec2& fi = p.offsets[static_cast<std::size_t>(i)];
-    require_finite("offsets", fi.x);
-    require_finite("offsets", fi.y);
     for (int j = 0; j < i; ++j) {
       const Vec2& fj = p.offsets[static_cast<std::size_t>(j)];
       if (fi.x == fj.x && fi.y == fj.y) {
@@ -270,11 +208,6 @@ void validate(const FormationParams& p) {
     }
   }
 
-  if (p.graph != GraphKind::ring && p.graph != GraphKind::complete && p.graph != GraphKind::line &&
-      p.graph != GraphKind::star && p.graph != GraphKind::custom) {
-    fail("graph: " + std::to_string(static_cast<int>(p.graph)) +
-         " is not one of ring, complete, line, star, custom");
-  }
   if (p.graph == GraphKind::custom) {
     validate_edges(p.edges, n);
   } else if (!p.edges.empty()) {
@@ -288,10 +221,9 @@ void validate(const FormationParams& p) {
          " cannot reach robot 0); the communication graph must be connected");
   }
 
-  if (p.informed.empty()) fail("informed: empty (at least one robot must observe the reference)");
   for (std::size_t a = 0; a < p.informed.size(); ++a) {
     const int i = p.informed[a];
-    if (i < 0 || i >= n) {
+    if (i >= n) {
       fail("informed: robot " + std::to_string(i) + " is outside the valid range 0.." +
            std::to_string(n - 1));
     }
@@ -299,8 +231,6 @@ void validate(const FormationParams& p) {
       if (p.informed[b] == i) fail("informed: robot " + std::to_string(i) + " is listed twice");
     }
   }
-  require_positive("consensus_gain", p.consensus_gain);
-  require_positive("reference_gain", p.reference_gain);
   // Stability: the update s <- (I - dt (kappa L + kappa0 B)) s + ... has a nonnegative iteration
   // matrix with rows summing to at most 1 when dt (kappa deg_i + kappa0 b_i) < 1 for every robot:
   // each new estimate is then a convex combination of its own, its neighbours' and the
@@ -318,72 +248,83 @@ void validate(const FormationParams& p) {
         (static_cast<double>(p.consensus_gain) * degree[static_cast<std::size_t>(i)] +
          (informed ? static_cast<double>(p.reference_gain) : 0.0));
     if (!(rate < 1.0)) {
-      fail("consensus_gain: dt*(consensus_gain*degree + reference_gain*informed) = " + num(rate) +
-           " for robot " + std::to_string(i) + " (degree " +
+      fail("consensus-gain: dt * (consensus-gain * degree + reference-gain * informed) = " +
+           num(rate) + " for robot " + std::to_string(i) + " (degree " +
            std::to_string(degree[static_cast<std::size_t>(i)]) +
            ") is outside the stable range [0, 1)");
     }
   }
 
   const ReferenceParams& r = p.reference;
-  if (r.kind != ReferenceKind::static_point && r.kind != ReferenceKind::line &&
-      r.kind != ReferenceKind::circle) {
-    fail("reference.kind: " + std::to_string(static_cast<int>(r.kind)) +
-         " is not one of static, line, circle");
-  }
-  for (auto [key, value] :
-       {std::pair{"reference.x0", r.x0}, std::pair{"reference.y0", r.y0},
-        std::pair{"reference.theta0", r.theta0}, std::pair{"reference.vx", r.vx},
-        std::pair{"reference.vy", r.vy}, std::pair{"reference.phase", r.phase}}) {
-    require_finite(key, value);
-  }
-  if (!(std::fabs(r.theta0) <= 3.14159265358979323846F)) {
-    fail("reference.theta0: " + num(r.theta0) + " is outside the valid range [-pi, pi]");
-  }
   if (r.kind == ReferenceKind::circle) {
-    require_positive("reference.radius", r.radius);
-    require_finite("reference.angular_speed", r.angular_speed);
+    if (!(r.radius > 0.0F)) {
+      fail("reference-radius: " + num(r.radius) +
+           " is outside the valid range (0, 1e+06] (reference = circle)");
+    }
     if (!(std::fabs(r.angular_speed) * p.dt < 1.0F)) {
-      fail("reference.angular_speed: " + num(r.angular_speed) +
+      fail("reference-angular-speed: " + num(r.angular_speed) +
            " is outside the valid range |w| * dt < 1");
     }
   }
 
-  require_non_negative("error_weight", p.error_weight);
-  require_non_negative("collision_weight", p.collision_weight);
-  require_non_negative("control_weight", p.control_weight);
-  require_non_negative("precision_weight", p.precision_weight);
-  require_positive("precision_radius", p.precision_radius);
-  require_positive("r_safe", p.r_safe);
-  require_positive("r_col", p.r_col);
   if (p.r_col > p.r_safe) {
-    fail("r_col: " + num(p.r_col) + " is outside the valid range (0, r_safe = " + num(p.r_safe) +
+    fail("r-col: " + num(p.r_col) + " is outside the valid range (0, r-safe = " + num(p.r_safe) +
          "]");
   }
-  if (p.horizon < 1 || p.horizon > kMaxHorizon) {
-    fail("horizon: " + std::to_string(p.horizon) + " is outside the valid range 1.." +
-         std::to_string(kMaxHorizon));
-  }
-  require_positive("initial_half_width", p.initial_half_width);
-  require_positive("initial_min_distance", p.initial_min_distance);
-  // A start with every pair >= initial_min_distance must exist: a square grid of
+  // A start with every pair >= initial-min-distance must exist: a square grid of
   // ceil(sqrt(N))^2 points with that spacing fits in the box.
   const int per_side = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(n))));
   const double needed = 0.5 * static_cast<double>(p.initial_min_distance) * (per_side - 1);
   if (static_cast<double>(p.initial_half_width) < needed) {
-    fail("initial_half_width: " + num(p.initial_half_width) + " is outside the valid range [" +
-         num(needed) + ", inf) for num_robots = " + std::to_string(n) +
-         " and initial_min_distance = " + num(p.initial_min_distance));
+    fail("initial-half-width: " + num(p.initial_half_width) + " is outside the valid range [" +
+         num(needed) + ", 10000] for robots = " + std::to_string(n) +
+         " and initial-min-distance = " + num(p.initial_min_distance));
   }
   // Every attempt draws 3N words from the episode's lane, which owns 2^20 Philox blocks
   // (4 words each, see kEpisodeCounterShift): the attempts must fit, or episodes would overlap.
   const int max_attempts = std::min(100000, (4 << 20) / (3 * n));
-  if (p.max_initial_attempts < 1 || p.max_initial_attempts > max_attempts) {
-    fail("max_initial_attempts: " + std::to_string(p.max_initial_attempts) +
-         " is outside the valid range 1.." + std::to_string(max_attempts));
+  if (p.max_initial_attempts > max_attempts) {
+    fail("max-initial-attempts: " + std::to_string(p.max_initial_attempts) +
+         " is outside the valid range [1, " + std::to_string(max_attempts) +
+         "] for robots = " + std::to_string(n));
   }
-  require_non_negative("sensing_radius", p.sensing_radius);
-  require_positive("formation_threshold", p.formation_threshold);
+}
+
+std::map<std::string, std::string> param_texts(const FormationParams& params) {
+  std::map<std::string, std::string> texts;
+  for_each_param(params, [&](const auto& spec, const auto& field) {
+    texts.emplace(spec.key, schema::value_text(spec, field));
+  });
+  return texts;
+}
+
+FormationParams params_from_texts(const std::map<std::string, std::string>& texts,
+                                  const std::string& where) {
+  FormationParams params;
+  std::size_t known = 0;
+  for_each_param(params, [&](const auto& spec, auto& field) {
+    const auto it = texts.find(std::string(spec.key));
+    if (it == texts.end()) fail(where + ": " + std::string(spec.key) + ": missing");
+    ++known;
+    try {
+      schema::parse_value(spec, field, it->second);
+    } catch (const schema::InvalidValue& e) {
+      fail(where + ": " + e.what());
+    }
+  });
+  if (known != texts.size()) {
+    for (const auto& [key, value] : texts) {
+      bool in_schema = false;
+      for_each_param(params, [&](const auto& spec, const auto&) { in_schema |= spec.key == key; });
+      if (!in_schema) fail(where + ": unknown environment key '" + key.substr(0, 64) + "'");
+    }
+  }
+  try {
+    validate(params);
+  } catch (const std::invalid_argument& e) {
+    fail(where + ": " + e.what());
+  }
+  return params;
 }
 
 FormationModel make_model(const FormationParams& params) {

@@ -20,7 +20,7 @@
 #include "formation/core/actor_export.h"
 #include "formation/core/build_info.h"
 #include "formation/core/rng.h"
-#include "formation/deploy/export_params.h"
+#include "formation/envs/formation_params_schema.h"
 #include "formation/envs/analytic_controller.h"
 #include "formation/envs/formation_batch.h"
 
@@ -182,7 +182,7 @@ int main(int argc, char** argv) {
     a.params.push_back(flat);
     a.action_scale.push_back(params.v_max);
   }
-  a.env_params = formation::deploy::env_params_of(params);
+  a.env_params = formation::envs::param_texts(params);
   a.build_fingerprint = formation::build_info::fingerprint;
   a.seed = seed;
   a.iteration = iterations;

@@ -11,7 +11,7 @@
 #include "formation/core/actor_export.h"
 #include "formation/core/build_info.h"
 #include "formation/core/rng.h"
-#include "formation/deploy/export_params.h"
+#include "formation/envs/formation_params_schema.h"
 #include "formation/envs/robot_model.h"
 
 namespace formation::deploy::testing {
@@ -32,7 +32,7 @@ inline ActorExport random_actor_export(const envs::FormationParams& params, std:
     a.params.push_back(std::move(w));
     a.action_scale.push_back(params.v_max);
   }
-  a.env_params = env_params_of(params);
+  a.env_params = envs::param_texts(params);
   a.build_fingerprint = build_info::fingerprint;
   a.seed = seed;
   return a;

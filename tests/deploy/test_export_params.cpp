@@ -6,7 +6,6 @@
 #include <string>
 
 #include "formation/deploy/agent_model.h"
-#include "formation/deploy/export_params.h"
 #include "test_actor.h"
 
 namespace fd = formation::deploy;
@@ -77,11 +76,23 @@ TEST(ExportParams, BadValuesNameTheKey) {
     }
     return std::string();
   };
-  EXPECT_NE(error("dt", "fast").find("dt"), std::string::npos);
+  EXPECT_NE(error("dt", "fast").find("dt = 'fast'"), std::string::npos);
   EXPECT_NE(error("graph", "tree").find("graph = 'tree'"), std::string::npos);
-  EXPECT_NE(error("offsets", "1,2;3").find("offsets"), std::string::npos);
-  EXPECT_NE(error("reference.kind", "spiral").find("reference.kind"), std::string::npos);
-  EXPECT_NE(error("dt", "-0.1").find("dt"), std::string::npos);  // envs::validate
-  EXPECT_NE(error("num_robots", "4x").find("num_robots"), std::string::npos);
+  EXPECT_NE(error("offsets", "[1, 2, 3]").find("offsets"), std::string::npos);
+  EXPECT_NE(error("reference", "spiral").find("reference = 'spiral'"), std::string::npos);
+  EXPECT_NE(error("dt", "-0.1").find("(0, 10]"), std::string::npos);
+  EXPECT_NE(error("robots", "4x").find("robots"), std::string::npos);
+  EXPECT_NE(error("r_safe", "1").find("unknown environment key 'r_safe'"), std::string::npos);
   EXPECT_TRUE(error("dt", "0.1").empty());
+}
+
+TEST(ExportParams, MissingKeyIsNamed) {
+  formation::ActorExport a = fd::testing::random_actor_export(fe::FormationParams{}, 1);
+  a.env_params.erase("hand-offset");
+  try {
+    fd::formation_params_from_export(a);
+    FAIL() << "an export without hand-offset loaded";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("hand-offset: missing"), std::string::npos) << e.what();
+  }
 }

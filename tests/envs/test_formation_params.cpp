@@ -91,32 +91,31 @@ struct Case {
 TEST(FormationParams, EveryValidationMessage) {
   const Case cases[] = {
       {"N<2", [](FormationParams& p) { p.num_robots = 1; },
-       "num_robots: 1 is outside the valid range 2..64"},
+       "robots: 1 is outside the valid range [2, 64]"},
       {"N>64", [](FormationParams& p) { p.num_robots = 65; },
-       "num_robots: 65 is outside the valid range 2..64"},
-      {"dt=0", [](FormationParams& p) { p.dt = 0.0F; },
-       "dt: 0 is outside the valid range (0, inf)"},
+       "robots: 65 is outside the valid range [2, 64]"},
+      {"dt=0", [](FormationParams& p) { p.dt = 0.0F; }, "dt: 0 is outside the valid range (0, 10]"},
       {"dt<0", [](FormationParams& p) { p.dt = -0.1F; },
-       "dt: -0.1 is outside the valid range (0, inf)"},
+       "dt: -0.1 is outside the valid range (0, 10]"},
       {"dt nan", [](FormationParams& p) { p.dt = NAN; },
-       "dt: nan is outside the valid range (0, inf)"},
+       "dt: nan is outside the valid range (0, 10]"},
       {"d", [](FormationParams& p) { p.hand_offset = 0.0F; },
-       "hand_offset: 0 is outside the valid range (0, inf)"},
+       "hand-offset: 0 is outside the valid range (0, 10]"},
       {"v_max", [](FormationParams& p) { p.v_max = -1.0F; },
-       "v_max: -1 is outside the valid range (0, inf)"},
+       "v-max: -1 is outside the valid range (0, 100]"},
       {"omega_max", [](FormationParams& p) { p.omega_max = 0.0F; },
-       "omega_max: 0 is outside the valid range (0, inf)"},
+       "omega-max: 0 is outside the valid range (0, 100]"},
       {"turn per step", [](FormationParams& p) { p.omega_max = 20.0F; },
-       "omega_max: dt*omega_max = 2 is outside the valid range (0, 1] (at most 1 rad of turn per "
+       "omega-max: dt * omega-max = 2 is outside the valid range (0, 1] (at most 1 rad of turn per "
        "step)"},
       {"offset count", [](FormationParams& p) { p.offsets.pop_back(); },
-       "offsets: 3 entries for num_robots = 4 (need exactly one per robot)"},
+       "offsets: 3 entries for robots = 4 (need exactly one per robot)"},
       {"offset count N", [](FormationParams& p) { p.num_robots = 5; },
-       "offsets: 4 entries for num_robots = 5 (need exactly one per robot)"},
+       "offsets: 4 entries for robots = 5 (need exactly one per robot)"},
       {"coincident", [](FormationParams& p) { p.offsets[3] = p.offsets[1]; },
        "offsets: robots 1 and 3 share the offset (-1.5, 1.5) (offsets must be distinct)"},
       {"offset inf", [](FormationParams& p) { p.offsets[2].x = INFINITY; },
-       "offsets: inf is not finite"},
+       "offsets: inf is outside the valid range 2..64 pairs of numbers in [-1000, 1000]"},
       {"custom empty", [](FormationParams& p) { p.graph = GraphKind::custom; },
        "edges: empty (a custom graph needs at least one edge)"},
       {"self loop",
@@ -136,7 +135,7 @@ TEST(FormationParams, EveryValidationMessage) {
          p.graph = GraphKind::custom;
          p.edges = {{-1, 2}};
        },
-       "edges: edge (-1, 2) names robot -1, outside the valid range 0..3"},
+       "edges: -1 is outside the valid range 0..4096 pairs of integers in [0, 63]"},
       {"duplicate",
        [](FormationParams& p) {
          p.graph = GraphKind::custom;
@@ -156,7 +155,7 @@ TEST(FormationParams, EveryValidationMessage) {
        },
        "edges: 1 entries given but graph is not custom (edges are read only for graph = custom)"},
       {"none informed", [](FormationParams& p) { p.informed.clear(); },
-       "informed: empty (at least one robot must observe the reference)"},
+       "informed: 0 items is outside the valid range 1..64 integers in [0, 63]"},
       {"informed range", [](FormationParams& p) { p.informed = {5}; },
        "informed: robot 5 is outside the valid range 0..3"},
       {"informed twice",
@@ -165,61 +164,61 @@ TEST(FormationParams, EveryValidationMessage) {
        },
        "informed: robot 2 is listed twice"},
       {"kappa 0", [](FormationParams& p) { p.consensus_gain = 0.0F; },
-       "consensus_gain: 0 is outside the valid range (0, inf)"},
+       "consensus-gain: 0 is outside the valid range (0, 1000]"},
       {"kappa0 0", [](FormationParams& p) { p.reference_gain = -2.0F; },
-       "reference_gain: -2 is outside the valid range (0, inf)"},
+       "reference-gain: -2 is outside the valid range (0, 1000]"},
       {"unstable", [](FormationParams& p) { p.consensus_gain = 5.0F; },
-       "consensus_gain: dt*(consensus_gain*degree + reference_gain*informed) = 1.2 for robot 0 "
-       "(degree 2) is outside the stable range [0, 1)"},
+       "consensus-gain: dt * (consensus-gain * degree + reference-gain * informed) = 1.2 for robot "
+       "0 (degree 2) is outside the stable range [0, 1)"},
       {"unstable hub",
        [](FormationParams& p) {
          p.graph = GraphKind::star;
          p.informed = {1};
          p.dt = 0.2F;
        },
-       "consensus_gain: dt*(consensus_gain*degree + reference_gain*informed) = 1.2 for robot 0 "
-       "(degree 3) is outside the stable range [0, 1)"},
+       "consensus-gain: dt * (consensus-gain * degree + reference-gain * informed) = 1.2 for robot "
+       "0 (degree 3) is outside the stable range [0, 1)"},
       {"theta0", [](FormationParams& p) { p.reference.theta0 = 4.0F; },
-       "reference.theta0: 4 is outside the valid range [-pi, pi]"},
+       "reference-theta0: 4 is outside the valid range [-3.1415927, 3.1415927]"},
       {"line vx", [](FormationParams& p) { p.reference.vx = NAN; },
-       "reference.vx: nan is not finite"},
+       "reference-vx: nan is outside the valid range [-100, 100]"},
       {"circle radius",
        [](FormationParams& p) {
          p.reference.kind = ReferenceKind::circle;
          p.reference.radius = 0.0F;
        },
-       "reference.radius: 0 is outside the valid range (0, inf)"},
+       "reference-radius: 0 is outside the valid range (0, 1e+06] (reference = circle)"},
       {"circle speed",
        [](FormationParams& p) {
          p.reference.kind = ReferenceKind::circle;
          p.reference.angular_speed = 20.0F;
        },
-       "reference.angular_speed: 20 is outside the valid range |w| * dt < 1"},
+       "reference-angular-speed: 20 is outside the valid range |w| * dt < 1"},
       {"error weight", [](FormationParams& p) { p.error_weight = -1.0F; },
-       "error_weight: -1 is outside the valid range [0, inf)"},
+       "error-weight: -1 is outside the valid range [0, 1e+06]"},
       {"collision weight", [](FormationParams& p) { p.collision_weight = -0.5F; },
-       "collision_weight: -0.5 is outside the valid range [0, inf)"},
+       "collision-weight: -0.5 is outside the valid range [0, 1e+06]"},
       {"control weight", [](FormationParams& p) { p.control_weight = -0.01F; },
-       "control_weight: -0.01 is outside the valid range [0, inf)"},
+       "control-weight: -0.01 is outside the valid range [0, 1e+06]"},
       {"precision weight", [](FormationParams& p) { p.precision_weight = -1.0F; },
-       "precision_weight: -1 is outside the valid range [0, inf)"},
+       "precision-weight: -1 is outside the valid range [0, 1e+06]"},
       {"precision radius", [](FormationParams& p) { p.precision_radius = 0.0F; },
-       "precision_radius: 0 is outside the valid range (0, inf)"},
+       "precision-radius: 0 is outside the valid range (0, 1e+06]"},
       {"r_safe", [](FormationParams& p) { p.r_safe = 0.0F; },
-       "r_safe: 0 is outside the valid range (0, inf)"},
+       "r-safe: 0 is outside the valid range (0, 100]"},
       {"r_col > r_safe", [](FormationParams& p) { p.r_col = 0.7F; },
-       "r_col: 0.7 is outside the valid range (0, r_safe = 0.6]"},
+       "r-col: 0.7 is outside the valid range (0, r-safe = 0.6]"},
       {"horizon", [](FormationParams& p) { p.horizon = 0; },
-       "horizon: 0 is outside the valid range 1..1000000"},
+       "horizon: 0 is outside the valid range [1, 1000000]"},
       {"box", [](FormationParams& p) { p.initial_half_width = 0.0F; },
-       "initial_half_width: 0 is outside the valid range (0, inf)"},
+       "initial-half-width: 0 is outside the valid range (0, 10000]"},
       {"box too small", [](FormationParams& p) { p.initial_half_width = 0.1F; },
-       "initial_half_width: 0.1 is outside the valid range [0.3, inf) for num_robots = 4 and "
-       "initial_min_distance = 0.6"},
+       "initial-half-width: 0.1 is outside the valid range [0.3, 10000] for robots = 4 and "
+       "initial-min-distance = 0.6"},
       {"initial_min_distance", [](FormationParams& p) { p.initial_min_distance = -1.0F; },
-       "initial_min_distance: -1 is outside the valid range (0, inf)"},
+       "initial-min-distance: -1 is outside the valid range (0, 10000]"},
       {"attempts", [](FormationParams& p) { p.max_initial_attempts = 0; },
-       "max_initial_attempts: 0 is outside the valid range 1..100000"},
+       "max-initial-attempts: 0 is outside the valid range [1, 100000]"},
       {"attempts for N = 64",
        [](FormationParams& p) {
          p.num_robots = 64;
@@ -227,11 +226,11 @@ TEST(FormationParams, EveryValidationMessage) {
          p.graph = GraphKind::line;
          p.max_initial_attempts = 30000;
        },
-       "max_initial_attempts: 30000 is outside the valid range 1..21845"},
+       "max-initial-attempts: 30000 is outside the valid range [1, 21845] for robots = 64"},
       {"sensing", [](FormationParams& p) { p.sensing_radius = -1.0F; },
-       "sensing_radius: -1 is outside the valid range [0, inf)"},
+       "sensing-radius: -1 is outside the valid range [0, 1e+06]"},
       {"threshold", [](FormationParams& p) { p.formation_threshold = 0.0F; },
-       "formation_threshold: 0 is outside the valid range (0, inf)"},
+       "formation-threshold: 0 is outside the valid range (0, 100]"},
   };
   for (const Case& c : cases) {
     EXPECT_EQ(message_of(with(c.change)), c.message) << c.name;
@@ -269,18 +268,9 @@ TEST(FormationParams, BatchConstructionValidates) {
 using testing::message_of_call;
 
 TEST(FormationParams, KindNames) {
-  for (GraphKind kind : {GraphKind::ring, GraphKind::complete, GraphKind::line, GraphKind::star,
-                         GraphKind::custom}) {
-    EXPECT_EQ(graph_kind_from_string(to_string(kind)), kind);
-  }
-  for (ReferenceKind kind :
-       {ReferenceKind::static_point, ReferenceKind::line, ReferenceKind::circle}) {
-    EXPECT_EQ(reference_kind_from_string(to_string(kind)), kind);
-  }
-  EXPECT_EQ(message_of_call([] { graph_kind_from_string("tree"); }),
-            "graph: 'tree' is not one of ring, complete, line, star, custom");
-  EXPECT_EQ(message_of_call([] { reference_kind_from_string("spiral"); }),
-            "reference.kind: 'spiral' is not one of static, line, circle");
+  for (const auto& [name, kind] : graph_kind_names) EXPECT_EQ(to_string(kind), name);
+  for (const auto& [name, kind] : reference_kind_names) EXPECT_EQ(to_string(kind), name);
+  EXPECT_EQ(to_string(static_cast<GraphKind>(99)), "?");
 }
 
 TEST(FormationParams, ControllerValidationMessages) {

@@ -242,13 +242,13 @@ TEST(MaddpgConfigValidate, NamesKeyValueAndRange) {
     c.validate();
     FAIL() << "lr_final_fraction 1.5 accepted";
   } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "maddpg.lr_final_fraction: 1.5 is outside the valid range 0..1");
+    EXPECT_STREQ(e.what(), "lr-final-fraction: 1.5 is outside the valid range [0, 1]");
   }
   c = MaddpgConfig{};
   c.approx_window = -1;
   EXPECT_THROW(c.validate(), std::invalid_argument);
-  EXPECT_THROW(policy_knowledge_from_string("guessed"), std::invalid_argument);
-  EXPECT_EQ(algo_from_string("ddpg"), Algo::ddpg);
+  EXPECT_EQ(to_string(Algo::ddpg), "ddpg");
+  EXPECT_EQ(to_string(PolicyKnowledge::inferred), "inferred");
   EXPECT_NO_THROW(MaddpgConfig{}.validate());
 }
 

@@ -2,6 +2,8 @@
 # (its path is passed as FORMATION_BIN).
 formation_test(trainer_test_config SOURCES test_config.cpp LIBS formation::trainer LABELS trainer
                TIMEOUT 60)
+formation_test(trainer_test_schema_walk SOURCES test_schema_walk.cpp LIBS formation::trainer
+               LABELS trainer TIMEOUT 60)
 formation_test(trainer_test_seed_list SOURCES test_seed_list.cpp LIBS formation::trainer
                LABELS trainer TIMEOUT 60)
 foreach(name cli resume determinism eval sweep)

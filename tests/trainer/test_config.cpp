@@ -4,7 +4,6 @@
 
 #include "formation/trainer/config.h"
 #include "formation/trainer/errors.h"
-#include "formation/trainer/flat_toml.h"
 
 namespace formation::trainer {
 namespace {
@@ -49,10 +48,12 @@ TEST(TrainerConfig, EveryKeyChangedRoundTrips) {
   EXPECT_FALSE(loaded.run.plot);
 }
 
-TEST(TrainerConfig, EveryTableKeyAppearsInTheFile) {
+TEST(TrainerConfig, EverySchemaKeyAppearsInTheFile) {
   const std::string text = to_toml(TrainConfig{});
-  for (const TrainParam& p : train_params()) {
-    EXPECT_NE(text.find("\n" + p.key + " = "), std::string::npos) << p.key;
+  for (const KeyDescription& k : describe_keys(TrainConfig{})) {
+    EXPECT_NE(text.find("\n" + k.key + " = " + k.value + "  # " + k.range + "\n"),
+              std::string::npos)
+        << k.key;
   }
 }
 
@@ -65,7 +66,8 @@ TEST(TrainerConfig, UnknownKeyNamesTheKeyAndFile) {
 TEST(TrainerConfig, OutOfRangeNamesKeyAndRange) {
   const std::string m = message_of([] { config_from_toml_text("gamma = 1.5\n", "b.toml"); });
   EXPECT_NE(m.find("gamma"), std::string::npos) << m;
-  EXPECT_NE(m.find("[0.0, 1.0]"), std::string::npos) << m;
+  EXPECT_NE(m.find("[0, 1]"), std::string::npos) << m;
+  EXPECT_NE(m.find("b.toml:1"), std::string::npos) << m;
   const std::string m2 =
       message_of([] { config_from_toml_text("backend = \"cuda\"\n", "b.toml"); });
   EXPECT_NE(m2.find("omp|tbb"), std::string::npos) << m2;
@@ -82,25 +84,37 @@ TEST(TrainerConfig, CrossFieldErrorsAreUsageErrors) {
   EXPECT_FALSE(m2.empty());  // 4 offsets for 3 robots
 }
 
-TEST(FlatToml, RejectsTablesDuplicatesAndMalformedLines) {
-  EXPECT_THROW(parse_flat_toml("[learner]\ngamma = 0.9\n", "x"), UsageError);
-  EXPECT_THROW(parse_flat_toml("gamma = 0.9\ngamma = 0.8\n", "x"), UsageError);
-  EXPECT_THROW(parse_flat_toml("gamma 0.9\n", "x"), UsageError);
-  EXPECT_THROW(parse_flat_toml("graph = \"ring\n", "x"), UsageError);
-  const auto e = parse_flat_toml("# c\n a = \"x # y\"  # z\nb = [1, 2]\n", "x");
-  ASSERT_EQ(e.size(), 2U);
-  EXPECT_EQ(e[0].value, "x # y");
-  EXPECT_EQ(e[1].value, "1,2");
-  EXPECT_EQ(e[1].line, 3);
+TEST(TomlFile, RejectsTablesDuplicatesAndMalformedLinesWithFileAndLine) {
+  const auto message = [](const char* text) {
+    return message_of([&] { config_from_toml_text(text, "x.toml"); });
+  };
+  EXPECT_NE(message("seed = 3\n[learner]\ngamma = 0.9\n").find("x.toml:"), std::string::npos);
+  EXPECT_NE(message("seed = 3\n[learner]\ngamma = 0.9\n").find("flat"), std::string::npos);
+  EXPECT_NE(message("gamma = 0.9\ngamma = 0.8\n").find("x.toml:2"), std::string::npos);
+  EXPECT_NE(message("gamma 0.9\n").find("x.toml:1"), std::string::npos);
+  EXPECT_NE(message("\ngraph = \"ring\n").find("x.toml:2"), std::string::npos);
+  EXPECT_NE(message("learner.gamma = 0.9\n").find("flat"), std::string::npos);
+  EXPECT_NE(message("actor-hidden = [[1], [2]]\n").find("actor-hidden"), std::string::npos);
 }
 
-TEST(TrainerConfig, EnvParamTextsRoundTrip) {
-  TrainConfig c;
-  apply_value(c, "r-safe", "0.7", "t");
-  apply_value(c, "horizon", "123", "t");
-  const envs::FormationParams p = env_params_from_texts(env_param_texts(c), "actor.bin");
-  EXPECT_EQ(p.r_safe, 0.7F);
-  EXPECT_EQ(p.horizon, 123);
+TEST(TomlFile, ValuesOfEveryTomlKindReadBack) {
+  const TrainConfig c = config_from_toml_text(
+      "# comment\n"
+      "graph = \"complete\"  # a string\n"
+      "actor-hidden = [\n  32,\n  16,\n]\n"
+      "plot = false\n"
+      "gamma = 1\n"  // an integer for a float key
+      "tau = 1e-2\n",
+      "y.toml");
+  EXPECT_EQ(c.env.graph, envs::GraphKind::complete);
+  EXPECT_EQ(c.learner.actor_hidden, (std::vector<int>{32, 16}));
+  EXPECT_FALSE(c.run.plot);
+  EXPECT_EQ(c.learner.gamma, 1.0F);
+  EXPECT_EQ(c.learner.tau, 0.01F);
+  EXPECT_NE(message_of([] {
+              config_from_toml_text("formations = 2.5\n", "z.toml");
+            }).find("z.toml:1: formations = '2.5' is invalid; valid: [1, 4194304]"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -43,7 +43,7 @@ TrainConfig resolve_train_config(const TrainFlags& flags, const CLI::App& train)
       throw UsageError(paths.config().string() +
                        ": missing or unreadable (--resume needs a run directory)");
     }
-    apply_entries(config, read_flat_toml(paths.config()), paths.config().string());
+    apply_toml_file(config, paths.config());
     for (const auto& [key, option] : flags.options) {
       if (option->count() == 0) continue;
       if (!may_change_on_resume(key)) {
@@ -55,7 +55,7 @@ TrainConfig resolve_train_config(const TrainFlags& flags, const CLI::App& train)
     }
   } else {
     if (!flags.config_file.empty()) {
-      apply_entries(config, read_flat_toml(flags.config_file), flags.config_file);
+      apply_toml_file(config, flags.config_file);
     }
     for (const auto& [key, option] : flags.options) {
       if (option->count() > 0) apply_value(config, key, flags.values.at(key), "--" + key);
@@ -68,14 +68,14 @@ TrainConfig resolve_train_config(const TrainFlags& flags, const CLI::App& train)
 
 // One flag per config key (the same names as config.toml), with its range and default.
 void add_key_options(CLI::App& command, TrainFlags& flags) {
-  const TrainConfig defaults;
-  for (const TrainParam& p : train_params()) {
-    flags.values[p.key] = "";
-    CLI::Option* option =
-        command.add_option("--" + p.key, flags.values[p.key],
-                           p.help + " [" + p.range + "] (default " + p.toml(defaults) + ")");
-    option->group(p.group == "run" ? "Run" : p.group == "env" ? "Environment" : "Learner");
-    flags.options[p.key] = option;
+  for (const KeyDescription& k : describe_keys(TrainConfig{})) {
+    flags.values[k.key] = "";
+    CLI::Option* option = command.add_option(
+        "--" + k.key, flags.values[k.key], k.help + " [" + k.range + "] (default " + k.value + ")");
+    option->group(k.group == ParamGroup::run   ? "Run"
+                  : k.group == ParamGroup::env ? "Environment"
+                                               : "Learner");
+    flags.options[k.key] = option;
   }
 }
 

@@ -1,6 +1,7 @@
 #include <cstdio>
 
 #include "formation/core/checkpoint_file.h"
+#include "formation/envs/formation_params_schema.h"
 #include "formation/trainer/commands.h"
 #include "formation/trainer/errors.h"
 #include "formation/trainer/evaluation.h"
@@ -32,19 +33,25 @@ ActorExport load_actors(const std::filesystem::path& path) {
 
 int eval_command(const EvalRequest& request) {
   const ActorExport actors = load_actors(request.checkpoint);
-  std::map<std::string, std::string> texts = actors.env_params;
-  for (const std::string& o : request.env_overrides) {
-    const auto eq = o.find('=');
-    if (eq == std::string::npos || eq == 0) {
-      throw UsageError("--set '" + o + "' is invalid; valid: KEY=VALUE with an environment key");
+  envs::FormationParams params;
+  try {
+    params = envs::params_from_texts(actors.env_params, request.checkpoint.string());
+    std::map<std::string, std::string> texts = actors.env_params;
+    for (const std::string& o : request.env_overrides) {
+      const auto eq = o.find('=');
+      if (eq == std::string::npos || eq == 0) {
+        throw UsageError("--set '" + o + "' is invalid; valid: KEY=VALUE with an environment key");
+      }
+      const std::string key = o.substr(0, eq);
+      if (texts.count(key) == 0) {
+        throw UsageError("--set: '" + key + "' is not an environment key (formation train --help)");
+      }
+      texts[key] = o.substr(eq + 1);
     }
-    const std::string key = o.substr(0, eq);
-    if (texts.count(kEnvKeyPrefix + key) == 0) {
-      throw UsageError("--set: '" + key + "' is not an environment key (formation train --help)");
-    }
-    texts[kEnvKeyPrefix + key] = o.substr(eq + 1);
+    if (!request.env_overrides.empty()) params = envs::params_from_texts(texts, "--set");
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
   }
-  const envs::FormationParams params = env_params_from_texts(texts, request.checkpoint.string());
   std::FILE* csv = nullptr;
   TrajectorySink sink;
   if (request.trajectories) {

@@ -101,11 +101,12 @@ void load_full_checkpoint(const std::filesystem::path& path, TrainerState& s) {
         r.fail(std::string("stored config does not load: ") + e.what(), "a valid config");
       }
     }();
-    for (const TrainParam& p : train_params()) {
-      if (may_change_on_resume(p.key)) continue;
-      if (p.toml(stored) != p.toml(s.config)) {
-        r.fail("was trained with " + p.key + " = " + p.toml(stored),
-               p.key + " = " + p.toml(s.config) + " as in config.toml");
+    const std::map<std::string, std::string> current = value_texts(s.config);
+    for (const auto& [key, value] : value_texts(stored)) {
+      if (may_change_on_resume(key)) continue;
+      if (value != current.at(key)) {
+        r.fail("was trained with " + key + " = " + value,
+               key + " = " + current.at(key) + " as in config.toml");
       }
     }
   });

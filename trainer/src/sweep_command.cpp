@@ -11,12 +11,11 @@
 #include "formation/trainer/commands.h"
 #include "formation/trainer/errors.h"
 #include "formation/trainer/evaluation.h"
-#include "formation/trainer/flat_toml.h"
 #include "formation/trainer/full_checkpoint.h"
+#include "formation/trainer/mpi_ranks.h"
 #include "formation/trainer/run_dir.h"
 #include "formation/trainer/signals.h"
 #include "formation/trainer/sweep.h"
-#include "formation/trainer/mpi_ranks.h"
 #include "formation/trainer/sweep_summary.h"
 
 namespace formation::trainer {
@@ -53,12 +52,11 @@ TrainConfig seed_config(const TrainConfig& base, std::uint64_t seed) {
   return c;
 }
 
-// The config's `key = value` lines (config.toml as flat_toml.h reads it back) without the keys
-// `drop` names.
-std::vector<std::string> config_lines(const TrainConfig& c, bool (*drop)(const std::string& key)) {
+// The config's `key = value` pairs without the keys `drop` names.
+std::vector<std::string> config_lines(const TrainConfig& c, bool (*drop)(std::string_view key)) {
   std::vector<std::string> lines;
-  for (const FlatTomlEntry& e : parse_flat_toml(to_toml(c), "config")) {
-    if (!drop(e.key)) lines.push_back(e.key + " = " + e.value);
+  for (const auto& [key, value] : value_texts(c)) {
+    if (!drop(key)) lines.push_back(key + " = " + value);
   }
   return lines;
 }
@@ -67,25 +65,17 @@ std::vector<std::string> config_lines(const TrainConfig& c, bool (*drop)(const s
 // change (threads, backend, plot and eval-episodes change no trained bit; iterations only how
 // far a run goes).
 std::vector<std::string> continuable_lines(const TrainConfig& c) {
-  return config_lines(c, [](const std::string& key) { return may_change_on_resume(key); });
+  return config_lines(c, [](std::string_view key) { return may_change_on_resume(key); });
 }
 
-// What the sweep's results depend on, hashed into sweep.json's config_sha256: config.toml's
-// text without the lines of the seed and of the keys --resume may change but the iterations.
+// What the sweep's results depend on, hashed into sweep.json's config_sha256: the config's
+// `key = value` lines in config.toml order, without the seed and the keys --resume may change
+// but the iterations.
 std::string result_text(const TrainConfig& c) {
   std::string out;
-  std::size_t at = 0;
-  const std::string text = to_toml(c);
-  while (at < text.size()) {
-    const std::size_t end = std::min(text.find('\n', at), text.size());
-    const std::string line = text.substr(at, end - at);
-    const std::string key = line.substr(0, line.find(" = "));
-    at = end + 1;
-    if (line.find(" = ") != std::string::npos &&
-        (key == "seed" || (key != "iterations" && may_change_on_resume(key)))) {
-      continue;
-    }
-    out += line + "\n";
+  for (const KeyDescription& k : describe_keys(c)) {
+    if (k.key == "seed" || (k.key != "iterations" && may_change_on_resume(k.key))) continue;
+    out += k.key + " = " + k.value + "\n";
   }
   return out;
 }

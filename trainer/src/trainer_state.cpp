@@ -5,7 +5,7 @@
 #include <cstring>
 
 #include "formation/core/build_info.h"
-#include "formation/deploy/export_params.h"
+#include "formation/envs/formation_params_schema.h"
 #include "formation/envs/robot_model.h"
 
 namespace formation::trainer {
@@ -125,8 +125,7 @@ std::string observation_layout_text(int num_robots) {
 ActorExport make_actor_export(const TrainerState& s) {
   ActorExport a = maddpg::export_actors(s.learner, s.config.run.export_actor);
   a.observation_layout = observation_layout_text(a.num_robots);
-  a.env_params = deploy::env_params_of(s.config.env);  // the keys the robots read
-  for (const auto& [k, v] : env_param_texts(s.config)) a.env_params[k] = v;
+  a.env_params = envs::param_texts(s.config.env);
   a.build_fingerprint = build_info::fingerprint;
   a.seed = s.config.run.seed;
   a.iteration = static_cast<std::uint64_t>(s.counters.iteration);

@@ -13,6 +13,23 @@ namespace {
 
 std::string robot_text(std::size_t i) { return "actor export: robot " + std::to_string(i) + ": "; }
 
+// Exports written before the env schema carried every env key twice: as the robot's own
+// snake_case keys and as "train.<key>" with the schema's key and TOML text. The second set is
+// the schema's; the first is dropped.
+std::map<std::string, std::string> current_env_keys(std::map<std::string, std::string> params) {
+  constexpr std::string_view old_prefix = "train.";
+  const bool old_layout = std::any_of(params.begin(), params.end(), [&](const auto& entry) {
+    return entry.first.starts_with(old_prefix);
+  });
+  if (!old_layout) return params;
+  std::map<std::string, std::string> current;
+  for (auto& [key, value] : params) {
+    if (key.starts_with(old_prefix))
+      current.emplace(key.substr(old_prefix.size()), std::move(value));
+  }
+  return current;
+}
+
 }  // namespace
 
 void validate(const ActorExport& actors) {
@@ -157,6 +174,7 @@ ActorExport parse_actor_export(const CheckpointReader& reader) {
       }
       a.env_params.emplace_hint(a.env_params.end(), std::move(key), std::move(value));
     }
+    a.env_params = current_env_keys(std::move(a.env_params));
   });
   const auto n = static_cast<std::size_t>(a.num_robots);
   if (reader.section_names().size() != 2 + n) {

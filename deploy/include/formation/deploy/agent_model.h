@@ -16,7 +16,8 @@
 
 namespace formation::deploy {
 
-// The environment parameters stored in an actor export, validated (envs::validate).
+// The environment parameters stored in an actor export (the env schema's keys), validated.
+// Throws std::invalid_argument naming the key.
 envs::FormationParams formation_params_from_export(const ActorExport& actors);
 
 // Checks that `actors` can drive agent `robot` of a fleet of `expected_robots` (0: any) and that

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace formation::envs {
@@ -29,9 +30,13 @@ enum class GraphKind : std::uint8_t {
   custom,    // FormationParams::edges
 };
 
+inline constexpr std::pair<std::string_view, GraphKind> graph_kind_names[] = {
+    {"ring", GraphKind::ring},
+    {"complete", GraphKind::complete},
+    {"line", GraphKind::line},
+    {"star", GraphKind::star},
+    {"custom", GraphKind::custom}};
 std::string_view to_string(GraphKind kind);
-// "ring", "complete", "line", "star", "custom"; throws std::invalid_argument naming the values.
-GraphKind graph_kind_from_string(std::string_view name);
 
 struct Edge {
   int a = 0;
@@ -45,9 +50,11 @@ enum class ReferenceKind : std::uint8_t {
   circle,        // centre (x0 + R cos(phase + w t), y0 + R sin(phase + w t)), heading theta0 + w t
 };
 
+inline constexpr std::pair<std::string_view, ReferenceKind> reference_kind_names[] = {
+    {"static", ReferenceKind::static_point},
+    {"line", ReferenceKind::line},
+    {"circle", ReferenceKind::circle}};
 std::string_view to_string(ReferenceKind kind);
-// "static", "line", "circle"; throws std::invalid_argument naming the values.
-ReferenceKind reference_kind_from_string(std::string_view name);
 
 struct ReferenceParams {
   ReferenceKind kind = ReferenceKind::static_point;
@@ -86,7 +93,8 @@ std::vector<Vec2> table2_offsets();
 std::vector<Vec2> circle_offsets(int num_robots, float radius);
 
 struct FormationParams {
-  int num_robots = 4;        // N, 2..64
+  // Keys, units and valid ranges: formation_params_schema.h.
+  int num_robots = 4;        // N
   float dt = 0.1F;           // s, step length [assumed]
   float hand_offset = 0.6F;  // m, d: the hand point lies d ahead of the axle centre
   float v_max = 1.0F;        // m/s, bound on ||a_i|| (eq. 17)
@@ -131,7 +139,8 @@ struct FormationParams {
 // error message of the environment prints a value.
 std::string format_value(double value);
 
-// Throws std::invalid_argument("<key>: <value> ... <valid range>") on the first bad field.
+// Throws std::invalid_argument("<key>: <value> ... <valid range>") on the first bad field: the
+// schema's ranges (formation_params_schema.h), then the rules across fields.
 void validate(const FormationParams& params);
 
 // The edge list the graph kind denotes (custom: params.edges as given).

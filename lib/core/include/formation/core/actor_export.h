@@ -9,7 +9,9 @@
 //
 // Sections (format version 1, cereal portable binary in checkpoint_file.h framing):
 //   "meta"     num_robots, observation_dim, observation_layout, build_fingerprint, seed, iteration
-//   "env"      env_params: count, then (key, value) string pairs in key order
+//   "env"      env_params: count, then (key, value) string pairs in key order: the env schema's
+//              keys (envs/formation_params_schema.h) and their TOML text, each key once (files
+//              of earlier builds, which stored each key twice, load as if written once)
 //   "actor.<i>" for i in 0..num_robots-1: layer sizes, activations, action_scale, parameters
 // The file is byte-identical for the same content (std::map iterates in key order).
 #pragma once
@@ -34,7 +36,8 @@ struct ActorExport {
   std::vector<MlpShape> shapes;    // one per robot; output size 2, last activation tanh
   std::vector<std::vector<float>> params;  // one per robot, param_count(shapes[i]) floats
   std::vector<float> action_scale;         // one per robot (v_max), > 0 and finite
-  // Environment parameters the robot needs, as text (the env owns the keys and their parsing).
+  // Every environment parameter, key -> TOML text (the env's schema owns the keys and their
+  // parsing: envs::param_texts, envs::params_from_texts).
   std::map<std::string, std::string> env_params;
   std::string build_fingerprint;  // build_info::fingerprint of the trainer that wrote it
   std::uint64_t seed = 0;         // training seed

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace formation::maddpg {
@@ -18,12 +19,15 @@ enum class PolicyKnowledge : std::uint8_t {
 // a_i).
 enum class Algo : std::uint8_t { maddpg = 0, ddpg = 1 };
 
+inline constexpr std::pair<std::string_view, PolicyKnowledge> policy_knowledge_names[] = {
+    {"known", PolicyKnowledge::known}, {"inferred", PolicyKnowledge::inferred}};
+inline constexpr std::pair<std::string_view, Algo> algo_names[] = {{"maddpg", Algo::maddpg},
+                                                                   {"ddpg", Algo::ddpg}};
 std::string_view to_string(PolicyKnowledge mode);
 std::string_view to_string(Algo algo);
-// Throw std::invalid_argument naming the valid values.
-PolicyKnowledge policy_knowledge_from_string(std::string_view name);
-Algo algo_from_string(std::string_view name);
 
+// The keys a user sets, with their ranges: config_schema.h. The first six fields are derived by
+// the caller from the environment and the run.
 struct MaddpgConfig {
   int num_agents = 4;
   int obs_dim = 12;
@@ -70,7 +74,8 @@ struct MaddpgConfig {
   int max_act_batch = 1024;  // most formations act() is called with (workspaces are sized once)
   std::uint64_t seed = 1;
 
-  // Throws std::invalid_argument: "maddpg.<key>: <value> is outside the valid range <range>".
+  // Throws std::invalid_argument: "<key>: <value> is outside the valid range <range>" (the
+  // schema's ranges, then the derived fields and the rules across fields).
   void validate() const;
 };
 

@@ -1,20 +1,26 @@
 // Learner benchmarks (Google Benchmark; run with --benchmark_format=json). Arg = threads.
-//   BM_GemmReference      the matrix-multiply peak on a batch-1024 64x64 layer's shape
-//                         (Y = X W, 1024x64 * 64x64, Eigen), one independent product per thread
+//   BM_GemmReference      the matrix-multiply peak on a batch-1024 64x64 layer's shape (Y = X W,
+//                         1024x64 * 64x64, and the two gradient products) on one kernel path
+//                         (isa, as BM_EnvStep's) or Eigen, one independent product per thread
 //   BM_GemmMlpLayers      the BM_Gemm: exactly the matrix products of one forward +
 //                         backward of the batch-1024 critic {56, 64, 64, 1} (net 0) or actor
 //                         {12, 64, 64, 2} (net 1), each in its best Eigen form, one copy per thread
 //   BM_MlpForwardBackward forward + backward (weight gradients, block sums, fixed-tree reduce) of
 //                         the 4-agent critic {56, 64, 64, 1} over a batch of 1024 in blocks of 128
-//   BM_MaddpgUpdate/<mode> one full update (args: threads, gradient block size) of 4 agents,
-//   obs_dim 12, batch 1024, 64x64 networks
-// Arg tbb: 0 = OpenMP backend, 1 = TBB.
+//   BM_MaddpgUpdate/<mode> one full update (args: threads, gradient block size, kernel path) of 4
+//   agents, obs_dim 12, batch 1024, 64x64 networks
+// Arg tbb: 0 = OpenMP backend, 1 = TBB. Arg isa: the network kernels (formation/core/mlp_kernels.h)
+// 0 = baseline (the build's -march), 1 = AVX2, 2 = AVX-512 (the label names it; a path this CPU
+// lacks is skipped); BM_GemmReference's isa 3 is Eigen's product on the baseline ISA.
 // items_per_second = products, passes or updates per second; `flops` = FLOPs of the matrix
 // products (2 per multiply-add) per second.
 #include <benchmark/benchmark.h>
 
+#include <string>
 #include <vector>
 
+#include "formation/core/kernel_isa.h"
+#include "formation/core/mlp_kernels.h"
 #include "formation/core/rng.h"
 #include "formation/lib/maddpg/maddpg.h"
 #include "formation/lib/nn/mlp.h"
@@ -41,42 +47,89 @@ par::Backend backend_arg(const benchmark::State& state, int index) {
   return state.range(index) == 0 ? par::Backend::openmp : par::Backend::tbb;
 }
 
-// Args: threads, tbb, kind. kind 0: Y = X W (1024x64 * 64x64), 1: dW = X^T dY, 2: dX = dY W^T
-// (io's BM_Gemm kinds at rows 1024). With 2 threads each thread runs its own product.
+constexpr KernelIsa kIsas[] = {KernelIsa::baseline, KernelIsa::avx2, KernelIsa::avx512};
+
+// The kernel path of argument `index` (0..2), or nothing after SkipWithError when this CPU lacks
+// it; the label names it.
+const MlpKernels* kernels_arg(benchmark::State& state, int index) {
+  const KernelIsa isa = kIsas[state.range(index)];
+  if (!kernel_isa_available(isa)) {
+    state.SkipWithError((std::string(to_string(isa)) + " is not available on this CPU").c_str());
+    return nullptr;
+  }
+  state.SetLabel(to_string(isa));
+  return &mlp_kernels(isa);
+}
+
+// Args: threads, tbb, kind, isa. kind 0: Y = X W + 1 b^T (1024x64 * 64x64), 1: dW = X^T dY (and
+// the bias gradient), 2: dX = dY W^T (io's BM_Gemm kinds at rows 1024); isa 0-2: the kernels of
+// that path on their own layouts (the gradients read row-major copies, made outside the timing),
+// 3: Eigen's product (the baseline ISA). With 2 threads each thread runs its own product.
 void BM_GemmReference(benchmark::State& state) {
   const auto threads = static_cast<int>(state.range(0));
   const auto kind = state.range(2);
+  const bool eigen = state.range(3) == 3;
+  const MlpKernels* kernels = nullptr;
+  if (eigen) {
+    state.SetLabel("eigen");
+  } else if (kernels = kernels_arg(state, 3); kernels == nullptr) {
+    return;
+  }
   par::Executor ex({threads, backend_arg(state, 1)});
+  constexpr int rows = 1024;
+  constexpr int width = 64;
+  const std::int64_t ld = row_major_ld(width);
   std::vector<nn::Matrix<float>> x, w, dy, y, dw;
+  std::vector<std::vector<float>> x_rm, dy_rm, dx_rm, b;
   for (int t = 0; t < threads; ++t) {
-    x.push_back(random_matrix(1024, 64, static_cast<std::uint32_t>(t)));
-    w.push_back(random_matrix(64, 64, static_cast<std::uint32_t>(100 + t)));
-    dy.push_back(random_matrix(1024, 64, static_cast<std::uint32_t>(200 + t)));
-    y.push_back(nn::Matrix<float>::Zero(1024, 64));
-    dw.push_back(nn::Matrix<float>::Zero(64, 64));
+    x.push_back(random_matrix(rows, width, static_cast<std::uint32_t>(t)));
+    w.push_back(random_matrix(width, width, static_cast<std::uint32_t>(100 + t)));
+    dy.push_back(random_matrix(rows, width, static_cast<std::uint32_t>(200 + t)));
+    y.push_back(nn::Matrix<float>::Zero(rows, width));
+    dw.push_back(nn::Matrix<float>::Zero(width, width));
+    b.emplace_back(width, 0.0F);
+    x_rm.emplace_back(static_cast<std::size_t>(rows * ld));
+    dy_rm.emplace_back(static_cast<std::size_t>(rows * ld));
+    dx_rm.emplace_back(static_cast<std::size_t>(rows * ld));
+    if (kernels != nullptr) {
+      kernels->to_row_major(rows, width, x.back().data(), rows, x_rm.back().data(), ld);
+      kernels->to_row_major(rows, width, dy.back().data(), rows, dy_rm.back().data(), ld);
+    }
   }
   for (auto _ : state) {
     ex.for_each_block(threads, [&](std::int64_t t) {
       const auto k = static_cast<std::size_t>(t);
-      if (kind == 0) {
-        y[k].noalias() = x[k] * w[k];
+      if (eigen) {
+        if (kind == 0) {
+          y[k].noalias() = x[k] * w[k];
+        } else if (kind == 1) {
+          dw[k].noalias() = x[k].transpose() * dy[k];
+        } else {
+          y[k].noalias() = dy[k] * w[k].transpose();
+        }
+      } else if (kind == 0) {
+        kernels->forward(rows, width, width, x[k].data(), rows, w[k].data(), b[k].data(),
+                         Activation::linear, y[k].data(), rows);
       } else if (kind == 1) {
-        dw[k].noalias() = x[k].transpose() * dy[k];
+        kernels->weight_grad(rows, width, width, x_rm[k].data(), ld, dy_rm[k].data(), ld,
+                             dw[k].data(), b[k].data());
       } else {
-        y[k].noalias() = dy[k] * w[k].transpose();
+        kernels->input_grad(rows, width, width, dy_rm[k].data(), ld, w[k].data(), 0, width, nullptr,
+                            0, Activation::linear, dx_rm[k].data(), ld);
       }
     });
     benchmark::DoNotOptimize(y[0].data());
     benchmark::DoNotOptimize(dw[0].data());
+    benchmark::DoNotOptimize(dx_rm[0].data());
     benchmark::ClobberMemory();
   }
-  set_counters(state, 2.0 * 1024 * 64 * 64 * threads);
+  set_counters(state, 2.0 * rows * width * width * threads);
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * threads);
 }
 BENCHMARK(BM_GemmReference)
-    ->ArgsProduct({{1, 2}, {0, 1}, {0}})
-    ->ArgsProduct({{1}, {0}, {1, 2}})
-    ->ArgNames({"threads", "tbb", "kind"})
+    ->ArgsProduct({{1, 2}, {0, 1}, {0}, {0, 1, 2, 3}})
+    ->ArgsProduct({{1}, {0}, {1, 2}, {0, 1, 2, 3}})
+    ->ArgNames({"threads", "tbb", "kind", "isa"})
     ->UseRealTime()
     ->Unit(benchmark::kMicrosecond);
 
@@ -229,6 +282,8 @@ double update_flops(const maddpg::MaddpgLearner& learner) {
 }
 
 void BM_MaddpgUpdate(benchmark::State& state, maddpg::Algo algo, maddpg::PolicyKnowledge mode) {
+  const MlpKernels* kernels = kernels_arg(state, 3);
+  if (kernels == nullptr) return;
   const auto threads = static_cast<int>(state.range(0));
   par::Executor ex({threads, backend_arg(state, 2)});
   maddpg::MaddpgConfig c;
@@ -238,7 +293,7 @@ void BM_MaddpgUpdate(benchmark::State& state, maddpg::Algo algo, maddpg::PolicyK
   c.block_size = static_cast<int>(state.range(1));
   c.algo = algo;
   c.policy_knowledge = mode;
-  maddpg::MaddpgLearner learner = maddpg::make_learner(c);
+  maddpg::MaddpgLearner learner = maddpg::make_learner(c, kernels->isa);
   const int b = c.batch_size;
   const nn::Matrix<float> obs = random_matrix(b, c.num_agents * c.obs_dim, 1);
   const nn::Matrix<float> next = random_matrix(b, c.num_agents * c.obs_dim, 2);
@@ -255,26 +310,26 @@ void BM_MaddpgUpdate(benchmark::State& state, maddpg::Algo algo, maddpg::PolicyK
   set_counters(state, update_flops(learner));
 }
 BENCHMARK_CAPTURE(BM_MaddpgUpdate, known, maddpg::Algo::maddpg, maddpg::PolicyKnowledge::known)
-    ->ArgsProduct({{1, 2}, {128}, {0, 1}})
-    ->ArgNames({"threads", "block", "tbb"})
+    ->ArgsProduct({{1, 2}, {128}, {0, 1}, {0, 1, 2}})
+    ->ArgNames({"threads", "block", "tbb", "isa"})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_MaddpgUpdate, inferred, maddpg::Algo::maddpg,
                   maddpg::PolicyKnowledge::inferred)
-    ->ArgsProduct({{1, 2}, {128}, {0, 1}})
-    ->ArgNames({"threads", "block", "tbb"})
+    ->ArgsProduct({{1, 2}, {128}, {0, 1}, {0, 1, 2}})
+    ->ArgNames({"threads", "block", "tbb", "isa"})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 // The gradient block size is part of the numerics (config.block_size); these show its cost.
 BENCHMARK_CAPTURE(BM_MaddpgUpdate, known_blocks, maddpg::Algo::maddpg,
                   maddpg::PolicyKnowledge::known)
-    ->ArgsProduct({{1, 2}, {64, 256}, {0}})
-    ->ArgNames({"threads", "block", "tbb"})
+    ->ArgsProduct({{1, 2}, {64, 256}, {0}, {0, 1, 2}})
+    ->ArgNames({"threads", "block", "tbb", "isa"})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_MaddpgUpdate, ddpg, maddpg::Algo::ddpg, maddpg::PolicyKnowledge::known)
-    ->ArgsProduct({{1, 2}, {128}, {0, 1}})
-    ->ArgNames({"threads", "block", "tbb"})
+    ->ArgsProduct({{1, 2}, {128}, {0, 1}, {0, 1, 2}})
+    ->ArgNames({"threads", "block", "tbb", "isa"})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 

@@ -23,64 +23,11 @@ SpreadVector<float> sized(std::int64_t n, float value = 0.0F) {
 
 }  // namespace
 
-const char* to_string(KernelIsa isa) {
-  switch (isa) {
-    case KernelIsa::automatic:
-      return "automatic";
-    case KernelIsa::baseline:
-      return "baseline";
-    case KernelIsa::avx2:
-      return "avx2";
-    case KernelIsa::avx512:
-      return "avx512";
-  }
-  return "unknown";
-}
-
-bool kernel_isa_available(KernelIsa isa) {
-  switch (isa) {
-    case KernelIsa::automatic:
-    case KernelIsa::baseline:
-      return true;
-#if FORMATION_ENVS_X86_KERNELS
-    // libgcc's CPU model also checks that the OS saves the YMM/ZMM state (XGETBV).
-    case KernelIsa::avx2:
-      __builtin_cpu_init();
-      return __builtin_cpu_supports("avx2") != 0;
-    case KernelIsa::avx512:
-      __builtin_cpu_init();
-      return __builtin_cpu_supports("avx512f") != 0 && __builtin_cpu_supports("avx512vl") != 0 &&
-             __builtin_cpu_supports("avx512dq") != 0 && __builtin_cpu_supports("avx512bw") != 0;
-#else
-    case KernelIsa::avx2:
-    case KernelIsa::avx512:
-      return false;
-#endif
-  }
-  return false;
-}
-
-KernelIsa best_kernel_isa() {
-  for (KernelIsa isa : {KernelIsa::avx512, KernelIsa::avx2}) {
-    if (kernel_isa_available(isa)) return isa;
-  }
-  return KernelIsa::baseline;
-}
-
 FormationBatch::FormationBatch(const FormationParams& params, int num_formations,
                                std::uint64_t seed, rng::Stream stream, int block_size,
                                KernelIsa isa)
     : model_(make_model(params)), seed_(seed), stream_(stream) {
-  if (!kernel_isa_available(isa)) {
-    std::string available = "baseline";
-    for (KernelIsa other : {KernelIsa::avx2, KernelIsa::avx512}) {
-      if (kernel_isa_available(other)) available += std::string(", ") + to_string(other);
-    }
-    throw std::invalid_argument(std::string("kernel_isa: ") + to_string(isa) +
-                                " is not available on this CPU or build (available: automatic, " +
-                                available + ")");
-  }
-  kernel_isa_ = isa == KernelIsa::automatic ? best_kernel_isa() : isa;
+  kernel_isa_ = resolve_kernel_isa(isa);
   switch (kernel_isa_) {
 #if FORMATION_ENVS_X86_KERNELS
     case KernelIsa::avx2:

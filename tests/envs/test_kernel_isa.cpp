@@ -190,7 +190,7 @@ TEST(KernelIsa, AnUnavailablePathIsAClearError) {
     if (kernel_isa_available(isa)) continue;
     const std::string msg = testing::message_of_call(
         [&] { FormationBatch(FormationParams{}, 5, 1, rng::Stream::initial_state, 256, isa); });
-    EXPECT_NE(msg.find(std::string("kernel_isa: ") + to_string(isa) + " is not available"),
+    EXPECT_NE(msg.find(std::string("kernel-isa: ") + to_string(isa) + " is not available"),
               std::string::npos)
         << msg;
     return;

@@ -2,11 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <span>
 #include <vector>
 
-#include "formation/core/mlp_layer.h"
 #include "formation/core/rng.h"
 #include "support/alloc_counter.h"
 
@@ -92,30 +94,57 @@ TEST(MlpInference, MatchesADoubleReference) {
   }
 }
 
-TEST(MlpInference, HasTheBitsOfTheSharedLayerFunction) {
-  const MlpShape shape = actor_shape();
-  const auto params = random_floats(static_cast<std::size_t>(param_count(shape)), 3, 0.3F);
-  for (int batch : {1, 64, 1024}) {
-    const Eigen::MatrixXf x =
-        to_matrix(random_floats(static_cast<std::size_t>(batch * 12), 4, 1.0F), batch, 12);
-    // The learner's forward: the documented convention, written out by hand.
-    Eigen::MatrixXf h1(batch, 64), h2(batch, 64), out(batch, 2);
-    mlp_forward_layer(x, params.data(), 12, 64, Activation::relu, h1);
-    mlp_forward_layer(h1, params.data() + param_offset(shape, 1), 64, 64, Activation::relu, h2);
-    mlp_forward_layer(h2, params.data() + param_offset(shape, 2), 64, 2, Activation::tanh, out);
-    // The same, expanded from the header comment.
-    const Eigen::Map<const Eigen::MatrixXf> w0(params.data(), 12, 64);
-    const Eigen::Map<const Eigen::VectorXf> b0(params.data() + 12 * 64, 64);
-    Eigen::MatrixXf manual(batch, 64);
-    manual.noalias() = x * w0;
-    manual.rowwise() += b0.transpose();
-    manual = manual.cwiseMax(0.0F);
-    EXPECT_EQ(std::memcmp(manual.data(), h1.data(), sizeof(float) * h1.size()), 0);
-
-    MlpInference net(shape, params, 1024);
-    const Eigen::MatrixXf y = net.forward(x);
-    EXPECT_EQ(std::memcmp(y.data(), out.data(), sizeof(float) * out.size()), 0) << batch;
+// The kernels' sums are fixed by the shapes (mlp_kernels.h): a sample gives the same bits alone
+// (the robot) and as row k of a batch of any size, in a vector lane or in a scalar tail.
+TEST(MlpInference, RowKOfABatchIsTheOneRowForward) {
+  for (const MlpShape& shape : {actor_shape(), odd_shape()}) {
+    const auto params = random_floats(static_cast<std::size_t>(param_count(shape)), 3, 0.3F);
+    const int in = shape.input_size();
+    const int out = shape.output_size();
+    MlpInference one(shape, params, 1);
+    MlpInference batched(shape, params, 1024);
+    for (int batch : {2, 17, 64, 1000}) {
+      const auto x = random_floats(static_cast<std::size_t>(batch * in), 4, 2.0F);
+      const Eigen::MatrixXf xm = to_matrix(x, batch, in);
+      const Eigen::MatrixXf y = batched.forward(xm);
+      for (int k = 0; k < batch; ++k) {
+        const Eigen::VectorXf row = xm.row(k).transpose();
+        std::vector<float> got(static_cast<std::size_t>(out));
+        one.forward_one(std::span<const float>(row.data(), static_cast<std::size_t>(in)), got);
+        for (int j = 0; j < out; ++j) {
+          ASSERT_EQ(std::bit_cast<std::uint32_t>(got[static_cast<std::size_t>(j)]),
+                    std::bit_cast<std::uint32_t>(y(k, j)))
+              << "batch " << batch << " row " << k << " output " << j;
+        }
+      }
+    }
   }
+}
+
+// Every compiled kernel path this CPU runs gives the baseline's bits.
+TEST(MlpInference, EveryKernelPathHasTheBaselineBits) {
+  const MlpShape shape = actor_shape();
+  const auto params = random_floats(static_cast<std::size_t>(param_count(shape)), 6, 0.3F);
+  const int batch = 333;
+  const Eigen::MatrixXf x =
+      to_matrix(random_floats(static_cast<std::size_t>(batch * 12), 7, 3.0F), batch, 12);
+  MlpInference baseline(shape, params, batch, KernelIsa::baseline);
+  ASSERT_EQ(baseline.kernel_isa(), KernelIsa::baseline);
+  const Eigen::MatrixXf want = baseline.forward(x);
+  int compared = 0;
+  for (KernelIsa isa : {KernelIsa::avx2, KernelIsa::avx512, KernelIsa::automatic}) {
+    if (!kernel_isa_available(isa)) {
+      std::printf("skipped %s: not available on this CPU or build\n", to_string(isa));
+      continue;
+    }
+    MlpInference net(shape, params, batch, isa);
+    EXPECT_EQ(net.kernel_isa(), resolve_kernel_isa(isa));
+    const Eigen::MatrixXf got = net.forward(x);
+    EXPECT_EQ(std::memcmp(got.data(), want.data(), sizeof(float) * want.size()), 0)
+        << to_string(isa);
+    ++compared;
+  }
+  EXPECT_GT(compared, 0);
 }
 
 TEST(MlpInference, ForwardOneIsTheBatchOneForward) {

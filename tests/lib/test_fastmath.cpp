@@ -5,6 +5,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 
 namespace formation::fastmath {
 namespace {
@@ -78,6 +79,50 @@ TEST(FastMath, WrapAngleOnceEqualsWrapAngleBelowThreePi) {
   EXPECT_EQ(mismatches, 0U);
   EXPECT_EQ(wrap_angle_once(-pi), pi);
   EXPECT_EQ(wrap_angle_once(2.0F * pi), 0.0F);
+}
+
+// Error in ulps of the float result against tanh in double, on every 29th float of 0 <= x < 12
+// (and the rest of the way to infinity at a coarser step; oddness is checked below): at most
+// 2 ulp.
+TEST(FastMath, TanhWithinTwoUlpOfDouble) {
+  const auto ulps = [](float got, double want) {
+    const auto w = static_cast<float>(want);
+    const double ulp = std::nextafter(std::fabs(w), INFINITY) - std::fabs(w);
+    return std::fabs(static_cast<double>(got) - want) / ulp;
+  };
+  double worst = 0.0;
+  float worst_x = 0.0F;
+  const std::uint32_t end = std::bit_cast<std::uint32_t>(12.0F);
+  for (std::uint32_t m = 0; m < 0x7F800000U; m += m < end ? 29 : 4099) {
+    const float x = std::bit_cast<float>(m);
+    const double e = ulps(tanh(x), std::tanh(static_cast<double>(x)));
+    if (e > worst) {
+      worst = e;
+      worst_x = x;
+    }
+  }
+  EXPECT_LE(worst, 2.0) << "at x = " << worst_x;
+  std::printf("fastmath::tanh: worst error %.2f ulp at x = %.9g\n", worst,
+              static_cast<double>(worst_x));
+}
+
+TEST(FastMath, TanhSpecialValues) {
+  const auto bits = [](float x) { return std::bit_cast<std::uint32_t>(x); };
+  EXPECT_EQ(bits(tanh(0.0F)), bits(0.0F));
+  EXPECT_EQ(bits(tanh(-0.0F)), bits(-0.0F));
+  EXPECT_EQ(tanh(INFINITY), 1.0F);
+  EXPECT_EQ(tanh(-INFINITY), -1.0F);
+  EXPECT_EQ(tanh(9.1F), 1.0F);
+  EXPECT_LT(tanh(8.9F), 1.0F);
+  EXPECT_EQ(tanh(-100.0F), -1.0F);
+  EXPECT_TRUE(std::isnan(tanh(NAN)));
+  EXPECT_EQ(tanh(1e-30F), 1e-30F);
+  // Odd, and never beyond +-1, on both sides of the switch between the two forms at 0.625.
+  for (float x = 0.0F; x < 10.0F; x += 0.001F) {
+    ASSERT_EQ(bits(tanh(-x)), bits(-tanh(x))) << x;
+    ASSERT_LE(tanh(x), 1.0F) << x;
+  }
+  EXPECT_LT(tanh(std::nextafter(0.625F, 0.0F)), tanh(0.625F));
 }
 
 }  // namespace

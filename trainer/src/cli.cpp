@@ -48,8 +48,8 @@ TrainConfig resolve_train_config(const TrainFlags& flags, const CLI::App& train)
       if (option->count() == 0) continue;
       if (!may_change_on_resume(key)) {
         throw UsageError("--" + key +
-                         ": cannot change on --resume (only iterations, threads, backend, plot, "
-                         "eval-episodes may)");
+                         ": cannot change on --resume (only iterations, threads, backend, "
+                         "kernel-isa, plot, eval-episodes may)");
       }
       apply_value(config, key, flags.values.at(key), "--" + key);
     }

@@ -75,7 +75,8 @@ maddpg::MaddpgConfig learner_config(const TrainConfig& config) {
 }
 
 bool may_change_on_resume(std::string_view key) {
-  for (const std::string_view k : {"iterations", "threads", "backend", "plot", "eval-episodes"}) {
+  for (const std::string_view k :
+       {"iterations", "threads", "backend", "kernel-isa", "plot", "eval-episodes"}) {
     if (k == key) return true;
   }
   return false;
@@ -105,6 +106,7 @@ void validate(const TrainConfig& config) {
     schema::check_ranges(config.run,
                          [](const auto& run, auto&& visit) { for_each_param(run, visit); });
     learner_config(config).validate();
+    (void)resolve_kernel_isa(config.run.kernel_isa);
     replay::validate(
         {config.env.num_robots, envs::observation_dim(config.env), 2, config.run.replay_capacity});
   } catch (const std::invalid_argument& e) {

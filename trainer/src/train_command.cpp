@@ -198,12 +198,13 @@ int train_command(const TrainRequest& request) {
     char line[640];
     std::snprintf(line, sizeof(line),
                   "formation train: %s %s from iteration %lld to %lld, B = %d formations, U = %d, "
-                  "%d thread(s) %s%s",
+                  "%d thread(s) %s, %s kernels%s",
                   request.resume ? "resuming" : "training", paths.dir.c_str(),
                   static_cast<long long>(state.counters.iteration),
                   static_cast<long long>(config.run.iterations), config.run.formations,
                   config.run.updates_per_iteration, config.run.threads,
-                  std::string(par::to_string(config.run.backend)).c_str(), spread.c_str());
+                  std::string(par::to_string(config.run.backend)).c_str(),
+                  to_string(maddpg::kernel_isa(state.learner)), spread.c_str());
     progress.message(line);
   }
 

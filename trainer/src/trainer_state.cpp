@@ -18,8 +18,9 @@ bool fits_latest_samples(const TrainConfig& c) {
 TrainerState::TrainerState(const TrainConfig& c)
     : config(c),
       executor(par::ExecutorConfig{c.run.threads, c.run.backend}),
-      batch(c.env, c.run.formations, c.run.seed, rng::Stream::initial_state, c.run.env_block_size),
-      learner(maddpg::make_learner(learner_config(c))),
+      batch(c.env, c.run.formations, c.run.seed, rng::Stream::initial_state, c.run.env_block_size,
+            c.run.kernel_isa),
+      learner(maddpg::make_learner(learner_config(c), c.run.kernel_isa)),
       replay(replay::ReplayLayout{c.env.num_robots, envs::observation_dim(c.env), 2,
                                   c.run.replay_capacity}),
       minibatch(replay.layout(), c.learner.batch_size),

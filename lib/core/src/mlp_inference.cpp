@@ -4,12 +4,14 @@
 #include <stdexcept>
 #include <string>
 
-#include "formation/core/mlp_layer.h"
-
 namespace formation {
 
-MlpInference::MlpInference(MlpShape shape, std::vector<float> params, int max_batch)
-    : shape_(std::move(shape)), params_(std::move(params)), max_batch_(max_batch), max_width_(0) {
+MlpInference::MlpInference(MlpShape shape, std::vector<float> params, int max_batch, KernelIsa isa)
+    : kernels_(&mlp_kernels(isa)),
+      shape_(std::move(shape)),
+      params_(std::move(params)),
+      max_batch_(max_batch),
+      max_width_(0) {
   validate(shape_);
   if (static_cast<std::int64_t>(params_.size()) != param_count(shape_)) {
     throw std::invalid_argument("mlp: " + std::to_string(params_.size()) +
@@ -40,14 +42,11 @@ Eigen::Map<const Eigen::MatrixXf> MlpInference::forward(
   float* spare = buffer_b_.data();
   const int layers = shape_.num_layers();
   for (int l = 0; l < layers; ++l) {
-    const int width = shape_.sizes[static_cast<std::size_t>(l) + 1];
-    Eigen::Map<Eigen::MatrixXf> y(out, batch, width);
     if (l == 0) {
-      mlp_forward_layer(shape_, params_.data(), l, x, y);
+      forward_layer(*kernels_, shape_, params_.data(), l, batch, x.data(), x.outerStride(), out,
+                    batch);
     } else {
-      const int in = shape_.sizes[static_cast<std::size_t>(l)];
-      const Eigen::Map<const Eigen::MatrixXf> prev(spare, batch, in);
-      mlp_forward_layer(shape_, params_.data(), l, prev, y);
+      forward_layer(*kernels_, shape_, params_.data(), l, batch, spare, batch, out, batch);
     }
     std::swap(out, spare);
   }

@@ -36,8 +36,9 @@ TrainedNet make_net(const MlpShape& shape, std::uint64_t seed, std::uint32_t net
 
 }  // namespace
 
-MaddpgLearner make_learner(const MaddpgConfig& config) {
+MaddpgLearner make_learner(const MaddpgConfig& config, KernelIsa isa) {
   config.validate();
+  isa = resolve_kernel_isa(isa);
   MaddpgLearner learner;
   learner.config = config;
   const int n_agents = config.num_agents;
@@ -67,6 +68,7 @@ MaddpgLearner make_learner(const MaddpgConfig& config) {
   }
 
   auto work = std::make_unique<Workspaces>();
+  work->isa = isa;
   const int batch = config.batch_size;
   work->batch = batch;
   work->block = config.block_size;
@@ -77,7 +79,7 @@ MaddpgLearner make_learner(const MaddpgConfig& config) {
   for (int i = 0; i < n_agents; ++i) {
     AgentWork& w = work->agents[static_cast<std::size_t>(i)];
     w.target_action = nn::Matrix<float>::Zero(batch, config.act_dim);
-    w.act = nn::make_workspace<float>(actor, config.max_act_batch, false);
+    w.act = nn::make_workspace<float>(actor, config.max_act_batch, false, isa);
     w.critic_grad.assign(blocks * static_cast<std::size_t>(param_count(critic)), 0.0F);
     w.actor_grad.assign(blocks * static_cast<std::size_t>(param_count(actor)), 0.0F);
     w.critic_loss.assign(blocks, 0.0);
@@ -102,7 +104,7 @@ MaddpgLearner make_learner(const MaddpgConfig& config) {
   work->actor_shape = actor;
   work->critic_shape = critic;
   work->approx_shape = approx;
-  work->scratch.push_back(make_block_scratch(config, layout, actor, critic, approx));
+  work->scratch.push_back(make_block_scratch(config, layout, actor, critic, approx, isa));
   work->blocks_done = std::vector<std::atomic<std::int64_t>>(
       static_cast<std::size_t>(2 * n_agents) + work->approx_pairs.size());
   work->critic_stepped = std::vector<std::atomic<int>>(static_cast<std::size_t>(n_agents));
@@ -115,24 +117,26 @@ MaddpgLearner make_learner(const MaddpgConfig& config) {
 
 BlockScratch make_block_scratch(const MaddpgConfig& config, const CriticLayout& layout,
                                 const MlpShape& actor, const MlpShape& critic,
-                                const MlpShape& approx) {
+                                const MlpShape& approx, KernelIsa isa) {
   const int rows = std::min(config.block_size, config.batch_size);
   BlockScratch s;
   s.critic_in = nn::Matrix<float>::Zero(rows, layout.input_size());
   s.critic_next_in = nn::Matrix<float>::Zero(rows, layout.input_size());
   s.actor_critic_in = nn::Matrix<float>::Zero(rows, layout.input_size());
   s.action_grad = nn::Matrix<float>::Zero(rows, config.act_dim);
-  s.critic = nn::make_workspace<float>(critic, rows, true);
-  s.target_critic = nn::make_workspace<float>(critic, rows, false);
-  s.actor = nn::make_workspace<float>(actor, rows, true);
-  s.critic_of_actor = nn::make_workspace<float>(critic, rows, true);
-  s.target_actor = nn::make_workspace<float>(actor, rows, false);
+  s.critic = nn::make_workspace<float>(critic, rows, true, isa);
+  s.target_critic = nn::make_workspace<float>(critic, rows, false, isa);
+  s.actor = nn::make_workspace<float>(actor, rows, true, isa);
+  s.critic_of_actor = nn::make_workspace<float>(critic, rows, true, isa);
+  s.target_actor = nn::make_workspace<float>(actor, rows, false, isa);
   if (config.policy_knowledge == PolicyKnowledge::inferred && config.num_agents > 1) {
-    s.approx = nn::make_workspace<float>(approx, rows, true);
-    s.target_approx = nn::make_workspace<float>(approx, rows, false);
+    s.approx = nn::make_workspace<float>(approx, rows, true, isa);
+    s.target_approx = nn::make_workspace<float>(approx, rows, false, isa);
   }
   return s;
 }
+
+KernelIsa kernel_isa(const MaddpgLearner& learner) { return learner.work->isa; }
 
 const MlpShape& actor_shape(const MaddpgLearner& learner, int agent) {
   return learner.agents.at(static_cast<std::size_t>(agent)).actor.shape;

@@ -139,8 +139,8 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
 
   // Per-worker scratch (workspaces.h): grown here once for an executor with more threads.
   while (work.scratch.size() < static_cast<std::size_t>(executor.threads())) {
-    work.scratch.push_back(
-        make_block_scratch(config, layout, work.actor_shape, work.critic_shape, work.approx_shape));
+    work.scratch.push_back(make_block_scratch(config, layout, work.actor_shape, work.critic_shape,
+                                              work.approx_shape, work.isa));
   }
   // worker_index() < threads() <= scratch.size(). Nothing in a task throws: a task that ended
   // early would leave the tasks waiting for it spinning.
@@ -231,8 +231,11 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
           const TrainedNet& net = learner.agents[si].approx[sj];
           nn::mlp_forward<float>(net.shape, net.target.data(), obs_of(mb.next_obs, j, row, n),
                                  s.target_approx, 0);
-          nn::rows(w.target_approx_action[sj], row, n).array() =
-              scale * nn::output_rows(s.target_approx, 0, n).leftCols(ad).array().tanh();
+          const nn::ConstMatrixView<float> head = nn::output_rows(s.target_approx, 0, n);
+          nn::MatrixView<float> mean = nn::rows(w.target_approx_action[sj], row, n);
+          for (int c = 0; c < ad; ++c) {
+            for (std::int64_t k = 0; k < n; ++k) mean(k, c) = scale * fastmath::tanh(head(k, c));
+          }
         }
       }
     }
@@ -364,7 +367,10 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
         nn::const_rows(fit_obs + static_cast<std::int64_t>(j) * od * fit_ld, fit_ld, row, n, od);
     nn::mlp_forward<float>(net.shape, net.params.data(), x, ws, 0);
     nn::MatrixView<float> head = nn::rows(w.approx_head[sj], row, n);
-    head.array() = nn::output_rows(ws, 0, n).array().tanh();
+    const nn::ConstMatrixView<float> z = nn::output_rows(ws, 0, n);
+    for (int c = 0; c < 2 * ad; ++c) {
+      for (std::int64_t k = 0; k < n; ++k) head(k, c) = fastmath::tanh(z(k, c));
+    }
     nn::MatrixView<float> delta = nn::output_grad_rows(ws, 0, n);
     double loss = 0.0;
     for (int c = 0; c < ad; ++c) {

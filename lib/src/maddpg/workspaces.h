@@ -77,7 +77,7 @@ struct BlockScratch {
 
 BlockScratch make_block_scratch(const MaddpgConfig& config, const CriticLayout& layout,
                                 const MlpShape& actor, const MlpShape& critic,
-                                const MlpShape& approx);
+                                const MlpShape& approx, KernelIsa isa);
 
 // One array of per-block results an update spread over ranks exchanges: block b's bytes start
 // at base + b * bytes_per_block.
@@ -87,6 +87,7 @@ struct ExchangedRows {
 };
 
 struct Workspaces {
+  KernelIsa isa = KernelIsa::baseline;  // of every network workspace (resolved)
   int batch = 0;
   int block = 0;
   std::int64_t num_blocks = 0;

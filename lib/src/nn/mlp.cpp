@@ -1,12 +1,11 @@
 #include "formation/lib/nn/mlp.h"
 
-#include <bit>
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <type_traits>
 #include <utility>
 
-#include "formation/core/mlp_layer.h"
 #include "formation/core/rng.h"
 
 namespace formation::nn {
@@ -29,72 +28,18 @@ Eigen::Map<const Eigen::Matrix<T, 1, Eigen::Dynamic>> bias(const MlpShape& shape
       params + param_offset(shape, layer) + static_cast<std::int64_t>(in) * out, out);
 }
 
-// dZ = dY * act'(Z), computed from the stored output Y = act(Z) in place.
+// dZ = dY * act'(Z), computed from the stored output Y = act(Z) in place: the derivatives of
+// formation/core/mlp_kernels.h (relu: y > 0 ? d : +0; tanh: d (1 - y y)), elementwise.
 template <class T>
 void activation_backward(Activation activation, const ConstMatrixView<T>& y, MatrixView<T>& d) {
-  switch (activation) {
-    case Activation::linear:
-      break;
-    case Activation::relu:
-      // A plain loop with a conditional select: GCC turns it into a compare-and-mask vector
-      // loop. Eigen's select() compiled to a scalar branch here (a random sign pattern
-      // mispredicts, which made it a fifth of the update's time).
-      for (Eigen::Index c = 0; c < d.cols(); ++c) {
-        const T* yc = y.data() + c * y.outerStride();
-        T* dc = d.data() + c * d.outerStride();
-        for (Eigen::Index k = 0; k < d.rows(); ++k) dc[k] = yc[k] > T(0) ? dc[k] : T(0);
-      }
-      break;
-    case Activation::tanh:
-      d.array() *= (T(1) - y.array().square());
-      break;
-  }
-}
-
-// Whether Y = X W + 1 b^T can be computed as "Y = 1 b^T; Y += X W" with the bits of the robots'
-// definition (core/mlp_layer.h: "Y = X W; Y += 1 b^T"), saving the zero-fill of Y and one pass
-// over it. Eigen's GEMM and GEMV kernels accumulate every coefficient in a register starting from
-// +0 over the whole depth and add it to the destination once, as acc * alpha + dst with alpha = 1:
-// the robots get (acc + 0) + b, this gets acc + b, and the two are equal because a sum started at
-// +0 is never -0. That holds when the product takes the GEMM/GEMV path (Eigen evaluates products
-// with rows + cols + depth < 20 coefficient-wise, without the +0), with more than one row (a 1-row
-// X goes through the row-major GEMV), and when the depth is one pass: GEMV splits depths >= 128
-// into column blocks and GEMM's depth block kc is ~680 here (>= 300 for any L1 of 16 KiB and
-// more). tests/learner/test_nn_inference checks the bits against MlpInference.
-bool bias_first_is_exact(int in, std::int64_t rows, int out) {
-  return rows >= 8 && in < 128 && in + rows + out >= 20;
-}
-
-// d = act'(y) * (0 + g w^T): the input gradient of a one-output layer (g = dL/dz, n x 1; w its
-// in x 1 weights) fused with the activation gradient of the layer below. Eigen runs g w^T as a
-// depth-1 GEMM: a zero-fill, acc = 0 + g_k w_c, dst = acc * 1 + 0, then our pass over d for the
-// activation; this loop gives the same bits (0 + g_k w_c is not -0, so "+ 0" and "* 1" are exact)
-// in one pass. Same preconditions as the GEMM path (1 + n + in >= 20, n >= 2).
-template <class T>
-void outer_product_backward(Activation activation, const T* g, const T* w,
-                            const ConstMatrixView<T>& y, MatrixView<T>& d) {
-  using Bits = std::conditional_t<std::is_same_v<T, float>, std::uint32_t, std::uint64_t>;
-  const Eigen::Index n = d.rows();
+  if (activation == Activation::linear) return;
   for (Eigen::Index c = 0; c < d.cols(); ++c) {
     const T* yc = y.data() + c * y.outerStride();
     T* dc = d.data() + c * d.outerStride();
-    const T wc = w[c];
-    switch (activation) {
-      case Activation::linear:
-        for (Eigen::Index k = 0; k < n; ++k) dc[k] = T(0) + g[k] * wc;
-        break;
-      case Activation::relu:
-        // The select on the bits: a floating-point "y > 0 ? 0 + g w : 0" stays a scalar branch
-        // (GCC may not speculate the multiply under -ftrapping-math); v & 0 is +0, as the select.
-        for (Eigen::Index k = 0; k < n; ++k) {
-          const T v = T(0) + g[k] * wc;
-          const Bits mask = yc[k] > T(0) ? ~Bits{0} : Bits{0};
-          dc[k] = std::bit_cast<T>(static_cast<Bits>(std::bit_cast<Bits>(v) & mask));
-        }
-        break;
-      case Activation::tanh:
-        for (Eigen::Index k = 0; k < n; ++k) dc[k] = (T(0) + g[k] * wc) * (T(1) - yc[k] * yc[k]);
-        break;
+    if (activation == Activation::relu) {
+      for (Eigen::Index k = 0; k < d.rows(); ++k) dc[k] = yc[k] > T(0) ? dc[k] : T(0);
+    } else {
+      for (Eigen::Index k = 0; k < d.rows(); ++k) dc[k] = dc[k] * (T(1) - yc[k] * yc[k]);
     }
   }
 }
@@ -102,65 +47,149 @@ void outer_product_backward(Activation activation, const T* g, const T* w,
 }  // namespace
 
 template <class T>
-MlpWorkspace<T> make_workspace(const MlpShape& shape, int max_rows, bool with_backward) {
+MlpWorkspace<T> make_workspace(const MlpShape& shape, int max_rows, bool with_backward,
+                               KernelIsa isa) {
   validate(shape);
   if (max_rows < 1) throw std::invalid_argument("mlp workspace: max_rows must be >= 1");
   MlpWorkspace<T> ws;
   ws.max_rows = max_rows;
+  ws.kernels = &mlp_kernels(isa);
   for (int l = 0; l < shape.num_layers(); ++l) {
     const int out = shape.sizes[static_cast<std::size_t>(l) + 1];
     ws.out.emplace_back(Matrix<T>::Zero(max_rows, out));
     if (with_backward) ws.delta.emplace_back(Matrix<T>::Zero(max_rows, out));
   }
+  if (with_backward && std::is_same_v<T, float>) {
+    int widest = 0;
+    for (int size : shape.sizes) widest = std::max(widest, size);
+    ws.input_ld = row_major_ld(widest);
+    ws.delta_ld = row_major_ld(widest);
+    const auto n = static_cast<std::size_t>(max_rows) * static_cast<std::size_t>(ws.input_ld);
+    ws.input_rm.assign(n, T(0));
+    for (std::vector<T>& d : ws.delta_rm) d.assign(n, T(0));
+  }
   return ws;
 }
 
-template <class T>
-void layer_forward(const MlpShape& shape, const T* params, int layer, const ConstMatrixView<T>& x,
-                   MatrixView<T> y) {
-  if constexpr (std::is_same_v<T, float>) {
-    const auto l = static_cast<std::size_t>(layer);
-    const int out = shape.sizes[l + 1];
-    if (bias_first_is_exact(shape.sizes[l], x.rows(), out)) {
-      // The robots' definition (formation/core/mlp_layer.h) with the bias written first, with
-      // the same bits (see bias_first_is_exact).
-      const auto b = bias(shape, params, layer);
-      for (Eigen::Index c = 0; c < out; ++c) y.col(c).setConstant(b(c));
-      y.noalias() += x * weight(shape, params, layer);
-      mlp_layer_activate(shape.activations[l], y);
-    } else {
-      // The robots' definition: training and inference share bits.
-      mlp_forward_layer(shape, params, layer, x, y);
+namespace {
+
+// The double forward of one layer (the gradient checks' reference math).
+void layer_forward_double(const MlpShape& shape, const double* params, int layer,
+                          const ConstMatrixView<double>& x, MatrixView<double> y) {
+  y.noalias() = x * weight(shape, params, layer);
+  y.rowwise() += bias(shape, params, layer);
+  switch (shape.activations[static_cast<std::size_t>(layer)]) {
+    case Activation::linear:
+      break;
+    case Activation::relu:
+      y = y.cwiseMax(0.0);
+      break;
+    case Activation::tanh:
+      y = y.array().tanh();
+      break;
+  }
+}
+
+void mlp_backward_double(const MlpShape& shape, const double* params,
+                         const ConstMatrixView<double>& x, MlpWorkspace<double>& ws,
+                         std::int64_t row, std::int64_t n, double* param_grad,
+                         MatrixView<double>* input_grad, int input_col) {
+  for (int l = shape.num_layers() - 1; l >= 0; --l) {
+    const auto li = static_cast<std::size_t>(l);
+    MatrixView<double> d = workspace_rows(ws.delta[li], row, n);
+    activation_backward(shape.activations[li], workspace_rows(std::as_const(ws.out[li]), row, n),
+                        d);
+    const ConstMatrixView<double> dz = workspace_rows(std::as_const(ws.delta[li]), row, n);
+    const ConstMatrixView<double> in =
+        l == 0
+            ? ConstMatrixView<double>(x.data(), n, x.cols(), Eigen::OuterStride<>(x.outerStride()))
+            : workspace_rows(std::as_const(ws.out[li - 1]), row, n);
+    if (param_grad != nullptr) {
+      const int in_size = shape.sizes[li];
+      const int out_size = shape.sizes[li + 1];
+      double* g = param_grad + param_offset(shape, l);
+      Eigen::Map<Matrix<double>>(g, in_size, out_size).noalias() = in.transpose() * dz;
+      Eigen::Map<Eigen::Matrix<double, 1, Eigen::Dynamic>>(
+          g + static_cast<std::int64_t>(in_size) * out_size, out_size) = dz.colwise().sum();
     }
-  } else {
-    // The same sequence of operations in double, for the gradient checks.
-    y.noalias() = x * weight(shape, params, layer);
-    y.rowwise() += bias(shape, params, layer);
-    switch (shape.activations[static_cast<std::size_t>(layer)]) {
-      case Activation::linear:
-        break;
-      case Activation::relu:
-        y = y.cwiseMax(T(0));
-        break;
-      case Activation::tanh:
-        y = y.array().tanh();
-        break;
+    const auto w = weight(shape, params, l);
+    if (l > 0) {
+      workspace_rows(ws.delta[li - 1], row, n).noalias() = dz * w.transpose();
+    } else if (input_grad != nullptr) {
+      input_grad->noalias() = dz * w.middleRows(input_col, input_grad->cols()).transpose();
     }
   }
 }
+
+// The float backward through the kernels (mlp_kernels.h): the gradient dLoss/dZ of each layer is
+// kept row-major (what the weight- and input-gradient kernels read), starting from the caller's
+// column-major dLoss/dOutput; each layer's input is copied row-major once, and serves both its
+// weight gradient and the activation derivative of the layer below.
+void mlp_backward_float(const MlpShape& shape, const float* params, const ConstMatrixView<float>& x,
+                        MlpWorkspace<float>& ws, std::int64_t row, std::int64_t n,
+                        float* param_grad, MatrixView<float>* input_grad, int input_col) {
+  const MlpKernels& k = *ws.kernels;
+  const int top = shape.num_layers() - 1;
+  const auto ti = static_cast<std::size_t>(top);
+  MatrixView<float> d_top = workspace_rows(ws.delta[ti], row, n);
+  activation_backward(shape.activations[ti], workspace_rows(std::as_const(ws.out[ti]), row, n),
+                      d_top);
+  const std::int64_t dld = ws.delta_ld;
+  const std::int64_t xld = ws.input_ld;
+  float* x_rm = ws.input_rm.data() + row * xld;
+  const auto delta_of = [&](int l) {
+    return ws.delta_rm[static_cast<std::size_t>(l) % 2].data() + row * dld;
+  };
+  k.to_row_major(n, shape.sizes[ti + 1], d_top.data(), n, delta_of(top), dld);
+  for (int l = top; l >= 0; --l) {
+    const auto li = static_cast<std::size_t>(l);
+    const int in = shape.sizes[li];
+    const int out = shape.sizes[li + 1];
+    const float* w = params + param_offset(shape, l);
+    const float* d = delta_of(l);
+    const bool below_has_activation = l > 0 && shape.activations[li - 1] != Activation::linear;
+    if (param_grad != nullptr || below_has_activation) {
+      if (l == 0) {
+        k.to_row_major(n, in, x.data(), x.outerStride(), x_rm, xld);
+      } else {
+        k.to_row_major(n, in, ws.out[li - 1].data() + row * in, n, x_rm, xld);
+      }
+    }
+    if (param_grad != nullptr) {
+      float* g = param_grad + param_offset(shape, l);
+      k.weight_grad(n, in, out, x_rm, xld, d, dld, g, g + static_cast<std::int64_t>(in) * out);
+    }
+    if (l > 0) {
+      k.input_grad(n, in, out, d, dld, w, 0, in, x_rm, xld, shape.activations[li - 1],
+                   delta_of(l - 1), dld);
+    } else if (input_grad != nullptr) {
+      // Row-major into the free input copy, then into the caller's column-major view.
+      const auto cols = static_cast<int>(input_grad->cols());
+      k.input_grad(n, in, out, d, dld, w, input_col, cols, nullptr, 0, Activation::linear, x_rm,
+                   xld);
+      for (int c = 0; c < cols; ++c) {
+        float* to = input_grad->data() + c * input_grad->outerStride();
+        for (std::int64_t r = 0; r < n; ++r) to[r] = x_rm[r * xld + c];
+      }
+    }
+  }
+}
+
+}  // namespace
 
 template <class T>
 void mlp_forward(const MlpShape& shape, const T* params, const ConstMatrixView<T>& x,
                  MlpWorkspace<T>& ws, std::int64_t row) {
   const std::int64_t n = x.rows();
   for (int l = 0; l < shape.num_layers(); ++l) {
-    MatrixView<T> y = workspace_rows(ws.out[static_cast<std::size_t>(l)], row, n);
-    if (l == 0) {
-      layer_forward(shape, params, l, x, y);
+    const auto li = static_cast<std::size_t>(l);
+    MatrixView<T> y = workspace_rows(ws.out[li], row, n);
+    const ConstMatrixView<T> in =
+        l == 0 ? x : workspace_rows(std::as_const(ws.out[li - 1]), row, n);
+    if constexpr (std::is_same_v<T, float>) {
+      forward_layer(*ws.kernels, shape, params, l, n, in.data(), in.outerStride(), y.data(), n);
     } else {
-      layer_forward(shape, params, l,
-                    workspace_rows(std::as_const(ws.out[static_cast<std::size_t>(l) - 1]), row, n),
-                    y);
+      layer_forward_double(shape, params, l, in, y);
     }
   }
 }
@@ -169,38 +198,10 @@ template <class T>
 void mlp_backward(const MlpShape& shape, const T* params, const ConstMatrixView<T>& x,
                   MlpWorkspace<T>& ws, std::int64_t row, std::int64_t n, T* param_grad,
                   MatrixView<T>* input_grad, int input_col) {
-  bool delta_ready = false;  // delta[l] already holds dL/dZ (fused into the layer above)
-  for (int l = shape.num_layers() - 1; l >= 0; --l) {
-    const auto li = static_cast<std::size_t>(l);
-    MatrixView<T> d = workspace_rows(ws.delta[li], row, n);
-    if (!delta_ready) {
-      activation_backward(shape.activations[li], workspace_rows(std::as_const(ws.out[li]), row, n),
-                          d);
-    }
-    delta_ready = false;
-    const ConstMatrixView<T> dz = workspace_rows(std::as_const(ws.delta[li]), row, n);
-    const ConstMatrixView<T> in =
-        l == 0 ? ConstMatrixView<T>(x.data(), n, x.cols(), Eigen::OuterStride<>(x.outerStride()))
-               : workspace_rows(std::as_const(ws.out[li - 1]), row, n);
-    if (param_grad != nullptr) {
-      const int in_size = shape.sizes[li];
-      const int out_size = shape.sizes[li + 1];
-      T* g = param_grad + param_offset(shape, l);
-      Eigen::Map<Matrix<T>>(g, in_size, out_size).noalias() = in.transpose() * dz;
-      Eigen::Map<Eigen::Matrix<T, 1, Eigen::Dynamic>>(
-          g + static_cast<std::int64_t>(in_size) * out_size, out_size) = dz.colwise().sum();
-    }
-    const auto w = weight(shape, params, l);
-    if (l > 0 && shape.sizes[li + 1] == 1 && n >= 2 && 1 + n + shape.sizes[li] >= 20) {
-      MatrixView<T> d_below = workspace_rows(ws.delta[li - 1], row, n);
-      outer_product_backward(shape.activations[li - 1], dz.data(), w.data(),
-                             workspace_rows(std::as_const(ws.out[li - 1]), row, n), d_below);
-      delta_ready = true;
-    } else if (l > 0) {
-      workspace_rows(ws.delta[li - 1], row, n).noalias() = dz * w.transpose();
-    } else if (input_grad != nullptr) {
-      input_grad->noalias() = dz * w.middleRows(input_col, input_grad->cols()).transpose();
-    }
+  if constexpr (std::is_same_v<T, float>) {
+    mlp_backward_float(shape, params, x, ws, row, n, param_grad, input_grad, input_col);
+  } else {
+    mlp_backward_double(shape, params, x, ws, row, n, param_grad, input_grad, input_col);
   }
 }
 
@@ -251,9 +252,7 @@ MlpShape make_shape(int in, const std::vector<int>& hidden, int out, Activation 
 }
 
 #define FORMATION_NN_INSTANTIATE(T)                                                               \
-  template MlpWorkspace<T> make_workspace<T>(const MlpShape&, int, bool);                         \
-  template void layer_forward<T>(const MlpShape&, const T*, int, const ConstMatrixView<T>&,       \
-                                 MatrixView<T>);                                                  \
+  template MlpWorkspace<T> make_workspace<T>(const MlpShape&, int, bool, KernelIsa);              \
   template void mlp_forward<T>(const MlpShape&, const T*, const ConstMatrixView<T>&,              \
                                MlpWorkspace<T>&, std::int64_t);                                   \
   template void mlp_backward<T>(const MlpShape&, const T*, const ConstMatrixView<T>&,             \

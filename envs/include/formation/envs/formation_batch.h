@@ -18,6 +18,7 @@
 #include <span>
 #include <vector>
 
+#include "formation/core/kernel_isa.h"
 #include "formation/core/page_spread_allocator.h"
 #include "formation/core/rng.h"
 #include "formation/envs/formation_params.h"
@@ -30,21 +31,14 @@ namespace detail {
 struct StepBlockData;
 }
 
-// Which compiled copy of the batched step runs. All copies compute the same bits (see
-// docs/envs.md "Runtime ISA dispatch"); they differ in vector width only. `automatic` picks the
-// widest one this CPU supports, once, at construction.
-enum class KernelIsa : std::uint8_t {
-  automatic,
-  baseline,  // the build's -march (FORMATION_ISA; SSE2 for the default x86-64)
-  avx2,      // 256-bit, -mavx2 -mno-fma (x86-64 builds only)
-  avx512,    // 512-bit, -mavx512{f,vl,dq,bw} -mno-fma (x86-64 builds only)
-};
-// "automatic", "baseline", "avx2", "avx512".
-const char* to_string(KernelIsa isa);
-// True when this binary holds that copy and this CPU (and OS) can run it; automatic: true.
-bool kernel_isa_available(KernelIsa isa);
-// What `automatic` resolves to on this CPU.
-KernelIsa best_kernel_isa();
+// Which compiled copy of the batched step runs (formation/core/kernel_isa.h, shared with the
+// network kernels). All copies compute the same bits (see docs/envs.md "Runtime ISA dispatch");
+// they differ in vector width only. `automatic` picks the widest one this CPU supports, once, at
+// construction.
+using formation::best_kernel_isa;
+using formation::kernel_isa_available;
+using formation::KernelIsa;
+using formation::to_string;
 
 // Philox blocks reserved per episode of one formation: e << 20 leaves 2^20 blocks (4 M words)
 // for one start's rejection rounds; validate() bounds max_initial_attempts * 3N by that.

@@ -13,6 +13,7 @@
 #include <string_view>
 #include <vector>
 
+#include "formation/core/kernel_isa.h"
 #include "formation/core/param_schema.h"
 #include "formation/envs/formation_params.h"
 #include "formation/envs/formation_params_schema.h"
@@ -28,6 +29,7 @@ struct RunSettings {
   std::uint64_t seed = 1;
   int threads = 2;
   par::Backend backend = par::Backend::openmp;
+  KernelIsa kernel_isa = KernelIsa::automatic;
   std::int64_t iterations = 24000;  // may grow on --resume
   int formations = 64;
   int updates_per_iteration = 2;
@@ -59,6 +61,9 @@ void for_each_param(R& r, Visit&& visit) {
   visit(schema::Choice<par::Backend>{"backend", "threading runtime (results do not depend on it)",
                                      backend_names},
         r.backend);
+  visit(schema::Choice<KernelIsa>{"kernel-isa", "vector kernels (results do not depend on it)",
+                                  kernel_isa_names},
+        r.kernel_isa);
   visit(
       schema::Choice<maddpg::ExportWeights>{
           "export-actor", "actor.bin holds the online actors or their Polyak-averaged targets",

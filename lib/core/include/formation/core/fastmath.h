@@ -1,4 +1,4 @@
-// The project's own float sin/cos/log: plain branch-free C++ that GCC vectorizes inside the
+// The project's own float sin/cos/log/tanh: plain branch-free C++ that GCC vectorizes inside the
 // environment's structure-of-arrays loops (libm calls are what keeps such loops scalar), and
 // that gives the same bits on every machine of a build (glibc picks libm kernels by CPU at run
 // time). Cephes-style range reduction and minimax polynomials; max error about 2 ulp on
@@ -83,6 +83,47 @@ inline float log(float x) {
   y += -2.12194440e-4F * fe;
   y += -0.5F * z;
   return (m + y) + 0.693359375F * fe;
+}
+
+// exp(x) for 0 <= x <= 19 (tanh's range below; no special cases): x = n ln 2 + r with ln 2 split
+// in two parts (Cody-Waite, as log above), a degree-7 polynomial on |r| <= ln 2 / 2, 2^n from the
+// exponent bits. About 1 ulp.
+inline float exp_0_19(float x) {
+  constexpr float log2e = 1.44269504088896341F;
+  const auto n = static_cast<std::int32_t>(x * log2e + 0.5F);  // round to nearest: x >= 0
+  const float fn = static_cast<float>(n);
+  const float r = (x - fn * 0.693359375F) - fn * -2.12194440e-4F;
+  float p = 1.9875691500e-4F;
+  p = p * r + 1.3981999507e-3F;
+  p = p * r + 8.3334519073e-3F;
+  p = p * r + 4.1665795894e-2F;
+  p = p * r + 1.6666665459e-1F;
+  p = p * r + 5.0000001201e-1F;
+  p = (p * (r * r) + r) + 1.0F;
+  return p * std::bit_cast<float>(static_cast<std::uint32_t>(n + 127) << 23U);
+}
+
+// tanh(x), branch-free (GCC vectorizes loops over it): an odd polynomial for |x| < 0.625
+// (Cephes' tanhf coefficients), 1 - 2 / (exp(2|x|) + 1) with the sign of x above (+-1 from
+// |x| ~ 9.01 on, where that is the closest float; |x| is clamped to 9.5 so that exp stays
+// finite). Within 2 ulp; tanh(-x) = -tanh(x); +-0 and NaN pass through. The networks' tanh
+// layers use it, so every instruction set (and the robots) gets the same bits: libm's tanhf
+// differs between CPUs.
+inline float tanh(float x) {
+  const float ax = std::fabs(x);
+  const float z = x * x;
+  float p = -5.70498872745e-3F;
+  p = p * z + 2.06390887954e-2F;
+  p = p * z - 5.37397155531e-2F;
+  p = p * z + 1.33314422036e-1F;
+  p = p * z - 3.33332819422e-1F;
+  const float small = p * z * x + x;
+  const float t = ax < 9.5F ? ax : 9.5F;  // NaN takes 9.5 here and is passed through below
+  const float large = 1.0F - 2.0F / (exp_0_19(t + t) + 1.0F);
+  const std::uint32_t sign = std::bit_cast<std::uint32_t>(x) & 0x80000000U;
+  const float signed_large = std::bit_cast<float>(std::bit_cast<std::uint32_t>(large) | sign);
+  const float r = ax < 0.625F ? small : signed_large;
+  return x != x || x == 0.0F ? x : r;
 }
 
 // Wrap an angle to (-pi, pi]. Valid for |a| < 4 pi (one step of bounded turning from a wrapped

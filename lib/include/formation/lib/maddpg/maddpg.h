@@ -21,6 +21,7 @@
 
 #include "formation/core/actor_export.h"
 #include "formation/core/checkpoint_file.h"
+#include "formation/core/kernel_isa.h"
 #include "formation/core/mlp_shape.h"
 #include "formation/lib/maddpg/config.h"
 #include "formation/lib/nn/adam.h"
@@ -111,8 +112,12 @@ struct MaddpgLearner {
 };
 
 // Validates the config, builds and initializes every network (seeded, Stream::net_init) and
-// allocates every workspace.
-MaddpgLearner make_learner(const MaddpgConfig& config);
+// allocates every workspace. `isa` picks the network kernels of act() and update() (the same bits
+// on each; a path this CPU lacks throws std::invalid_argument).
+MaddpgLearner make_learner(const MaddpgConfig& config, KernelIsa isa = KernelIsa::automatic);
+
+// The kernel path the learner's act() and update() run (automatic resolved).
+KernelIsa kernel_isa(const MaddpgLearner& learner);
 
 // Deterministic actions for `num_formations` formations (<= config.max_act_batch) from the env's
 // SoA observations obs[(agent*obs_dim + f)*num_formations + k], written to

@@ -8,15 +8,21 @@
 // own row of a (num_blocks x num_params) buffer and sums the rows with par::tree_reduce_rows. So
 // gradients have the same bits on any thread count.
 //
-// Everything is templated on the scalar so the same code runs in double for the finite-difference
-// gradient checks; float and double are instantiated in lib/src/nn/mlp.cpp.
+// The float functions run the matrix-product kernels of formation/core/mlp_kernels.h (the
+// workspace names the instruction set), whose summation order is fixed by the shapes: the bits
+// do not depend on the vector width, the thread count or how many rows a call gets. The double
+// instantiation is the same math on Eigen, for the finite-difference gradient checks; float and
+// double are instantiated in lib/src/nn/mlp.cpp.
 #pragma once
 
 #include <Eigen/Core>
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
+#include "formation/core/kernel_isa.h"
+#include "formation/core/mlp_kernels.h"
 #include "formation/core/mlp_shape.h"
 
 namespace formation::nn {
@@ -52,14 +58,23 @@ MatrixView<T> rows(Matrix<T>& m, std::int64_t row, std::int64_t n) {
 // Activations (and, for training, their gradients) of every layer for up to max_rows samples.
 // Allocated once; blocks of rows are used by independent tasks. Storage is block-major: rows
 // [row, row + n) of a layer are one contiguous (n x width) column-major matrix at offset
-// row * width, so a block's products and zero-fills touch one dense piece of memory (Eigen
-// zero-fills every product's destination, and one dense fill is far cheaper than a fill per short
-// strided column). Read a block back with the same (row, n) it was written with.
+// row * width, so a block touches one dense piece of memory. Read a block back with the same
+// (row, n) it was written with.
 template <class T>
 struct MlpWorkspace {
   int max_rows = 0;
-  std::vector<Matrix<T>> out;    // out[l]: storage for max_rows x sizes[l+1], output of layer l
-  std::vector<Matrix<T>> delta;  // delta[l]: like out[l]; empty if forward-only
+  const MlpKernels* kernels = nullptr;  // float: the instruction set's kernels
+  std::vector<Matrix<T>> out;  // out[l]: storage for max_rows x sizes[l+1], output of layer l
+  // delta[l]: like out[l]; empty if forward-only. Float uses the last one only (the caller's
+  // dLoss/dOutput); double keeps every layer's gradient here.
+  std::vector<Matrix<T>> delta;
+  // Float backward: the padded row-major copies the gradient kernels read (mlp_kernels.h), rows
+  // [row, row + n) at row * ld: a layer's input, and the gradients dLoss/dZ of two adjacent
+  // layers in turn.
+  std::vector<T> input_rm;
+  std::int64_t input_ld = 0;
+  std::array<std::vector<T>, 2> delta_rm;
+  std::int64_t delta_ld = 0;
 };
 
 // The block of rows [row, row + n) of one workspace matrix (see MlpWorkspace).
@@ -72,8 +87,10 @@ MatrixView<T> workspace_rows(Matrix<T>& m, std::int64_t row, std::int64_t n) {
   return MatrixView<T>(m.data() + row * m.cols(), n, m.cols(), Eigen::OuterStride<>(n));
 }
 
+// `isa` picks the float kernels (a path this CPU lacks throws std::invalid_argument).
 template <class T>
-MlpWorkspace<T> make_workspace(const MlpShape& shape, int max_rows, bool with_backward);
+MlpWorkspace<T> make_workspace(const MlpShape& shape, int max_rows, bool with_backward,
+                               KernelIsa isa = KernelIsa::automatic);
 
 // The output of the network for rows [row, row + n) after mlp_forward.
 template <class T>
@@ -86,12 +103,8 @@ MatrixView<T> output_grad_rows(MlpWorkspace<T>& ws, std::int64_t row, std::int64
   return workspace_rows(ws.delta.back(), row, n);
 }
 
-// One layer: y = act(x * W + 1 b^T), the convention of the robots' inference.
-template <class T>
-void layer_forward(const MlpShape& shape, const T* params, int layer, const ConstMatrixView<T>& x,
-                   MatrixView<T> y);
-
 // Forward for the n rows of x (n x input_size), storing activations in rows [row, row + n) of ws.
+// Float: the robots' MlpInference computes the same bits for any of these rows.
 template <class T>
 void mlp_forward(const MlpShape& shape, const T* params, const ConstMatrixView<T>& x,
                  MlpWorkspace<T>& ws, std::int64_t row);

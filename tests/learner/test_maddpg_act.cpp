@@ -221,7 +221,7 @@ TEST(MaddpgConfigValidate, NamesKeyValueAndRange) {
     c.validate();
     FAIL() << "gamma 1.5 accepted";
   } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "maddpg.gamma: 1.5 is outside the valid range 0..1");
+    EXPECT_STREQ(e.what(), "gamma: 1.5 is outside the valid range [0, 1]");
   }
   c = MaddpgConfig{};
   c.num_agents = 0;

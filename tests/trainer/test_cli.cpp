@@ -30,8 +30,8 @@ TEST(TrainerCli, UnknownFlag) {
 
 TEST(TrainerCli, OutOfRangeFlag) {
   const fs::path out = fresh_dir("range_flag");
-  expect_usage_error(run({"train", "--out", out.string(), "--gamma", "1.5"}), "gamma",
-                     "[0.0, 1.0]");
+  expect_usage_error(run({"train", "--out", out.string(), "--gamma", "1.5"}), "--gamma: gamma",
+                     "valid: [0, 1]");
   expect_usage_error(run({"train", "--out", out.string(), "--threads", "0"}), "threads",
                      "[1, 256]");
   expect_usage_error(run({"train", "--out", out.string(), "--backend", "cuda"}), "backend",

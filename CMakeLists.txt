@@ -34,6 +34,14 @@ add_subdirectory(envs)
 add_subdirectory(deploy)
 add_subdirectory(trainer)
 
+# ---- layering: what each library must not link (checked once every target exists) --------------
+formation_forbid_link(formation::envs "the environment does not link the learner"
+                      formation::lib)
+formation_forbid_link(formation::envs_model "the robot-side model links formation::core only"
+                      formation::par formation::lib TBB::tbb OpenMP::OpenMP_CXX)
+formation_forbid_link(formation::deploy "the robots run no learner, TBB or OpenMP"
+                      formation::envs formation::par formation::lib TBB::tbb OpenMP::OpenMP_CXX)
+
 if(FORMATION_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

@@ -11,13 +11,14 @@ target_include_directories(formation_envs_model PUBLIC
 target_link_libraries(formation_envs_model PUBLIC formation::core)
 
 # formation::envs: the batched environment, the scalar reference step and the analytic
-# controller, parallel over fixed blocks of formations (formation::lib's Executor).
+# controller, parallel over fixed blocks of formations (formation::par's Executor). It does not
+# link the learner (formation::lib): the top-level CMakeLists.txt checks that.
 add_library(formation_envs STATIC src/formation_batch.cpp src/step_kernel_baseline.cpp
                                   src/reference_step.cpp src/analytic_controller.cpp)
 add_library(formation::envs ALIAS formation_envs)
 set_target_properties(formation_envs PROPERTIES EXPORT_NAME envs POSITION_INDEPENDENT_CODE ON)
 formation_defaults(formation_envs)
-target_link_libraries(formation_envs PUBLIC formation::envs_model formation::lib)
+target_link_libraries(formation_envs PUBLIC formation::envs_model formation::par)
 # The batched loops need two flags that change no result, only what GCC may assume:
 #  -fno-math-errno     sqrt becomes one instruction instead of a branch to a call that may set
 #                      errno (sqrt is correctly rounded either way);

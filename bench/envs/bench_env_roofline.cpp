@@ -36,7 +36,7 @@
 #include <vector>
 
 #include "formation/core/page_spread_allocator.h"
-#include "formation/lib/parallel.h"
+#include "formation/par/parallel.h"
 
 namespace formation::envs {
 namespace {

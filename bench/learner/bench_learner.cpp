@@ -18,7 +18,7 @@
 #include "formation/core/rng.h"
 #include "formation/lib/maddpg/maddpg.h"
 #include "formation/lib/nn/mlp.h"
-#include "formation/lib/parallel.h"
+#include "formation/par/parallel.h"
 
 namespace formation {
 namespace {

@@ -21,7 +21,7 @@
 #include <immintrin.h>
 #include <vector>
 
-#include "formation/lib/parallel.h"
+#include "formation/par/parallel.h"
 
 namespace formation {
 namespace {

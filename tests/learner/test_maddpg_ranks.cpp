@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "formation/lib/maddpg/maddpg.h"
-#include "formation/lib/rank_group.h"
+#include "formation/par/rank_group.h"
 #include "maddpg_test_util.h"
 
 namespace formation::maddpg {

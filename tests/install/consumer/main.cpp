@@ -6,7 +6,7 @@
 
 #include "formation/envs/formation_batch.h"
 #include "formation/envs/formation_params.h"
-#include "formation/lib/parallel.h"
+#include "formation/par/parallel.h"
 
 int main() {
   const formation::envs::FormationParams params;  // the paper's formation

@@ -10,7 +10,7 @@
 #include "formation/envs/formation_batch.h"
 #include "formation/envs/formation_params.h"
 #include "formation/envs/robot_model.h"
-#include "formation/lib/parallel.h"
+#include "formation/par/parallel.h"
 
 namespace formation::envs {
 

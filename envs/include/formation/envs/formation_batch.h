@@ -22,7 +22,7 @@
 #include "formation/core/rng.h"
 #include "formation/envs/formation_params.h"
 #include "formation/envs/robot_model.h"
-#include "formation/lib/parallel.h"
+#include "formation/par/parallel.h"
 
 namespace formation::envs {
 

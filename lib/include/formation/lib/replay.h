@@ -22,7 +22,7 @@
 #include <string_view>
 #include <vector>
 
-#include "formation/lib/parallel.h"
+#include "formation/par/parallel.h"
 
 namespace formation {
 class CheckpointWriter;

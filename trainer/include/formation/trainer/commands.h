@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "formation/core/actor_export.h"
-#include "formation/lib/rank_group.h"
+#include "formation/par/rank_group.h"
 #include "formation/trainer/config.h"
 
 namespace formation::trainer {

@@ -12,7 +12,7 @@
 
 #include "formation/envs/formation_params.h"
 #include "formation/lib/maddpg/config.h"
-#include "formation/lib/parallel.h"
+#include "formation/par/parallel.h"
 #include "formation/trainer/param_table.h"
 
 namespace formation::trainer {

@@ -12,7 +12,7 @@
 #include "formation/core/actor_export.h"
 #include "formation/envs/analytic_controller.h"
 #include "formation/envs/formation_params.h"
-#include "formation/lib/parallel.h"
+#include "formation/par/parallel.h"
 
 namespace formation::trainer {
 

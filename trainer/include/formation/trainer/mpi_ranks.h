@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "formation/lib/rank_group.h"
+#include "formation/par/rank_group.h"
 
 namespace formation::trainer {
 

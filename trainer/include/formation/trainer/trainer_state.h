@@ -10,8 +10,8 @@
 #include "formation/core/actor_export.h"
 #include "formation/envs/formation_batch.h"
 #include "formation/lib/maddpg/maddpg.h"
-#include "formation/lib/parallel.h"
 #include "formation/lib/replay.h"
+#include "formation/par/parallel.h"
 #include "formation/trainer/config.h"
 #include "formation/trainer/metrics.h"
 

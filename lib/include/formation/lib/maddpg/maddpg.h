@@ -25,9 +25,9 @@
 #include "formation/lib/maddpg/config.h"
 #include "formation/lib/nn/adam.h"
 #include "formation/lib/nn/mlp.h"
-#include "formation/lib/parallel.h"
-#include "formation/lib/rank_group.h"
 #include "formation/lib/replay.h"
+#include "formation/par/parallel.h"
+#include "formation/par/rank_group.h"
 
 namespace formation::maddpg {
 

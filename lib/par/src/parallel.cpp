@@ -1,4 +1,4 @@
-#include "formation/lib/parallel.h"
+#include "formation/par/parallel.h"
 
 #include <omp.h>
 

@@ -14,7 +14,8 @@ target_link_libraries(formation_envs_model PUBLIC formation::core)
 # controller, parallel over fixed blocks of formations (formation::par's Executor). It does not
 # link the learner (formation::lib): the top-level CMakeLists.txt checks that.
 add_library(formation_envs STATIC src/formation_batch.cpp src/step_kernel_baseline.cpp
-                                  src/reference_step.cpp src/analytic_controller.cpp)
+                                  src/reference_step.cpp src/analytic_controller.cpp
+                                  src/batch_checkpoint.cpp)
 add_library(formation::envs ALIAS formation_envs)
 set_target_properties(formation_envs PROPERTIES EXPORT_NAME envs POSITION_INDEPENDENT_CODE ON)
 formation_defaults(formation_envs)

@@ -2,6 +2,7 @@
 
 #include "formation/core/build_info.h"
 #include "formation/core/checkpoint_file.h"
+#include "formation/envs/batch_checkpoint.h"
 
 namespace formation::trainer {
 namespace {
@@ -50,17 +51,7 @@ void save_full_checkpoint(const std::filesystem::path& path, const TrainerState&
   });
   maddpg::save_learner(s.learner, writer);
   s.replay.save(writer, "replay");
-  writer.add_section("env.state", [&](SectionWriter& w) {
-    const envs::FormationState e = s.batch.saved_state();  // with the last actions
-    w.value(static_cast<std::int32_t>(e.num_robots));
-    w.value(static_cast<std::int32_t>(e.num_formations));
-    envs::for_each_state_array(e, [&](const envs::StateArrayInfo&, const auto& v) {
-      using T = typename std::decay_t<decltype(v)>::value_type;
-      w.values<T>(std::span<const T>(v));
-    });
-    w.value(e.nonfinite_actions);
-    w.value(e.initial_state_fallbacks);
-  });
+  envs::save_batch(writer, s.batch, "env.state");
   writer.write(path);
 }
 
@@ -124,27 +115,7 @@ void load_full_checkpoint(const std::filesystem::path& path, TrainerState& s) {
   });
   maddpg::load_learner(s.learner, reader);
   s.replay.load(reader, "replay");
-  envs::FormationState env = s.batch.saved_state();  // every field sized for this batch
-  reader.read_section("env.state", [&](SectionReader& r) {
-    const auto robots = r.value<std::int32_t>();
-    const auto formations = r.value<std::int32_t>();
-    if (robots != env.num_robots || formations != env.num_formations) {
-      r.fail("env state of " + std::to_string(robots) + " robots x " + std::to_string(formations) +
-                 " formations",
-             std::to_string(env.num_robots) + " x " + std::to_string(env.num_formations));
-    }
-    envs::for_each_state_array(env, [&](const envs::StateArrayInfo& info, auto& v) {
-      using T = typename std::decay_t<decltype(v)>::value_type;
-      r.values_exact<T>(std::span<T>(v), info.name);
-    });
-    r.value(env.nonfinite_actions);
-    r.value(env.initial_state_fallbacks);
-  });
-  try {
-    s.batch.restore(env);
-  } catch (const std::invalid_argument& e) {
-    throw CheckpointError(path.string() + ": env state: " + e.what() + " (a state of this run)");
-  }
+  envs::load_batch(reader, s.batch, "env.state");
   s.counters = counters;
   s.window = window;
 }

@@ -4,7 +4,7 @@
 //   "trainer.window"  the metric window since the last metrics line
 //   "learner.*"       maddpg::save_learner (nets, targets, Adam, approximations, counters)
 //   "replay.*"        the replay buffer (ReplayBuffer::save)
-//   "env.state"       every field of envs::FormationState, in declaration order
+//   "env.state"       the env batch's state (envs::save_batch, batch_checkpoint.h)
 #pragma once
 
 #include <cstdint>

@@ -1,0 +1,50 @@
+#include "formation/envs/batch_checkpoint.h"
+
+#include <cstdint>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+
+namespace formation::envs {
+
+void save_batch(CheckpointWriter& writer, const FormationBatch& batch, std::string_view section) {
+  const FormationState state = batch.saved_state();  // with the last actions
+  writer.add_section(section, [&](SectionWriter& w) {
+    w.value(static_cast<std::int32_t>(state.num_robots));
+    w.value(static_cast<std::int32_t>(state.num_formations));
+    for_each_state_array(state, [&](const StateArrayInfo&, const auto& v) {
+      using T = typename std::decay_t<decltype(v)>::value_type;
+      w.values<T>(std::span<const T>(v));
+    });
+    w.value(state.nonfinite_actions);
+    w.value(state.initial_state_fallbacks);
+  });
+}
+
+void load_batch(const CheckpointReader& reader, FormationBatch& batch, std::string_view section) {
+  FormationState state = batch.saved_state();  // every array sized for this batch
+  reader.read_section(section, [&](SectionReader& r) {
+    const auto robots = r.value<std::int32_t>();
+    const auto formations = r.value<std::int32_t>();
+    if (robots != state.num_robots || formations != state.num_formations) {
+      r.fail("env state of " + std::to_string(robots) + " robots x " + std::to_string(formations) +
+                 " formations",
+             std::to_string(state.num_robots) + " x " + std::to_string(state.num_formations));
+    }
+    for_each_state_array(state, [&](const StateArrayInfo& info, auto& v) {
+      using T = typename std::decay_t<decltype(v)>::value_type;
+      r.values_exact<T>(std::span<T>(v), info.name);
+    });
+    r.value(state.nonfinite_actions);
+    r.value(state.initial_state_fallbacks);
+  });
+  // After the section was read to its end, so that a malformed section leaves the batch as it was.
+  try {
+    batch.restore(state);
+  } catch (const std::invalid_argument& e) {
+    throw CheckpointError(reader.name() + ": section '" + std::string(section) + "': " + e.what());
+  }
+}
+
+}  // namespace formation::envs

@@ -1,10 +1,34 @@
 #include "formation/deploy/agent_model.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 namespace formation::deploy {
+namespace {
+
+// A string from a file, fit for a one-line message: printable ASCII as is, anything else as
+// \xNN, cut after 200 characters.
+std::string printable_quoted(std::string_view text) {
+  constexpr std::size_t max_shown = 200;
+  std::string out = "\"";
+  for (std::size_t i = 0; i < text.size() && i < max_shown; ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c >= 0x20 && c < 0x7F && c != '"' && c != '\\') {
+      out += static_cast<char>(c);
+    } else {
+      char hex[5];
+      std::snprintf(hex, sizeof hex, "\\x%02X", c);
+      out += hex;
+    }
+  }
+  if (text.size() > max_shown) out += "...";
+  return out + "\"";
+}
+
+}  // namespace
 
 void check_export_for_robot(const ActorExport& actors, const envs::FormationModel& model, int robot,
                             int expected_robots, const std::string& source) {
@@ -31,6 +55,15 @@ void check_export_for_robot(const ActorExport& actors, const envs::FormationMode
                              " does not match this build's observation layout (" +
                              std::to_string(dim) + " floats for " +
                              std::to_string(model.num_robots) + " robots)");
+  }
+  // Equal sizes are not enough: the features' meaning and order must be the ones this build's
+  // robot_model.h writes.
+  const std::string layout = envs::observation_layout(model.params);
+  if (actors.observation_layout != layout) {
+    throw std::runtime_error(where + ": observation layout " +
+                             printable_quoted(actors.observation_layout) +
+                             " differs from this build's " + printable_quoted(layout) +
+                             " (valid: an actor trained with this build's layout)");
   }
 }
 

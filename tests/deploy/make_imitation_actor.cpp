@@ -173,7 +173,7 @@ int main(int argc, char** argv) {
   formation::ActorExport a;
   a.num_robots = n_robots;
   a.observation_dim = dim;
-  a.observation_layout = "robot_model.h v1 (imitation of the analytic controller with avoidance)";
+  a.observation_layout = fe::observation_layout(params);
   const std::vector<float> flat = flatten(net);
   for (int i = 0; i < n_robots; ++i) {
     a.shapes.push_back(

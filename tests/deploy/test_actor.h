@@ -21,7 +21,7 @@ inline ActorExport random_actor_export(const envs::FormationParams& params, std:
   ActorExport a;
   a.num_robots = params.num_robots;
   a.observation_dim = envs::observation_dim(params);
-  a.observation_layout = "robot_model.h v1";
+  a.observation_layout = envs::observation_layout(params);
   for (int i = 0; i < a.num_robots; ++i) {
     MlpShape shape{{a.observation_dim, hidden, hidden, 2},
                    {Activation::relu, Activation::relu, Activation::tanh}};

@@ -144,6 +144,33 @@ TEST_F(ControllerTest, ClearErrorsForBadCheckpoints) {
   EXPECT_NE(error_of(o).find("v_max"), std::string::npos) << error_of(o);
 }
 
+// Same sizes, another observation layout: refused through the loader every deploy path uses,
+// with one line that names both layouts.
+TEST_F(ControllerTest, RefusesAnotherObservationLayout) {
+  const std::string ours = fe::observation_layout(params_);
+  EXPECT_EQ(actors_.observation_layout, ours);
+  formation::ActorExport other = actors_;
+  other.observation_layout = "envs.v0 N=4 O=12: cos,sin(2) p_d-h(2) last_action(2) p_j-p_i";
+  const auto file = fd::testing::temp_path("other_layout.bin");
+  formation::save_actor_export(file, other);
+  fd::ControllerOptions o = options();
+  o.checkpoint = file.string();
+  const std::string error = error_of(o);
+  std::filesystem::remove(file);
+  EXPECT_EQ(error, file.string() + ": observation layout \"" + other.observation_layout +
+                       "\" differs from this build's \"" + ours +
+                       "\" (valid: an actor trained with this build's layout)");
+  EXPECT_EQ(error.find('\n'), std::string::npos);
+
+  // A layout string that is not one line is shown as one.
+  other.observation_layout = "envs.v1\nsecond line";
+  formation::save_actor_export(file, other);
+  const std::string escaped = error_of(o);
+  std::filesystem::remove(file);
+  EXPECT_NE(escaped.find("\"envs.v1\\x0Asecond line\""), std::string::npos) << escaped;
+  EXPECT_EQ(escaped.find('\n'), std::string::npos) << escaped;
+}
+
 TEST_F(ControllerTest, ZeroUntilPoseAndEveryPeerArrived) {
   fd::RobotController c(options());
   fd::TickResult r = c.tick(1.0);

@@ -1,4 +1,4 @@
-// The robot-side model alone: closed-form kinematics, limits, consensus.
+// The robot-side model alone: closed-form kinematics, limits, consensus, the observation layout.
 #include "formation/envs/robot_model.h"
 
 #include <gtest/gtest.h>
@@ -275,6 +275,17 @@ TEST(Consensus, DesiredPositionIsEquation15) {
   const double c = std::cos(0.5), s = std::sin(0.5);
   EXPECT_NEAR(pd.x, 1.0 + c * 1.5 + s * 1.5, 1e-6);
   EXPECT_NEAR(pd.y, 2.0 + s * 1.5 - c * 1.5, 1e-6);
+}
+
+// The layout string is in every actor.bin, and deploy refuses any other: its text is pinned (a
+// change must come with a new version tag, and makes every earlier actor unusable on purpose).
+TEST(ObservationLayout, TextIsPinned) {
+  FormationParams p;
+  EXPECT_EQ(observation_layout(p),
+            "envs.v1 N=4 O=12: p_d-h(2) cos,sin(2) last_action(2) p_j-p_i for j!=i (2 each)");
+  p.num_robots = 7;
+  EXPECT_EQ(observation_layout(p),
+            "envs.v1 N=7 O=18: p_d-h(2) cos,sin(2) last_action(2) p_j-p_i for j!=i (2 each)");
 }
 
 }  // namespace

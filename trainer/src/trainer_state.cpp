@@ -1,7 +1,6 @@
 #include "formation/trainer/trainer_state.h"
 
 #include <algorithm>
-#include <cstdio>
 #include <cstring>
 
 #include "formation/core/build_info.h"
@@ -114,17 +113,9 @@ MetricsLine close_window(TrainerState& s, double steps_per_second) {
   return m;
 }
 
-std::string observation_layout_text(int num_robots) {
-  char buffer[256];
-  std::snprintf(buffer, sizeof(buffer),
-                "envs.v1 N=%d O=%d: p_d-h(2) cos,sin(2) last_action(2) p_j-p_i for j!=i (2 each)",
-                num_robots, envs::observation_dim(num_robots));
-  return buffer;
-}
-
 ActorExport make_actor_export(const TrainerState& s) {
   ActorExport a = maddpg::export_actors(s.learner, s.config.run.export_actor);
-  a.observation_layout = observation_layout_text(a.num_robots);
+  a.observation_layout = envs::observation_layout(s.config.env);
   a.env_params = deploy::env_params_of(s.config.env);  // the keys the robots read
   for (const auto& [k, v] : env_param_texts(s.config)) a.env_params[k] = v;
   a.build_fingerprint = build_info::fingerprint;

@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <string>
 
 #include "formation/core/fastmath.h"
 #include "formation/envs/formation_params.h"
@@ -183,6 +184,15 @@ inline Vec2 desired_position(Estimate e, Vec2 offset) {
 inline int observation_dim(int num_robots) { return 2 * num_robots + 4; }
 inline int observation_dim(const FormationParams& params) {
   return observation_dim(params.num_robots);
+}
+
+// The layout above as the string an actor export records (ActorExport::observation_layout).
+// Deploy runs an actor only when its string equals the one its own model gives for the actor's
+// parameters, so change the version ("envs.v1") whenever a feature's meaning or order changes.
+inline std::string observation_layout(const FormationParams& params) {
+  return "envs.v1 N=" + std::to_string(params.num_robots) +
+         " O=" + std::to_string(observation_dim(params)) +
+         ": p_d-h(2) cos,sin(2) last_action(2) p_j-p_i for j!=i (2 each)";
 }
 
 // Whether two robots whose axle centres are sqrt(distance2) apart sense each other (both ways:

@@ -71,7 +71,4 @@ MetricsLine close_window(TrainerState& state, double steps_per_second);
 // The actors as deploy/ and eval read them.
 ActorExport make_actor_export(const TrainerState& state);
 
-// The env's observation layout string recorded in actor.bin.
-std::string observation_layout_text(int num_robots);
-
 }  // namespace formation::trainer

@@ -1,5 +1,7 @@
-// FormationBatch: the batched step against the scalar reference, auto-reset, observation
-// layout, reward terms, non-finite actions, and determinism (threads, backends, batch size).
+// FormationBatch: auto-reset, observation layout, reward terms, non-finite actions, restore's
+// checks, initial states. Equality with the scalar reference, determinism across threads,
+// backends and batch sizes, allocations and restore-continues are the shared env test set
+// (env_conformance.h, test_formation_batch_conformance.cpp).
 #include "formation/envs/formation_batch.h"
 
 #include <gtest/gtest.h>
@@ -22,29 +24,6 @@ std::uint32_t bits(float x) {
   return b;
 }
 
-// Actions of formation k at `step`: a pure function of (seed, k, step), so formation k gets the
-// same actions whatever B. About 1% are NaN or +-inf, some are longer than v_max.
-void fill_actions(std::vector<float>& act, int num_robots, int num_formations, int step,
-                  std::uint64_t seed = 99) {
-  for (int k = 0; k < num_formations; ++k) {
-    for (int q = 0; q < num_robots * 2; ++q) {
-      const auto words = rng::philox_words(seed, rng::Stream::test, static_cast<std::uint32_t>(k),
-                                           static_cast<std::uint64_t>(step) * 64 + q / 4);
-      const std::uint32_t w = words[static_cast<std::size_t>(q % 4)];
-      float a = rng::uniform(w, -1.5F, 1.5F);
-      if (w % 211 == 0) a = std::numeric_limits<float>::quiet_NaN();
-      if (w % 223 == 0) a = (w & 1U) ? INFINITY : -INFINITY;
-      act[static_cast<std::size_t>(q * num_formations + k)] = a;
-    }
-  }
-}
-
-std::vector<float> formation_actions(const std::vector<float>& act, int num_robots, int b, int k) {
-  std::vector<float> out(static_cast<std::size_t>(num_robots * 2));
-  for (int q = 0; q < num_robots * 2; ++q) out[q] = act[static_cast<std::size_t>(q * b + k)];
-  return out;
-}
-
 // Agent-major observations of formation k from the batch layout.
 std::vector<float> formation_observations(std::span<const float> obs, int num_robots, int obs_dim,
                                           int b, int k) {
@@ -60,101 +39,6 @@ void expect_same_bits(std::span<const float> a, std::span<const float> b, const 
   ASSERT_EQ(a.size(), b.size()) << what;
   for (std::size_t n = 0; n < a.size(); ++n)
     ASSERT_EQ(bits(a[n]), bits(b[n])) << what << " [" << n << "]";
-}
-
-TEST(FormationBatch, MatchesTheScalarReferenceBitForBit) {
-  const FormationParams params;
-  const int b = 7;
-  const std::uint64_t seed = 42;
-  FormationBatch batch(params, b, seed, rng::Stream::initial_state, /*block_size=*/3);
-  batch.set_record_twist(true);
-  const FormationModel& model = batch.model();
-  const int n = model.num_robots;
-  const int od = model.observation_dim;
-  std::vector<ReferenceFormation> ref(b);
-  std::vector<std::uint64_t> episode(b, 0);
-  std::vector<std::vector<float>> ret(b, std::vector<float>(n, 0.0F));
-  std::vector<float> min_dist(b), ttf(b, -1.0F);
-  std::vector<bool> collided(b, false);
-  auto start = [&](int k) {
-    reference_initial_state(model, seed, rng::Stream::initial_state, k, episode[k], ref[k]);
-    float m2 = INFINITY;
-    for (int i = 0; i < n; ++i) {
-      for (int j = i + 1; j < n; ++j) {
-        const float dx = ref[k].robots[j].pose.x - ref[k].robots[i].pose.x;
-        const float dy = ref[k].robots[j].pose.y - ref[k].robots[i].pose.y;
-        m2 = std::fmin(m2, dx * dx + dy * dy);
-      }
-    }
-    min_dist[k] = std::sqrt(m2);
-    ttf[k] = -1.0F;
-    collided[k] = false;
-    std::fill(ret[k].begin(), ret[k].end(), 0.0F);
-  };
-  for (int k = 0; k < b; ++k) {
-    start(k);
-    expect_same_bits(formation_observations(batch.observations(), n, od, b, k),
-                     reference_observations(model, ref[k]), "initial observations");
-  }
-  const par::Executor executor({2, par::Backend::tbb});
-  std::vector<float> act(static_cast<std::size_t>(batch.action_size()));
-  std::uint64_t nonfinite = 0;
-  for (int step = 0; step < 250; ++step) {
-    fill_actions(act, n, b, step);
-    batch.step(executor, act);
-    for (int k = 0; k < b; ++k) {
-      const std::vector<float> a = formation_actions(act, n, b, k);
-      const ReferenceStepResult r = reference_step(model, ref[k], a.data());
-      nonfinite += static_cast<std::uint64_t>(r.nonfinite_actions);
-      expect_same_bits(formation_observations(batch.next_observations(), n, od, b, k),
-                       r.observations, "next observations");
-      for (int i = 0; i < n; ++i) {
-        const auto at = static_cast<std::size_t>(i * b + k);
-        ASSERT_EQ(bits(batch.rewards()[at]), bits(r.rewards[i])) << step << " " << k << " " << i;
-        if (!r.episode_end) {  // (a formation that ended was reset: its twist is zero again)
-          ASSERT_EQ(bits(batch.state().last_v[at]), bits(ref[k].robots[i].last_twist.v));
-          ASSERT_EQ(bits(batch.state().last_omega[at]), bits(ref[k].robots[i].last_twist.omega));
-          ASSERT_EQ(bits(batch.state().robot_x[at]), bits(ref[k].robots[i].pose.x));
-          ASSERT_EQ(bits(batch.state().estimate_theta[at]), bits(ref[k].robots[i].estimate.theta));
-        } else {
-          ASSERT_EQ(batch.state().last_v[at], 0.0F);
-        }
-        ret[k][i] += r.rewards[i];
-      }
-      ASSERT_EQ(bits(batch.formation_error()[k]), bits(r.formation_error)) << step << " " << k;
-      ASSERT_EQ(batch.collision_pairs()[k], r.collision_pairs);
-      ASSERT_EQ(batch.episode_end()[k] != 0, r.episode_end);
-      ASSERT_EQ(batch.terminal()[k], 0);
-      min_dist[k] = std::fmin(min_dist[k], r.min_distance);
-      collided[k] = collided[k] || r.collision_pairs > 0;
-      if (ttf[k] < 0.0F && r.formation_error < params.formation_threshold) {
-        ttf[k] = static_cast<float>(ref[k].episode_step) * params.dt;
-      }
-      if (r.episode_end) {
-        const EpisodeSummary e = batch.completed_episode(k);
-        EXPECT_EQ(e.episode, episode[k]);
-        EXPECT_EQ(bits(e.final_error), bits(r.formation_error));
-        EXPECT_EQ(bits(e.final_axle_error), bits(r.axle_error));
-        EXPECT_EQ(bits(e.min_distance), bits(min_dist[k]));
-        EXPECT_EQ(e.collided, collided[k]);
-        EXPECT_EQ(bits(e.time_to_formation), bits(ttf[k]));
-        float sum = 0.0F;
-        for (int i = 0; i < n; ++i) {
-          EXPECT_EQ(bits(batch.completed_return()[static_cast<std::size_t>(i * b + k)]),
-                    bits(ret[k][i]));
-          sum += ret[k][i];
-        }
-        EXPECT_EQ(bits(e.mean_return), bits(sum / static_cast<float>(n)));
-        ++episode[k];
-        start(k);
-      }
-      expect_same_bits(formation_observations(batch.observations(), n, od, b, k),
-                       reference_observations(model, ref[k]), "observations");
-    }
-  }
-  EXPECT_EQ(batch.nonfinite_actions(), nonfinite);
-  EXPECT_GT(nonfinite, 0U);
-  EXPECT_EQ(episode[0], 2U);
 }
 
 TEST(FormationBatch, AutoResetAtTheHorizon) {
@@ -424,96 +308,6 @@ TEST(FormationBatch, NoNaNEverEntersTheState) {
   EXPECT_EQ(batch.nonfinite_actions(), expected_nonfinite);
 }
 
-// ---- determinism ---------------------------------------------------------------------------
-
-struct RunResult {
-  FormationState state;
-  std::vector<float> obs, next_obs, rewards, error;
-  std::vector<std::uint8_t> ends;
-};
-
-RunResult run_batch(int b, int threads, par::Backend backend, int steps, int block_size = 64) {
-  FormationBatch batch(FormationParams{}, b, 2024, rng::Stream::initial_state, block_size);
-  const par::Executor executor({threads, backend});
-  std::vector<float> act(static_cast<std::size_t>(batch.action_size()));
-  RunResult r;
-  for (int step = 0; step < steps; ++step) {
-    fill_actions(act, 4, b, step);
-    batch.step(executor, act);
-    r.rewards.insert(r.rewards.end(), batch.rewards().begin(), batch.rewards().end());
-    r.error.insert(r.error.end(), batch.formation_error().begin(), batch.formation_error().end());
-    r.ends.insert(r.ends.end(), batch.episode_end().begin(), batch.episode_end().end());
-  }
-  r.state = batch.saved_state();
-  r.obs.assign(batch.observations().begin(), batch.observations().end());
-  r.next_obs.assign(batch.next_observations().begin(), batch.next_observations().end());
-  return r;
-}
-
-void expect_same_state(const FormationState& a, const FormationState& b) {
-  expect_same_bits(a.robot_x, b.robot_x, "robot_x");
-  expect_same_bits(a.robot_y, b.robot_y, "robot_y");
-  expect_same_bits(a.robot_theta, b.robot_theta, "robot_theta");
-  expect_same_bits(a.estimate_x, b.estimate_x, "estimate_x");
-  expect_same_bits(a.estimate_y, b.estimate_y, "estimate_y");
-  expect_same_bits(a.estimate_theta, b.estimate_theta, "estimate_theta");
-  expect_same_bits(a.last_action_x, b.last_action_x, "last_action_x");
-  expect_same_bits(a.last_action_y, b.last_action_y, "last_action_y");
-  expect_same_bits(a.last_v, b.last_v, "last_v");
-  expect_same_bits(a.last_omega, b.last_omega, "last_omega");
-  expect_same_bits(a.episode_return, b.episode_return, "episode_return");
-  expect_same_bits(a.episode_min_distance, b.episode_min_distance, "min distance");
-  EXPECT_EQ(a.episode_step, b.episode_step);
-  EXPECT_EQ(a.episode_index, b.episode_index);
-  EXPECT_EQ(a.nonfinite_actions, b.nonfinite_actions);
-}
-
-TEST(FormationBatch, SameBitsForEveryThreadCountAndBackend) {
-  const int steps = 130;  // crosses the reset at T = 100
-  const RunResult want = run_batch(300, 1, par::Backend::openmp, steps);
-  for (par::Backend backend : {par::Backend::openmp, par::Backend::tbb}) {
-    for (int threads : {1, 2, 3, 8}) {
-      SCOPED_TRACE(std::string(par::to_string(backend)) + " x" + std::to_string(threads));
-      const RunResult got = run_batch(300, threads, backend, steps);
-      expect_same_state(got.state, want.state);
-      expect_same_bits(got.obs, want.obs, "observations");
-      expect_same_bits(got.next_obs, want.next_obs, "next observations");
-      expect_same_bits(got.rewards, want.rewards, "rewards");
-      expect_same_bits(got.error, want.error, "formation error");
-      EXPECT_EQ(got.ends, want.ends);
-    }
-  }
-}
-
-// Formation k follows the same trajectory whatever B (and whatever the block size).
-TEST(FormationBatch, FormationKIsTheSameForEveryBatchSize) {
-  const int steps = 130;
-  const RunResult big = run_batch(300, 2, par::Backend::tbb, steps);
-  for (int b : {1, 7}) {
-    for (int block_size : {1, 4, 256}) {
-      const RunResult small = run_batch(b, 1, par::Backend::openmp, steps, block_size);
-      for (int k = 0; k < b; ++k) {
-        for (int i = 0; i < 4; ++i) {
-          const auto s = static_cast<std::size_t>(i * b + k);
-          const auto l = static_cast<std::size_t>(i * 300 + k);
-          ASSERT_EQ(bits(small.state.robot_x[s]), bits(big.state.robot_x[l])) << b << " " << k;
-          ASSERT_EQ(bits(small.state.robot_theta[s]), bits(big.state.robot_theta[l]));
-          ASSERT_EQ(bits(small.state.estimate_theta[s]), bits(big.state.estimate_theta[l]));
-          ASSERT_EQ(bits(small.state.episode_return[s]), bits(big.state.episode_return[l]));
-          for (int step = 0; step < steps; ++step) {
-            ASSERT_EQ(bits(small.rewards[static_cast<std::size_t>(step * 4 * b) + s]),
-                      bits(big.rewards[static_cast<std::size_t>(step * 4 * 300) + l]));
-          }
-        }
-        for (int f = 0; f < 4 * 12; ++f) {
-          ASSERT_EQ(bits(small.obs[static_cast<std::size_t>(f * b + k)]),
-                    bits(big.obs[static_cast<std::size_t>(f * 300 + k)]));
-        }
-      }
-    }
-  }
-}
-
 using testing::message_of_call;
 
 TEST(FormationBatch, RestoreChecksTheState) {
@@ -544,28 +338,6 @@ TEST(FormationBatch, RestoreChecksTheState) {
             "robot: (4, 0) is outside the valid range (0..3, 0..2)");
   EXPECT_EQ(message_of_call([&] { batch.completed_episode(3); }),
             "formation: 3 is outside the valid range 0..2");
-}
-
-// Restoring a saved state continues bit for bit (what a checkpoint relies on).
-TEST(FormationBatch, RestoreContinuesBitForBit) {
-  const par::Executor executor;
-  FormationBatch a(FormationParams{}, 5, 3);
-  std::vector<float> act(static_cast<std::size_t>(a.action_size()));
-  for (int step = 0; step < 40; ++step) {
-    fill_actions(act, 4, 5, step);
-    a.step(executor, act);
-  }
-  FormationBatch b(FormationParams{}, 5, 3);
-  b.restore(a.saved_state());
-  expect_same_bits(std::vector<float>(b.observations().begin(), b.observations().end()),
-                   std::vector<float>(a.observations().begin(), a.observations().end()),
-                   "restored observations");
-  for (int step = 40; step < 130; ++step) {
-    fill_actions(act, 4, 5, step);
-    a.step(executor, act);
-    b.step(executor, act);
-  }
-  expect_same_state(b.saved_state(), a.saved_state());
 }
 
 TEST(FormationBatch, RobotSnapshot) {
@@ -627,63 +399,6 @@ TEST(FormationBatch, InitialMinDistanceIsIndependentOfTheRewardZone) {
   // The same seed gives the same starts as the default batch: only the rejection threshold moved.
   FormationBatch same_starts(FormationParams{}, 500, 9);
   EXPECT_EQ(same_starts.state().robot_x, s.robot_x);
-}
-
-}  // namespace
-}  // namespace formation::envs
-
-namespace formation::envs {
-namespace {
-
-// Many robots: the step splits a block into several chunks (the chunk shrinks with N so that
-// its scratch fits), and the last chunk is partial. Still the scalar reference, bit for bit.
-TEST(FormationBatch, ManyRobotsChunkedBlockMatchesTheReference) {
-  FormationParams params;
-  params.num_robots = 40;
-  params.offsets = circle_offsets(40, 6.0F);
-  params.initial_half_width = 20.0F;
-  params.horizon = 30;
-  const int b = 150;
-  FormationBatch batch(params, b, 3, rng::Stream::initial_state, /*block_size=*/150);
-  const FormationModel& model = batch.model();
-  const int n = model.num_robots;
-  const int od = model.observation_dim;
-  std::vector<ReferenceFormation> ref(b);
-  std::vector<std::uint64_t> episode(b, 0);
-  for (int k = 0; k < b; ++k) {
-    reference_initial_state(model, 3, rng::Stream::initial_state, k, 0, ref[k]);
-  }
-  const par::Executor executor({2, par::Backend::tbb});
-  std::vector<float> act(static_cast<std::size_t>(batch.action_size()));
-  for (int step = 0; step < 40; ++step) {  // crosses the reset at T = 30
-    fill_actions(act, n, b, step);
-    batch.step(executor, act);
-    for (int k = 0; k < b; ++k) {
-      const std::vector<float> a = formation_actions(act, n, b, k);
-      const ReferenceStepResult r = reference_step(model, ref[k], a.data());
-      expect_same_bits(formation_observations(batch.next_observations(), n, od, b, k),
-                       r.observations, "next observations");
-      for (int i = 0; i < n; ++i) {
-        const auto at = static_cast<std::size_t>(i * b + k);
-        ASSERT_EQ(bits(batch.rewards()[at]), bits(r.rewards[i])) << step << " " << k << " " << i;
-      }
-      ASSERT_EQ(bits(batch.formation_error()[k]), bits(r.formation_error)) << step << " " << k;
-      ASSERT_EQ(batch.collision_pairs()[k], r.collision_pairs);
-      ASSERT_EQ(batch.episode_end()[k] != 0, r.episode_end);
-      if (r.episode_end) {
-        ++episode[k];
-        reference_initial_state(model, 3, rng::Stream::initial_state, k, episode[k], ref[k]);
-      }
-      for (int i = 0; i < n; ++i) {
-        const auto at = static_cast<std::size_t>(i * b + k);
-        ASSERT_EQ(bits(batch.state().robot_x[at]), bits(ref[k].robots[i].pose.x));
-        ASSERT_EQ(bits(batch.state().robot_theta[at]), bits(ref[k].robots[i].pose.theta));
-        ASSERT_EQ(bits(batch.state().estimate_x[at]), bits(ref[k].robots[i].estimate.x));
-        ASSERT_EQ(bits(batch.state().estimate_theta[at]), bits(ref[k].robots[i].estimate.theta));
-      }
-    }
-  }
-  EXPECT_EQ(episode[0], 1U);
 }
 
 }  // namespace

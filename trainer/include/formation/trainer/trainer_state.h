@@ -10,8 +10,8 @@
 #include "formation/core/actor_export.h"
 #include "formation/envs/formation_batch.h"
 #include "formation/lib/maddpg/maddpg.h"
-#include "formation/lib/parallel.h"
 #include "formation/lib/replay.h"
+#include "formation/par/parallel.h"
 #include "formation/trainer/config.h"
 #include "formation/trainer/metrics.h"
 
@@ -70,8 +70,5 @@ MetricsLine close_window(TrainerState& state, double steps_per_second);
 
 // The actors as deploy/ and eval read them.
 ActorExport make_actor_export(const TrainerState& state);
-
-// The env's observation layout string recorded in actor.bin.
-std::string observation_layout_text(int num_robots);
 
 }  // namespace formation::trainer

@@ -2,7 +2,6 @@
 
 #include "formation/core/build_info.h"
 #include "formation/core/checkpoint_file.h"
-#include "formation/envs/batch_checkpoint.h"
 
 namespace formation::trainer {
 namespace {
@@ -49,9 +48,9 @@ void save_full_checkpoint(const std::filesystem::path& path, const TrainerState&
     w.value(m.sum_approx_loss);
     w.value(m.sum_approx_distance);
   });
-  maddpg::save_learner(s.learner, writer);
+  s.learner->save(writer);
   s.replay.save(writer, "replay");
-  envs::save_batch(writer, s.batch, "env.state");
+  s.env->save(writer);
   writer.write(path);
 }
 
@@ -114,9 +113,9 @@ void load_full_checkpoint(const std::filesystem::path& path, TrainerState& s) {
     r.value(window.sum_approx_loss);
     r.value(window.sum_approx_distance);
   });
-  maddpg::load_learner(s.learner, reader);
+  s.learner->load(reader);
   s.replay.load(reader, "replay");
-  envs::load_batch(reader, s.batch, "env.state");
+  s.env->load(reader);
   s.counters = counters;
   s.window = window;
 }

@@ -2,9 +2,9 @@
 // bit. Sections:
 //   "trainer.meta"    trainer format version, counters, effective config (TOML), fingerprint
 //   "trainer.window"  the metric window since the last metrics line
-//   "learner.*"       maddpg::save_learner (nets, targets, Adam, approximations, counters)
+//   the learner's    Learner::save (MADDPG: "learner.*", nets, targets, Adam, approximations)
 //   "replay.*"        the replay buffer (ReplayBuffer::save)
-//   "env.state"       the env batch's state (envs::save_batch, batch_checkpoint.h)
+//   the env's        BatchEnv::save (formation: "env.state", envs::save_batch)
 #pragma once
 
 #include <cstdint>

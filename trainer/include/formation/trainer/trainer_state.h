@@ -1,6 +1,7 @@
 // The whole state of a training run and one iteration of the batch-parallel loop (design.md §2):
-// step all B formations once with the actors (+ exploration noise), store the B joint
-// transitions, run U gradient updates. Everything is allocated at construction.
+// step all B instances once with the actors (+ exploration noise), store the B joint
+// transitions, run U gradient updates. Everything is allocated at construction. The loop knows
+// the env and the learner only through their interfaces.
 #pragma once
 
 #include <cstdint>
@@ -8,11 +9,11 @@
 #include <vector>
 
 #include "formation/core/actor_export.h"
-#include "formation/envs/formation_batch.h"
-#include "formation/lib/maddpg/maddpg.h"
 #include "formation/lib/replay.h"
 #include "formation/par/parallel.h"
+#include "formation/trainer/batch_env.h"
 #include "formation/trainer/config.h"
+#include "formation/trainer/learner.h"
 #include "formation/trainer/metrics.h"
 
 namespace formation::trainer {
@@ -38,31 +39,25 @@ struct MetricWindow {
   double sum_approx_distance = 0;
 };
 
+// The run: its config, the env and the learner behind their interfaces (batch_env.h,
+// learner.h), the replay buffer between them, counters and the metric window.
 struct TrainerState {
   explicit TrainerState(const TrainConfig& config);
 
   TrainConfig config;
   par::Executor executor;
-  envs::FormationBatch batch;
-  maddpg::MaddpgLearner learner;
+  std::unique_ptr<BatchEnv> env;
+  std::unique_ptr<Learner> learner;
   replay::ReplayBuffer replay;
-  replay::Minibatch minibatch;
-  std::vector<std::int64_t> indices;
-  // Inferred mode with approx-window > 0: the approximations' latest samples (else unused, 0 rows).
-  replay::Minibatch approx_samples;
-  std::vector<std::int64_t> approx_indices;
   std::vector<float> actions;
   std::vector<float> observations_before;
   TrainCounters counters;
   MetricWindow window;
 };
 
-// One iteration: act, step, store, update (after the warm-up), count finished episodes.
-// True when the approximations fit their own latest samples (inferred maddpg, approx-window > 0).
-bool fits_latest_samples(const TrainConfig& config);
-
-// One iteration. With ranks (several), every rank calls it on the same state and the updates'
-// gradient blocks are spread over them (maddpg::update): the state stays identical on every rank.
+// One iteration: act, step, store, U updates (after the warm-up), count finished episodes.
+// With ranks (several), every rank calls it on the same state and the updates' gradient blocks
+// are spread over them: the state stays identical on every rank.
 void train_iteration(TrainerState& state, const par::RankGroup* ranks = nullptr);
 
 // The metrics line of the window so far (then the window restarts).

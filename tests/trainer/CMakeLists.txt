@@ -6,7 +6,7 @@ formation_test(trainer_test_schema_walk SOURCES test_schema_walk.cpp LIBS format
                LABELS trainer TIMEOUT 60)
 formation_test(trainer_test_seed_list SOURCES test_seed_list.cpp LIBS formation::trainer
                LABELS trainer TIMEOUT 60)
-foreach(name cli resume determinism eval sweep json_keys)
+foreach(name cli resume determinism eval sweep json_keys kernel_isa)
   formation_test(trainer_test_${name} SOURCES test_${name}.cpp
                  LIBS formation::trainer nlohmann_json::nlohmann_json LABELS trainer TIMEOUT 300)
   set_property(TEST trainer_test_${name} APPEND PROPERTY ENVIRONMENT

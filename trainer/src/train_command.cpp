@@ -204,7 +204,7 @@ int train_command(const TrainRequest& request) {
                   static_cast<long long>(config.run.iterations), config.run.formations,
                   config.run.updates_per_iteration, config.run.threads,
                   std::string(par::to_string(config.run.backend)).c_str(),
-                  to_string(maddpg::kernel_isa(state.learner)), spread.c_str());
+                  to_string(resolve_kernel_isa(config.run.kernel_isa)), spread.c_str());
     progress.message(line);
   }
 

@@ -19,8 +19,8 @@
 #include "formation/envs/formation_params_schema.h"
 #include "formation/lib/maddpg/config.h"
 #include "formation/lib/maddpg/config_schema.h"
-#include "formation/lib/parallel.h"
 #include "formation/lib/replay.h"
+#include "formation/par/parallel.h"
 
 namespace formation::trainer {
 

@@ -61,12 +61,12 @@ std::pair<double, double> approximation_error(const MaddpgLearner& learner, int 
     fixed_policy(j, o, a);
     double sq = 0.0;
     for (int e = 0; e < 2; ++e) {
-      const double mean =
-          static_cast<double>(c.action_scale) * std::tanh(static_cast<double>(out(k, e)));
+      // The network's tanh outputs: the mean's and the std's.
+      const double mean = static_cast<double>(c.action_scale) * static_cast<double>(out(k, e));
       sq += (mean - static_cast<double>(a[e])) * (mean - static_cast<double>(a[e]));
       std_sum += static_cast<double>(c.approx_std_min) +
                  0.5 * static_cast<double>(c.approx_std_max - c.approx_std_min) *
-                     (std::tanh(static_cast<double>(out(k, 2 + e))) + 1.0);
+                     (static_cast<double>(out(k, 2 + e)) + 1.0);
     }
     distance += std::sqrt(sq);
   }

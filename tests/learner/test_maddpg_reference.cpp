@@ -143,10 +143,11 @@ TEST_P(ReferenceUpdate, MatchesNaiveDoubleReimplementation) {
     }
     return x;
   };
-  const auto squash = [&](std::vector<double> z, int count) {
-    z.resize(static_cast<std::size_t>(count));
-    for (double& v : z) v = scale * std::tanh(v);
-    return z;
+  // An actor's or approximation's action from its tanh outputs.
+  const auto squash = [&](std::vector<double> t, int count) {
+    t.resize(static_cast<std::size_t>(count));
+    for (double& v : t) v = scale * v;
+    return t;
   };
 
   double critic_loss_sum = 0.0;
@@ -163,12 +164,11 @@ TEST_P(ReferenceUpdate, MatchesNaiveDoubleReimplementation) {
         const auto loss = [&](const std::vector<double>& p) {
           double l = 0.0;
           for (int k = 0; k < nbatch; ++k) {
-            const std::vector<double> z = naive_forward(ap.shape, p, obs(mb.obs, j, k));
+            const std::vector<double> t = naive_forward(ap.shape, p, obs(mb.obs, j, k));
             const std::vector<double> a = stored_act(j, k);
             for (int e = 0; e < ad; ++e) {
-              const double mean = scale * std::tanh(z[e]);
-              const double sigma =
-                  std_min + 0.5 * (std_max - std_min) * (std::tanh(z[ad + e]) + 1.0);
+              const double mean = scale * t[e];
+              const double sigma = std_min + 0.5 * (std_max - std_min) * (t[ad + e] + 1.0);
               const double u = (a[e] - mean) / sigma;
               l += 0.5 * u * u + (1.0 - lambda) * std::log(sigma);
             }

@@ -62,6 +62,41 @@ inline vf relu_grad(vf s, vf y) {
   return reinterpret_cast<vf>(reinterpret_cast<vi>(s) & (y > splat(0.0F)));
 }
 
+// fastmath::tanh lane by lane: the same operations in the same order, each lane rounded as the
+// scalar function rounds it (io_test_mlp_kernels compares the bits).
+inline vf as_float(vi v) { return reinterpret_cast<vf>(v); }
+inline vi as_int(vf v) { return reinterpret_cast<vi>(v); }
+inline vf select(vi mask, vf a, vf b) { return as_float((mask & as_int(a)) | (~mask & as_int(b))); }
+inline vf exp_0_19(vf x) {
+  const vi n = __builtin_convertvector(x * splat(1.44269504088896341F) + splat(0.5F), vi);
+  const vf fn = __builtin_convertvector(n, vf);
+  const vf r = (x - fn * splat(0.693359375F)) - fn * splat(-2.12194440e-4F);
+  vf p = splat(1.9875691500e-4F);
+  p = p * r + splat(1.3981999507e-3F);
+  p = p * r + splat(8.3334519073e-3F);
+  p = p * r + splat(4.1665795894e-2F);
+  p = p * r + splat(1.6666665459e-1F);
+  p = p * r + splat(5.0000001201e-1F);
+  p = (p * (r * r) + r) + splat(1.0F);
+  return p * as_float((n + 127) << 23);
+}
+inline vf tanh(vf x) {
+  const vi sign_bit = as_int(splat(-0.0F));
+  const vf ax = as_float(as_int(x) & ~sign_bit);
+  const vf z = x * x;
+  vf p = splat(-5.70498872745e-3F);
+  p = p * z + splat(2.06390887954e-2F);
+  p = p * z - splat(5.37397155531e-2F);
+  p = p * z + splat(1.33314422036e-1F);
+  p = p * z - splat(3.33332819422e-1F);
+  const vf small = p * z * x + x;
+  const vf t = select(ax < splat(9.5F), ax, splat(9.5F));
+  const vf large = splat(1.0F) - splat(2.0F) / (exp_0_19(t + t) + splat(1.0F));
+  const vf signed_large = as_float(as_int(large) | (as_int(x) & sign_bit));
+  const vf r = select(ax < splat(0.625F), small, signed_large);
+  return select((x != x) | (x == splat(0.0F)), x, r);
+}
+
 // Calls body.template operator()<N>() with N == n, for a run-time n in 1..Max.
 template <int Max, class Body>
 inline void with_count(int n, Body&& body) {
@@ -77,9 +112,32 @@ inline void with_count(int n, Body&& body) {
 // ---- forward: vectors of R*W consecutive rows x C output columns
 // ---------------------------------
 
+inline vf activate(Activation act, vf z) {
+  switch (act) {
+    case Activation::relu:
+      return relu(z);
+    case Activation::tanh:
+      return tanh(z);
+    case Activation::linear:
+      break;
+  }
+  return z;
+}
+inline float activate(Activation act, float z) {
+  switch (act) {
+    case Activation::relu:
+      return relu(z);
+    case Activation::tanh:
+      return fastmath::tanh(z);
+    case Activation::linear:
+      break;
+  }
+  return z;
+}
+
 template <int R, int C>
 inline void forward_tile(int in, const float* x, std::int64_t ld_x, const float* w, const float* b,
-                         bool relu_act, float* y, std::int64_t ld_y) {
+                         Activation act, float* y, std::int64_t ld_y) {
   vf acc[R][C];
 #pragma GCC unroll 16
   for (int c = 0; c < C; ++c) {
@@ -101,27 +159,27 @@ inline void forward_tile(int in, const float* x, std::int64_t ld_x, const float*
 #pragma GCC unroll 16
   for (int c = 0; c < C; ++c) {
 #pragma GCC unroll 16
-    for (int r = 0; r < R; ++r) store(y + c * ld_y + r * W, relu_act ? relu(acc[r][c]) : acc[r][c]);
+    for (int r = 0; r < R; ++r) store(y + c * ld_y + r * W, activate(act, acc[r][c]));
   }
 }
 
 template <int R>
 inline void forward_rows(int in, int out, const float* x, std::int64_t ld_x, const float* w,
-                         const float* b, bool relu_act, float* y, std::int64_t ld_y) {
+                         const float* b, Activation act, float* y, std::int64_t ld_y) {
   int o = 0;
   for (; o + forward_c <= out; o += forward_c) {
-    forward_tile<R, forward_c>(in, x, ld_x, w + static_cast<std::int64_t>(o) * in, b + o, relu_act,
+    forward_tile<R, forward_c>(in, x, ld_x, w + static_cast<std::int64_t>(o) * in, b + o, act,
                                y + o * ld_y, ld_y);
   }
   with_count<forward_c - 1>(out - o, [&]<int C>() {
-    forward_tile<R, C>(in, x, ld_x, w + static_cast<std::int64_t>(o) * in, b + o, relu_act,
+    forward_tile<R, C>(in, x, ld_x, w + static_cast<std::int64_t>(o) * in, b + o, act,
                        y + o * ld_y, ld_y);
   });
 }
 
 // One row (fewer than W rows left): the same sums in scalar code, 8 output columns at a time.
 inline void forward_row(int in, int out, const float* x, std::int64_t ld_x, const float* w,
-                        const float* b, bool relu_act, float* y, std::int64_t ld_y) {
+                        const float* b, Activation act, float* y, std::int64_t ld_y) {
   constexpr int group = 8;
   for (int o0 = 0; o0 < out; o0 += group) {
     const int m = std::min(group, out - o0);
@@ -133,50 +191,74 @@ inline void forward_row(int in, int out, const float* x, std::int64_t ld_x, cons
         acc[c] = acc[c] + xi * w[i + static_cast<std::int64_t>(o0 + c) * in];
       }
     }
-    for (int c = 0; c < m; ++c) y[(o0 + c) * ld_y] = relu_act ? relu(acc[c]) : acc[c];
+    for (int c = 0; c < m; ++c) y[(o0 + c) * ld_y] = activate(act, acc[c]);
   }
 }
 
 inline void forward_body(std::int64_t n, int in, int out, const float* x, std::int64_t ld_x,
                          const float* w, const float* b, Activation act, float* y,
                          std::int64_t ld_y) {
-  const bool relu_act = act == Activation::relu;
   constexpr int tile_rows = forward_r * W;
   std::int64_t k = 0;
   for (; k + tile_rows <= n; k += tile_rows) {
-    forward_rows<forward_r>(in, out, x + k, ld_x, w, b, relu_act, y + k, ld_y);
+    forward_rows<forward_r>(in, out, x + k, ld_x, w, b, act, y + k, ld_y);
   }
   with_count<forward_r - 1>(static_cast<int>((n - k) / W), [&]<int R>() {
-    forward_rows<R>(in, out, x + k, ld_x, w, b, relu_act, y + k, ld_y);
+    forward_rows<R>(in, out, x + k, ld_x, w, b, act, y + k, ld_y);
     k += R * W;
   });
-  for (; k < n; ++k) forward_row(in, out, x + k, ld_x, w, b, relu_act, y + k, ld_y);
-  if (act == Activation::tanh) {
-    for (int o = 0; o < out; ++o) {
-      float* yo = y + o * ld_y;
-      for (std::int64_t j = 0; j < n; ++j) yo[j] = fastmath::tanh(yo[j]);
+  for (; k < n; ++k) forward_row(in, out, x + k, ld_x, w, b, act, y + k, ld_y);
+}
+
+// ---- to_row_major: W x W tiles transposed in registers ---------------------------------------------
+
+// Interleaves the first (High = false) or second halves of a and b: a0 b0 a1 b1 ...
+template <bool High, int... J>
+inline vf interleave(vf a, vf b, std::integer_sequence<int, J...>) {
+  constexpr int half = High ? W / 2 : 0;
+  return __builtin_shufflevector(a, b, (J % 2 == 0 ? half + J / 2 : W + half + J / 2)...);
+}
+
+// Transposes the W x W tile v (v[c] = column c, W rows) into v[k] = row k: log2(W) rounds of
+// out[2i] = interleave_low(in[i], in[i + W/2]), out[2i + 1] = interleave_high(...) (a perfect
+// shuffle; each round doubles the runs of one column's elements).
+inline void transpose_tile(vf (&v)[W]) {
+  constexpr auto lanes = std::make_integer_sequence<int, W>{};
+  for (int round = 1; round < W; round *= 2) {
+    vf out[W];
+#pragma GCC unroll 16
+    for (int i = 0; i < W / 2; ++i) {
+      out[2 * i] = interleave<false>(v[i], v[i + W / 2], lanes);
+      out[2 * i + 1] = interleave<true>(v[i], v[i + W / 2], lanes);
     }
+#pragma GCC unroll 16
+    for (int i = 0; i < W; ++i) v[i] = out[i];
   }
 }
 
-// ---- to_row_major: a transpose through blocks of 16 rows
-// -------------------------------------------
-
-inline void to_row_major_body(std::int64_t n, int cols, const float* a, std::int64_t ld_a, float* t,
-                              std::int64_t ld_t) {
-  constexpr std::int64_t block = 16;
+inline void to_row_major_body(std::int64_t n, int cols, const float* a, std::int64_t ld_a,
+                              float* t, std::int64_t ld_t) {
   const std::int64_t padded = row_major_ld(cols);
-  for (std::int64_t k0 = 0; k0 < n; k0 += block) {
-    const std::int64_t rows = std::min(block, n - k0);
-    for (int c = 0; c < cols; ++c) {
-      const float* ac = a + k0 + c * ld_a;
-      float* tc = t + k0 * ld_t + c;
-      for (std::int64_t j = 0; j < rows; ++j) tc[j * ld_t] = ac[j];
+  std::int64_t k0 = 0;
+  for (; k0 + W <= n; k0 += W) {
+    int c0 = 0;
+    for (; c0 + W <= cols; c0 += W) {
+      vf v[W];
+#pragma GCC unroll 16
+      for (int c = 0; c < W; ++c) v[c] = load(a + k0 + (c0 + c) * ld_a);
+      transpose_tile(v);
+#pragma GCC unroll 16
+      for (int k = 0; k < W; ++k) store(t + (k0 + k) * ld_t + c0, v[k]);
     }
-    for (std::int64_t j = 0; j < rows; ++j) {
-      float* row = t + (k0 + j) * ld_t;
-      for (std::int64_t c = cols; c < padded; ++c) row[c] = 0.0F;
+    for (int c = c0; c < cols; ++c) {
+      for (int k = 0; k < W; ++k) t[(k0 + k) * ld_t + c] = a[k0 + k + c * ld_a];
     }
+  }
+  for (std::int64_t k = k0; k < n; ++k) {
+    for (int c = 0; c < cols; ++c) t[k * ld_t + c] = a[k + c * ld_a];
+  }
+  for (std::int64_t k = 0; k < n; ++k) {
+    for (std::int64_t c = cols; c < padded; ++c) t[k * ld_t + c] = 0.0F;
   }
 }
 

@@ -49,7 +49,7 @@ MaddpgLearner make_learner(const MaddpgConfig& config, KernelIsa isa) {
   const MlpShape critic = nn::make_shape(layout.input_size(), config.critic_hidden, 1,
                                          Activation::relu, Activation::linear);
   const MlpShape approx = nn::make_shape(config.obs_dim, config.approx_hidden, 2 * config.act_dim,
-                                         Activation::relu, Activation::linear);
+                                         Activation::relu, Activation::tanh);
   // Network ids for Stream::net_init: agent i owns ids i*(N+2) .. i*(N+2)+N+1.
   for (int i = 0; i < n_agents; ++i) {
     const auto base = static_cast<std::uint32_t>(i * (n_agents + 2));
@@ -86,14 +86,12 @@ MaddpgLearner make_learner(const MaddpgConfig& config, KernelIsa isa) {
     w.actor_loss.assign(blocks, 0.0);
     w.distance.assign(blocks, 0.0);
     if (inferred) {
-      w.approx_head.resize(static_cast<std::size_t>(n_agents));
       w.target_approx_action.resize(static_cast<std::size_t>(n_agents));
       w.approx_grad.resize(static_cast<std::size_t>(n_agents));
       w.approx_loss.resize(static_cast<std::size_t>(n_agents));
       for (int j = 0; j < n_agents; ++j) {
         if (j == i) continue;
         const auto sj = static_cast<std::size_t>(j);
-        w.approx_head[sj] = nn::Matrix<float>::Zero(batch, 2 * config.act_dim);
         w.target_approx_action[sj] = nn::Matrix<float>::Zero(batch, config.act_dim);
         w.approx_grad[sj].assign(blocks * static_cast<std::size_t>(param_count(approx)), 0.0F);
         w.approx_loss[sj].assign(blocks, 0.0);

@@ -231,11 +231,8 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
           const TrainedNet& net = learner.agents[si].approx[sj];
           nn::mlp_forward<float>(net.shape, net.target.data(), obs_of(mb.next_obs, j, row, n),
                                  s.target_approx, 0);
-          const nn::ConstMatrixView<float> head = nn::output_rows(s.target_approx, 0, n);
-          nn::MatrixView<float> mean = nn::rows(w.target_approx_action[sj], row, n);
-          for (int c = 0; c < ad; ++c) {
-            for (std::int64_t k = 0; k < n; ++k) mean(k, c) = scale * fastmath::tanh(head(k, c));
-          }
+          nn::rows(w.target_approx_action[sj], row, n) =
+              scale * nn::output_rows(s.target_approx, 0, n).leftCols(ad);
         }
       }
     }
@@ -366,11 +363,8 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
     const nn::ConstMatrixView<float> x =
         nn::const_rows(fit_obs + static_cast<std::int64_t>(j) * od * fit_ld, fit_ld, row, n, od);
     nn::mlp_forward<float>(net.shape, net.params.data(), x, ws, 0);
-    nn::MatrixView<float> head = nn::rows(w.approx_head[sj], row, n);
-    const nn::ConstMatrixView<float> z = nn::output_rows(ws, 0, n);
-    for (int c = 0; c < 2 * ad; ++c) {
-      for (std::int64_t k = 0; k < n; ++k) head(k, c) = fastmath::tanh(z(k, c));
-    }
+    // The tanh head (its derivative 1 - t^2 is applied by mlp_backward).
+    const nn::ConstMatrixView<float> head = nn::output_rows(ws, 0, n);
     nn::MatrixView<float> delta = nn::output_grad_rows(ws, 0, n);
     double loss = 0.0;
     for (int c = 0; c < ad; ++c) {
@@ -384,9 +378,8 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
         const float u = (a[k] - mean) * inv_sigma;
         const float log_sigma = fastmath::log(sigma);
         loss += static_cast<double>(0.5F * u * u + (1.0F - lambda) * log_sigma);
-        delta(k, c) = -(u * inv_sigma) * inv_batch * scale * (1.0F - tm * tm);
-        delta(k, ad + c) =
-            (1.0F - u * u - lambda) * inv_sigma * inv_batch * std_half_range * (1.0F - ts * ts);
+        delta(k, c) = -(u * inv_sigma) * inv_batch * scale;
+        delta(k, ad + c) = (1.0F - u * u - lambda) * inv_sigma * inv_batch * std_half_range;
       }
     }
     w.approx_loss[sj][static_cast<std::size_t>(b)] = loss;

@@ -49,7 +49,6 @@ struct AgentWork {
   double critic_norm = 0.0;
   double actor_norm = 0.0;
   // Inferred mode, indexed by the approximated agent j (entry i unused).
-  std::vector<nn::Matrix<float>> approx_head;  // batch x 2*act_dim: tanh of mean and std heads
   std::vector<nn::Matrix<float>> target_approx_action;  // batch x act_dim: target means (eq. 13)
   std::vector<std::vector<float>> approx_grad;
   std::vector<std::vector<double>> approx_loss;  // per block

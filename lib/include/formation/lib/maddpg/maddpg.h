@@ -43,9 +43,9 @@ struct TrainedNet {
 struct AgentNets {
   TrainedNet actor;
   TrainedNet critic;
-  // Inferred mode: approx[j] is mu_hat_j^i, a linear-output MLP on o_j whose first act_dim
-  // outputs z give the mean action_scale*tanh(z) and the next act_dim give the std
-  // approx_std_min + (approx_std_max - approx_std_min) * (tanh(z) + 1) / 2. approx[i], and every
+  // Inferred mode: approx[j] is mu_hat_j^i, an MLP on o_j with a tanh output layer whose first
+  // act_dim outputs t give the mean action_scale*t and the next act_dim give the std
+  // approx_std_min + (approx_std_max - approx_std_min) * (t + 1) / 2. approx[i], and every
   // entry in known mode, have empty params.
   std::vector<TrainedNet> approx;
 };

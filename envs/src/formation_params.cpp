@@ -313,7 +313,8 @@ FormationParams params_from_texts(const std::map<std::string, std::string>& text
     }
   });
   if (known != texts.size()) {
-    for (const auto& [key, value] : texts) {
+    for (const auto& entry : texts) {
+      const std::string& key = entry.first;  // a structured binding: Clang 14 cannot capture it
       bool in_schema = false;
       for_each_param(params, [&](const auto& spec, const auto&) { in_schema |= spec.key == key; });
       if (!in_schema) fail(where + ": unknown environment key '" + key.substr(0, 64) + "'");

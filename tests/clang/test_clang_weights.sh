@@ -15,7 +15,7 @@ if ! command -v "$clangxx" >/dev/null 2>&1; then
   echo "skipped: $clangxx is not installed (tools/setup.sh installs Debian's clang)"
   exit 77
 fi
-: "${FORMATION_BIN:?FORMATION_BIN must name the GCC build's formation}"
+: "${FORMATION_BIN:?FORMATION_BIN must name the formation binary of the GCC build}"
 : "${SOURCE_DIR:?SOURCE_DIR must name the project}"
 : "${CLANG_BUILD_DIR:?CLANG_BUILD_DIR must name the Clang build directory}"
 iterations=${ITERATIONS:-300}

@@ -3,11 +3,20 @@
 # -mavx2 could be the one the linker keeps for the baseline code too, which would then crash
 # with an illegal instruction on a CPU without AVX2. [[gnu::flatten]] on the entry points
 # inlines everything; this script fails when that stops being true.
-# Usage: cmake -DNM=<nm> -DOBJECTS=<obj1|obj2|...> -P check_kernel_symbols.cmake
+# Usage: cmake -DNM=<nm> -DOBJECTS=<obj1|obj2|...> [-DKERNEL=<file prefix>]
+#              [-DENTRIES=<entry point regex>] -P check_kernel_symbols.cmake
+# KERNEL and ENTRIES default to the env step's (step_kernel, (step|observe)_block); the network
+# kernels of formation::core pass mlp_kernels and mlp_(forward|to_row_major|weight_grad|input_grad).
+if(NOT KERNEL)
+  set(KERNEL step_kernel)
+endif()
+if(NOT ENTRIES)
+  set(ENTRIES "(step|observe)_block")
+endif()
 string(REPLACE "|" ";" objects "${OBJECTS}")
 set(checked 0)
 foreach(obj IN LISTS objects)
-  if(NOT obj MATCHES "step_kernel_(avx2|avx512)")
+  if(NOT obj MATCHES "${KERNEL}_(avx2|avx512)")
     continue()
   endif()
   set(isa ${CMAKE_MATCH_1})
@@ -20,7 +29,7 @@ foreach(obj IN LISTS objects)
     # Global (upper-case type letter), weak (W/V) or unique (u) symbols are shared at link time.
     if(line MATCHES "^[0-9a-fA-F]* ([A-Zu]) (.*)$")
       set(name ${CMAKE_MATCH_2})
-      if(NOT name MATCHES "(step|observe)_block_${isa}")
+      if(NOT name MATCHES "${ENTRIES}_${isa}")
         message(FATAL_ERROR "${obj} defines the link-visible symbol ${name} (type "
                             "${CMAKE_MATCH_1}): an ${isa} copy of a shared function")
       endif()
@@ -29,6 +38,6 @@ foreach(obj IN LISTS objects)
   endforeach()
 endforeach()
 if(checked EQUAL 0)
-  message(FATAL_ERROR "no step_kernel_avx2/avx512 entry point found in: ${OBJECTS}")
+  message(FATAL_ERROR "no ${KERNEL}_avx2/avx512 entry point found in: ${OBJECTS}")
 endif()
 message(STATUS "ISA kernels define only their entry points (${checked} symbols checked)")

@@ -7,3 +7,13 @@ foreach(src ${FORMATION_IO_TEST_SOURCES})
   formation_test(io_${name} SOURCES ${src}
                  LIBS formation::lib formation_test_support LABELS io TIMEOUT 120)
 endforeach()
+# The AVX copies of the network kernels export nothing but their entry points (the env step's
+# check, tests/envs/check_kernel_symbols.cmake, on formation::core's objects).
+if(CMAKE_NM AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  add_test(NAME io_mlp_kernel_symbols
+           COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
+                   "-DOBJECTS=$<JOIN:$<TARGET_OBJECTS:formation_core>,|>" -DKERNEL=mlp_kernels
+                   "-DENTRIES=mlp_(forward|to_row_major|weight_grad|input_grad)"
+                   -P ${PROJECT_SOURCE_DIR}/tests/envs/check_kernel_symbols.cmake)
+  set_tests_properties(io_mlp_kernel_symbols PROPERTIES LABELS io)
+endif()

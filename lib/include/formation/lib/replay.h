@@ -12,7 +12,7 @@
 //
 // Gathered minibatches are batch x features, column-major, samples as rows: agent i's
 // observations are columns [i*obs_dim, (i+1)*obs_dim) of `obs`, directly usable as the X of its
-// actor (mlp_layer.h). Gathering is parallel over fixed blocks of gather_block_size samples.
+// actor (mlp_kernels.h). Gathering is parallel over fixed blocks of gather_block_size samples.
 #pragma once
 
 #include <Eigen/Core>

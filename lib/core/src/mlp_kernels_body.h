@@ -172,8 +172,8 @@ inline void forward_rows(int in, int out, const float* x, std::int64_t ld_x, con
                                y + o * ld_y, ld_y);
   }
   with_count<forward_c - 1>(out - o, [&]<int C>() {
-    forward_tile<R, C>(in, x, ld_x, w + static_cast<std::int64_t>(o) * in, b + o, act,
-                       y + o * ld_y, ld_y);
+    forward_tile<R, C>(in, x, ld_x, w + static_cast<std::int64_t>(o) * in, b + o, act, y + o * ld_y,
+                       ld_y);
   });
 }
 
@@ -210,7 +210,7 @@ inline void forward_body(std::int64_t n, int in, int out, const float* x, std::i
   for (; k < n; ++k) forward_row(in, out, x + k, ld_x, w, b, act, y + k, ld_y);
 }
 
-// ---- to_row_major: W x W tiles transposed in registers ---------------------------------------------
+// ---- to_row_major: W x W tiles transposed in registers ------------------------------------------
 
 // Interleaves the first (High = false) or second halves of a and b: a0 b0 a1 b1 ...
 template <bool High, int... J>
@@ -236,8 +236,8 @@ inline void transpose_tile(vf (&v)[W]) {
   }
 }
 
-inline void to_row_major_body(std::int64_t n, int cols, const float* a, std::int64_t ld_a,
-                              float* t, std::int64_t ld_t) {
+inline void to_row_major_body(std::int64_t n, int cols, const float* a, std::int64_t ld_a, float* t,
+                              std::int64_t ld_t) {
   const std::int64_t padded = row_major_ld(cols);
   std::int64_t k0 = 0;
   for (; k0 + W <= n; k0 += W) {

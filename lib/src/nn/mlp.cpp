@@ -57,7 +57,9 @@ MlpWorkspace<T> make_workspace(const MlpShape& shape, int max_rows, bool with_ba
   for (int l = 0; l < shape.num_layers(); ++l) {
     const int out = shape.sizes[static_cast<std::size_t>(l) + 1];
     ws.out.emplace_back(Matrix<T>::Zero(max_rows, out));
-    if (with_backward) ws.delta.emplace_back(Matrix<T>::Zero(max_rows, out));
+    // Float keeps the hidden layers' gradients row-major (below), the output layer's only here.
+    const bool kept = std::is_same_v<T, double> || l + 1 == shape.num_layers();
+    if (with_backward) ws.delta.emplace_back(kept ? Matrix<T>::Zero(max_rows, out) : Matrix<T>());
   }
   if (with_backward && std::is_same_v<T, float>) {
     int widest = 0;

@@ -65,8 +65,8 @@ struct MlpWorkspace {
   int max_rows = 0;
   const MlpKernels* kernels = nullptr;  // float: the instruction set's kernels
   std::vector<Matrix<T>> out;  // out[l]: storage for max_rows x sizes[l+1], output of layer l
-  // delta[l]: like out[l]; empty if forward-only. Float uses the last one only (the caller's
-  // dLoss/dOutput); double keeps every layer's gradient here.
+  // delta[l]: like out[l]; none if forward-only. Float holds only the last one (the caller's
+  // dLoss/dOutput; the others are 0 x 0); double keeps every layer's gradient here.
   std::vector<Matrix<T>> delta;
   // Float backward: the padded row-major copies the gradient kernels read (mlp_kernels.h), rows
   // [row, row + n) at row * ld: a layer's input, and the gradients dLoss/dZ of two adjacent

@@ -199,9 +199,27 @@ inline void forward_body(std::int64_t n, int in, int out, const float* x, std::i
                          const float* w, const float* b, Activation act, float* y,
                          std::int64_t ld_y) {
   constexpr int tile_rows = forward_r * W;
+  // A row tile of x read by several column tiles is first copied into one contiguous piece when
+  // x's columns are far apart (a minibatch's or the env's, 1024 or B floats): at such strides its
+  // column pieces share a few L1 sets and evict each other between the column tiles (a block of
+  // a workspace, 128 rows, does not need it). The copy changes no value.
+  constexpr int packed_floats = 8192;
+  constexpr std::int64_t far_apart = 512;  // floats
+  alignas(64) float packed[packed_floats];
+  const bool pack = out > forward_c && in * tile_rows <= packed_floats && ld_x >= far_apart;
   std::int64_t k = 0;
   for (; k + tile_rows <= n; k += tile_rows) {
-    forward_rows<forward_r>(in, out, x + k, ld_x, w, b, act, y + k, ld_y);
+    if (pack) {
+      for (int i = 0; i < in; ++i) {
+#pragma GCC unroll 16
+        for (int r = 0; r < forward_r; ++r) {
+          store(packed + i * tile_rows + r * W, load(x + k + i * ld_x + r * W));
+        }
+      }
+      forward_rows<forward_r>(in, out, packed, tile_rows, w, b, act, y + k, ld_y);
+    } else {
+      forward_rows<forward_r>(in, out, x + k, ld_x, w, b, act, y + k, ld_y);
+    }
   }
   with_count<forward_r - 1>(static_cast<int>((n - k) / W), [&]<int R>() {
     forward_rows<R>(in, out, x + k, ld_x, w, b, act, y + k, ld_y);

@@ -97,24 +97,28 @@ TEST(MlpKernels, ForwardIsTheDefinition) {
     }
     const MlpKernels& k = mlp_kernels(isa);
     for (const Shape& s : kShapes) {
-      for (Activation act : {Activation::linear, Activation::relu, Activation::tanh}) {
-        const std::int64_t ld_x = s.n + 3;  // a strided block of a larger matrix
-        const std::vector<float> x = values(static_cast<std::size_t>(ld_x * s.in), 1);
-        const std::vector<float> w = values(static_cast<std::size_t>(s.in * s.out + s.out), 2);
-        const float* b = w.data() + s.in * s.out;
-        std::vector<float> want(static_cast<std::size_t>(s.n * s.out));
-        for (std::int64_t r = 0; r < s.n; ++r) {
-          for (int o = 0; o < s.out; ++o) {
-            float z = b[o];
-            for (int i = 0; i < s.in; ++i) z = z + x[r + i * ld_x] * w[i + o * s.in];
-            want[r + o * s.n] = activate(act, z);
+      // A strided block of a larger matrix, and one whose columns lie far apart (the kernel
+      // copies such row tiles into one piece first).
+      for (const std::int64_t ld_x : {s.n + 3, s.n + 1021}) {
+        for (Activation act : {Activation::linear, Activation::relu, Activation::tanh}) {
+          const std::vector<float> x = values(static_cast<std::size_t>(ld_x * s.in), 1);
+          const std::vector<float> w = values(static_cast<std::size_t>(s.in * s.out + s.out), 2);
+          const float* b = w.data() + s.in * s.out;
+          std::vector<float> want(static_cast<std::size_t>(s.n * s.out));
+          for (std::int64_t r = 0; r < s.n; ++r) {
+            for (int o = 0; o < s.out; ++o) {
+              float z = b[o];
+              for (int i = 0; i < s.in; ++i) z = z + x[r + i * ld_x] * w[i + o * s.in];
+              want[r + o * s.n] = activate(act, z);
+            }
           }
+          std::vector<float> got(want.size(), 7.0F);
+          k.forward(s.n, s.in, s.out, x.data(), ld_x, w.data(), b, act, got.data(), s.n);
+          EXPECT_TRUE(same_bits(want, got,
+                                std::string(to_string(isa)) + " forward " + std::to_string(s.n) +
+                                    "x" + std::to_string(s.in) + "x" + std::to_string(s.out) +
+                                    " ld " + std::to_string(ld_x)));
         }
-        std::vector<float> got(want.size(), 7.0F);
-        k.forward(s.n, s.in, s.out, x.data(), ld_x, w.data(), b, act, got.data(), s.n);
-        EXPECT_TRUE(same_bits(want, got,
-                              std::string(to_string(isa)) + " forward " + std::to_string(s.n) +
-                                  "x" + std::to_string(s.in) + "x" + std::to_string(s.out)));
       }
     }
   }

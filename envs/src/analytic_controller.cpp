@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "formation/core/percentile.h"
+#include "formation/envs/deploy_effects.h"
 
 namespace formation::envs {
 
@@ -39,6 +40,9 @@ void analytic_actions(const par::Executor& executor, const FormationBatch& batch
   const FormationParams& p = model.params;
   const FormationState& s = batch.state();
   const float* obs = batch.observations().data();  // fields 2, 3: each robot's heading cos/sin
+  // The controller reads the true state; with measured observations (deploy effects) fields 2
+  // and 3 hold the measured heading, so it takes the true heading's sincos itself.
+  const bool true_heading = measured_observations(batch.params().deploy);
   const std::int64_t obs_dim = model.observation_dim;
   const int n = model.num_robots;
   const std::int64_t b = batch.num_formations();
@@ -62,12 +66,24 @@ void analytic_actions(const par::Executor& executor, const FormationBatch& batch
       float* __restrict ax = out + (i * 2 + 0) * b + k0;
       float* __restrict ay = out + (i * 2 + 1) * b + k0;
       const Vec2 f = p.offsets[static_cast<std::size_t>(i)];
+      if (true_heading) {
+        const float* __restrict th = s.robot_theta.data() + at;
 #pragma GCC ivdep
-      for (std::int64_t k = 0; k < len; ++k) {
-        const Vec2 hand = hand_point(x[k], y[k], cs[k], sn[k], p.hand_offset);
-        const Vec2 desired = desired_position({ex[k], ey[k], et[k]}, f);
-        ax[k] = gain * (desired.x - hand.x);
-        ay[k] = gain * (desired.y - hand.y);
+        for (std::int64_t k = 0; k < len; ++k) {
+          const fastmath::SinCos heading = fastmath::sincos(th[k]);
+          const Vec2 hand = hand_point(x[k], y[k], heading.cos, heading.sin, p.hand_offset);
+          const Vec2 desired = desired_position({ex[k], ey[k], et[k]}, f);
+          ax[k] = gain * (desired.x - hand.x);
+          ay[k] = gain * (desired.y - hand.y);
+        }
+      } else {
+#pragma GCC ivdep
+        for (std::int64_t k = 0; k < len; ++k) {
+          const Vec2 hand = hand_point(x[k], y[k], cs[k], sn[k], p.hand_offset);
+          const Vec2 desired = desired_position({ex[k], ey[k], et[k]}, f);
+          ax[k] = gain * (desired.x - hand.x);
+          ay[k] = gain * (desired.y - hand.y);
+        }
       }
       if (feed_forward) {
 #pragma GCC ivdep

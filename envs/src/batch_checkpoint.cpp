@@ -13,12 +13,22 @@ void save_batch(CheckpointWriter& writer, const FormationBatch& batch, std::stri
   writer.add_section(section, [&](SectionWriter& w) {
     w.value(static_cast<std::int32_t>(state.num_robots));
     w.value(static_cast<std::int32_t>(state.num_formations));
-    for_each_state_array(state, [&](const StateArrayInfo&, const auto& v) {
+    bool effect_state = false;
+    for_each_state_array(state, [&](const StateArrayInfo& info, const auto& v) {
       using T = typename std::decay_t<decltype(v)>::value_type;
-      w.values<T>(std::span<const T>(v));
+      if (info.deploy_effect()) {
+        effect_state = effect_state || !v.empty();
+      } else {
+        w.values<T>(std::span<const T>(v));
+      }
     });
     w.value(state.nonfinite_actions);
     w.value(state.initial_state_fallbacks);
+    if (!effect_state) return;  // the section as it was before the deploy effects existed
+    for_each_state_array(state, [&](const StateArrayInfo& info, const auto& v) {
+      using T = typename std::decay_t<decltype(v)>::value_type;
+      if (info.deploy_effect()) w.values<T>(std::span<const T>(v));
+    });
   });
 }
 
@@ -34,10 +44,22 @@ void load_batch(const CheckpointReader& reader, FormationBatch& batch, std::stri
     }
     for_each_state_array(state, [&](const StateArrayInfo& info, auto& v) {
       using T = typename std::decay_t<decltype(v)>::value_type;
-      r.values_exact<T>(std::span<T>(v), info.name);
+      if (!info.deploy_effect()) r.values_exact<T>(std::span<T>(v), info.name);
     });
     r.value(state.nonfinite_actions);
     r.value(state.initial_state_fallbacks);
+    // No tail: saved with every deploy effect's state empty (restore() refuses it if this
+    // batch's effects have state).
+    const bool tail = r.remaining() > 0;
+    for_each_state_array(state, [&](const StateArrayInfo& info, auto& v) {
+      using T = typename std::decay_t<decltype(v)>::value_type;
+      if (!info.deploy_effect()) return;
+      if (tail) {
+        r.values_exact<T>(std::span<T>(v), info.name);
+      } else {
+        v.clear();
+      }
+    });
   });
   // After the section was read to its end, so that a malformed section leaves the batch as it was.
   try {

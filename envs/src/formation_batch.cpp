@@ -8,6 +8,8 @@
 #include <string>
 #include <type_traits>
 
+#include "formation/envs/deploy_effects.h"
+#include "formation/envs/formation_params_schema.h"
 #include "formation/envs/robot_model.h"
 #include "step_kernel.h"
 
@@ -58,6 +60,28 @@ bool kernel_isa_available(KernelIsa isa) {
 #endif
   }
   return false;
+}
+
+std::int64_t state_rows(const FormationParams& params, StateRows rows) {
+  const std::int64_t n = params.num_robots;
+  const DeployEffects& fx = params.deploy;
+  switch (rows) {
+    case StateRows::formation:
+      return 1;
+    case StateRows::robot:
+      return n;
+    case StateRows::gate:
+      return fx.gate ? n : 0;
+    case StateRows::delay_slots:
+      return fx.observation_delay_steps * n;
+    case StateRows::latency_slots:
+      return fx.actuation_latency_max_steps * n;
+    case StateRows::latency:
+      return actuation_latency_on(fx) ? n : 0;
+    case StateRows::scale:
+      return actuation_scale_on(fx) ? n : 0;
+  }
+  return 0;
 }
 
 KernelIsa best_kernel_isa() {
@@ -133,6 +157,15 @@ FormationBatch::FormationBatch(const FormationParams& params, int num_formations
   }
   completed_collided_.assign(static_cast<std::size_t>(b), 0);
   completed_episode_index_.assign(static_cast<std::size_t>(b), 0);
+  // The deploy effects' arrays, each empty while its effect is off.
+  for_each_state_array(s, [&](const StateArrayInfo& info, auto& v) {
+    if (info.deploy_effect())
+      v.assign(static_cast<std::size_t>(state_rows(params, info.rows) * b), {});
+  });
+  const DeployEffects& fx = model_.params.deploy;
+  if (pose_noise_on(fx) && fx.observation_delay_steps == 0) {
+    for (SpreadVector<float>* v : {&measured_x_, &measured_y_, &measured_theta_}) *v = sized(nb);
+  }
   const std::int64_t blocks = par::num_blocks_for(b, block_size_);
   block_nonfinite_.assign(static_cast<std::size_t>(blocks), 0);
   block_fallbacks_.assign(static_cast<std::size_t>(blocks), 0);
@@ -210,11 +243,75 @@ bool FormationBatch::start_episode(int k) {
     s.last_omega[at] = 0.0F;
     s.episode_return[at] = 0.0F;
   }
+  start_deploy_effects(k);
   s.episode_step[kk] = 0;
   s.episode_min_distance[kk] = std::sqrt(min_d2);
   s.episode_collided[kk] = min_d2 < p.r_col * p.r_col ? 1 : 0;
   s.episode_time_to_formation[kk] = -1.0F;
   return accepted;
+}
+
+void FormationBatch::start_deploy_effects(int k) {
+  const DeployEffects& fx = model_.params.deploy;
+  const int n = model_.num_robots;
+  const std::int64_t b = num_formations_;
+  const std::int64_t nb = n * b;
+  FormationState& s = state_;
+  const std::uint64_t episode = s.episode_index[static_cast<std::size_t>(k)];
+  const std::uint32_t lane = effect_lane_index(stream_, static_cast<std::uint32_t>(k));
+  const auto slot = [&](int q, std::int64_t at) { return static_cast<std::size_t>(q * nb + at); };
+  for (int i = 0; i < n; ++i) {
+    const std::int64_t at = i * b + k;
+    const auto a = static_cast<std::size_t>(at);
+    // The robot starts at rest (the gate's last output and every queued command are zero); the
+    // delayed observation reads the start's measurement and the initial estimates until the
+    // episode has run for the delay.
+    if (fx.gate) {
+      s.gate_v[a] = 0.0F;
+      s.gate_omega[a] = 0.0F;
+    }
+    const Pose start{s.robot_x[a], s.robot_y[a], s.robot_theta[a]};
+    const Pose seen = pose_noise_on(fx)
+                          ? measured_pose(start, seed_, lane, pose_noise_counter(episode, 0, n, i),
+                                          fx.pose_noise_xy, fx.pose_noise_theta)
+                          : start;
+    for (int q = 0; q < fx.observation_delay_steps; ++q) {
+      s.pose_history_x[slot(q, at)] = seen.x;
+      s.pose_history_y[slot(q, at)] = seen.y;
+      s.pose_history_theta[slot(q, at)] = seen.theta;
+      s.estimate_history_x[slot(q, at)] = s.estimate_x[a];
+      s.estimate_history_y[slot(q, at)] = s.estimate_y[a];
+      s.estimate_history_theta[slot(q, at)] = s.estimate_theta[a];
+    }
+    for (int q = 0; q < fx.actuation_latency_max_steps; ++q) {
+      s.command_v[slot(q, at)] = 0.0F;
+      s.command_omega[slot(q, at)] = 0.0F;
+    }
+    if (actuation_latency_on(fx) || actuation_scale_on(fx)) {
+      const Actuation drawn = draw_actuation(fx, seed_, lane, episode, i);
+      if (actuation_latency_on(fx)) s.actuation_latency[a] = drawn.latency;
+      if (actuation_scale_on(fx)) s.actuation_scale[a] = drawn.scale;
+    }
+  }
+}
+
+Pose FormationBatch::observed_pose(int i, int k) const {
+  const DeployEffects& fx = model_.params.deploy;
+  const FormationState& s = state_;
+  const std::int64_t b = num_formations_;
+  const auto at = static_cast<std::size_t>(i * b + k);
+  if (fx.observation_delay_steps > 0) {
+    const auto oldest =
+        static_cast<std::size_t>((fx.observation_delay_steps - 1) * model_.num_robots * b) + at;
+    return {s.pose_history_x[oldest], s.pose_history_y[oldest], s.pose_history_theta[oldest]};
+  }
+  const Pose truth{s.robot_x[at], s.robot_y[at], s.robot_theta[at]};
+  if (!pose_noise_on(fx)) return truth;
+  const auto kk = static_cast<std::size_t>(k);
+  return measured_pose(
+      truth, seed_, effect_lane_index(stream_, static_cast<std::uint32_t>(k)),
+      pose_noise_counter(s.episode_index[kk], s.episode_step[kk], model_.num_robots, i),
+      fx.pose_noise_xy, fx.pose_noise_theta);
 }
 
 void FormationBatch::write_observations_of(int k, float* obs, const float* last_action_x,
@@ -223,17 +320,25 @@ void FormationBatch::write_observations_of(int k, float* obs, const float* last_
   const int n = model_.num_robots;
   const std::int64_t b = num_formations_;
   const FormationState& s = state_;
+  float xs[max_robots];
+  float ys[max_robots];
+  float thetas[max_robots];
+  for (int i = 0; i < n; ++i) {
+    const Pose seen = observed_pose(i, k);
+    xs[i] = seen.x;
+    ys[i] = seen.y;
+    thetas[i] = seen.theta;
+  }
   for (int i = 0; i < n; ++i) {
     const auto at = static_cast<std::size_t>(i * b + k);
-    const fastmath::SinCos sc = fastmath::sincos(s.robot_theta[at]);
-    const Vec2 hand = hand_point(s.robot_x[at], s.robot_y[at], sc.cos, sc.sin, p.hand_offset);
+    const fastmath::SinCos sc = fastmath::sincos(thetas[i]);
+    const Vec2 hand = hand_point(xs[i], ys[i], sc.cos, sc.sin, p.hand_offset);
     const Vec2 desired =
         desired_position({s.estimate_x[at], s.estimate_y[at], s.estimate_theta[at]},
                          p.offsets[static_cast<std::size_t>(i)]);
     const Vec2 last_action =
         last_action_x == nullptr ? Vec2{0.0F, 0.0F} : Vec2{last_action_x[at], last_action_y[at]};
-    write_observation(i, n, desired, hand, sc.cos, sc.sin, last_action, s.robot_x.data() + k,
-                      s.robot_y.data() + k, b, p.sensing_radius,
+    write_observation(i, n, desired, hand, sc.cos, sc.sin, last_action, xs, ys, 1, p.sensing_radius,
                       obs + static_cast<std::int64_t>(i) * model_.observation_dim * b + k, b);
   }
 }
@@ -293,6 +398,11 @@ detail::StepBlockData FormationBatch::step_data() {
   d.completed_episode_index = completed_episode_index_.data();
   d.block_nonfinite = block_nonfinite_.data();
   d.block_any_end = block_any_end_.data();
+  d.seed = seed_;
+  d.starts = stream_;
+  d.measured_x = measured_x_.data();
+  d.measured_y = measured_y_.data();
+  d.measured_theta = measured_theta_.data();
   return d;
 }
 
@@ -399,7 +509,6 @@ EpisodeSummary FormationBatch::completed_episode(int k) const {
 
 void FormationBatch::restore(const FormationState& saved) {
   const std::size_t b = static_cast<std::size_t>(num_formations_);
-  const std::size_t nb = static_cast<std::size_t>(model_.num_robots) * b;
   if (saved.num_robots != model_.num_robots || saved.num_formations != num_formations_) {
     throw std::invalid_argument(
         "env state: " + std::to_string(saved.num_robots) + " robots x " +
@@ -407,15 +516,19 @@ void FormationBatch::restore(const FormationState& saved) {
         std::to_string(model_.num_robots) + " x " + std::to_string(num_formations_));
   }
   const float pi = 3.14159265358979323846F;
+  const DeployEffects& fx = model_.params.deploy;
   for_each_state_array(saved, [&](const StateArrayInfo& info, const auto& v) {
-    const std::size_t expected = info.per_robot ? nb : b;
+    const auto expected = static_cast<std::size_t>(state_rows(model_.params, info.rows)) * b;
     if (v.size() != expected) {
-      // The likely slip for the last actions: passing state() (where they are empty).
+      // The likely slips: passing state() (where the last actions are empty), or a state saved
+      // with other deploy effects.
       const bool live_state = v.empty() && std::string(info.name).starts_with("last_action");
       throw std::invalid_argument(
           "env state: " + std::string(info.name) + " has " + std::to_string(v.size()) +
           " values, expected " + std::to_string(expected) +
-          (live_state ? " (state() holds no last actions; restore takes saved_state())" : ""));
+          (live_state ? " (state() holds no last actions; restore takes saved_state())" : "") +
+          (info.deploy_effect() ? " (the state of a deploy effect: saved with other effects?)"
+                                : ""));
     }
     if constexpr (std::is_same_v<typename std::decay_t<decltype(v)>::value_type, float>) {
       const float limit = info.angle ? pi : std::numeric_limits<float>::max();
@@ -434,6 +547,14 @@ void FormationBatch::restore(const FormationState& saved) {
       throw std::invalid_argument("env state: episode_step " + std::to_string(step) +
                                   " is outside the valid range 0.." +
                                   std::to_string(model_.params.horizon - 1));
+    }
+  }
+  for (std::int32_t latency : saved.actuation_latency) {
+    if (latency < fx.actuation_latency_min_steps || latency > fx.actuation_latency_max_steps) {
+      throw std::invalid_argument("env state: actuation_latency " + std::to_string(latency) +
+                                  " is outside the valid range " +
+                                  std::to_string(fx.actuation_latency_min_steps) + ".." +
+                                  std::to_string(fx.actuation_latency_max_steps));
     }
   }
   state_ = saved;

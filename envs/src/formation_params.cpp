@@ -192,6 +192,24 @@ void validate(const FormationParams& p) {
          num(static_cast<double>(p.dt) * static_cast<double>(p.omega_max)) +
          " is outside the valid range (0, 1] (at most 1 rad of turn per step)");
   }
+  const DeployEffects& fx = p.deploy;
+  if (fx.actuation_scale_min > fx.actuation_scale_max) {
+    fail("actuation-scale-min: " + num(fx.actuation_scale_min) +
+         " is outside the valid range (0, actuation-scale-max = " + num(fx.actuation_scale_max) +
+         "]");
+  }
+  // A scale above 1 turns the robot faster than omega-max: the same bound on the turn per step.
+  const double scaled_turn = static_cast<double>(p.dt) * static_cast<double>(p.omega_max) *
+                             static_cast<double>(fx.actuation_scale_max);
+  if (!(scaled_turn <= 1.0)) {
+    fail("actuation-scale-max: dt * omega-max * actuation-scale-max = " + num(scaled_turn) +
+         " is outside the valid range (0, 1] (at most 1 rad of turn per step)");
+  }
+  if (fx.actuation_latency_min_steps > fx.actuation_latency_max_steps) {
+    fail("actuation-latency-min-steps: " + std::to_string(fx.actuation_latency_min_steps) +
+         " is outside the valid range [0, actuation-latency-max-steps = " +
+         std::to_string(fx.actuation_latency_max_steps) + "]");
+  }
 
   if (static_cast<int>(p.offsets.size()) != n) {
     fail("offsets: " + std::to_string(p.offsets.size()) +
@@ -302,9 +320,18 @@ FormationParams params_from_texts(const std::map<std::string, std::string>& text
                                   const std::string& where) {
   FormationParams params;
   std::size_t known = 0;
+  std::vector<std::string_view> may_be_missing;
+  for_each_deploy_effect_param(
+      params.deploy, [&](const auto& spec, const auto&) { may_be_missing.push_back(spec.key); });
   for_each_param(params, [&](const auto& spec, auto& field) {
     const auto it = texts.find(std::string(spec.key));
-    if (it == texts.end()) fail(where + ": " + std::string(spec.key) + ": missing");
+    if (it == texts.end()) {
+      if (std::find(may_be_missing.begin(), may_be_missing.end(), spec.key) !=
+          may_be_missing.end()) {
+        return;  // written before the key existed: the default, off
+      }
+      fail(where + ": " + std::string(spec.key) + ": missing");
+    }
     ++known;
     try {
       schema::parse_value(spec, field, it->second);

@@ -43,6 +43,14 @@ struct StepBlockData {
   std::uint64_t* completed_episode_index = nullptr;
   std::uint64_t* block_nonfinite = nullptr;
   std::uint8_t* block_any_end = nullptr;
+  // Deploy effects (DeployEffects): the keys of the pose-noise lanes, and N x B rows for the
+  // measured poses of the observation being written (pose noise without a delay only; with a
+  // delay the observation reads the state's pose history).
+  std::uint64_t seed = 0;
+  rng::Stream starts = rng::Stream::initial_state;
+  float* measured_x = nullptr;
+  float* measured_y = nullptr;
+  float* measured_theta = nullptr;
 };
 
 // Entry points per compiled instruction set. step_block_*: one step of one block.

@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdint>
 
+#include "formation/envs/deploy_effects.h"
 #include "formation/envs/robot_model.h"
 #include "step_kernel.h"
 
@@ -55,22 +56,22 @@ inline std::int64_t chunk_length(int num_robots) {
 // neighbour sum stays in registers and consensus_finish follows in the same loop. The additions
 // are those of the generic path (from (0, 0, 0), neighbours in increasing index order), so the
 // bits are the same; only the scratch stores and reloads of the running sums are gone.
+// The neighbours' estimates are read from neighbour_rows (x, y, theta: the state's estimates, or
+// with delay the estimates of k steps ago).
 template <int kDegree>
-[[gnu::always_inline]] inline void consensus_fused(const FormationState& s, std::int64_t b,
-                                                   std::int64_t k0, std::int64_t len,
-                                                   const int* neighbours, const float* self_x,
-                                                   const float* self_y, const float* self_t,
-                                                   const float* const* ref_rows, float gain,
-                                                   float kappa, float dt, float* __restrict nx,
-                                                   float* __restrict ny, float* __restrict nt) {
+[[gnu::always_inline]] inline void consensus_fused(
+    const float* const* neighbour_rows, std::int64_t b, std::int64_t k0, std::int64_t len,
+    const int* neighbours, const float* self_x, const float* self_y, const float* self_t,
+    const float* const* ref_rows, float gain, float kappa, float dt, float* __restrict nx,
+    float* __restrict ny, float* __restrict nt) {
   const float* jx[kDegree];
   const float* jy[kDegree];
   const float* jt[kDegree];
   for (int m = 0; m < kDegree; ++m) {
     const std::int64_t jat = neighbours[m] * b + k0;
-    jx[m] = s.estimate_x.data() + jat;
-    jy[m] = s.estimate_y.data() + jat;
-    jt[m] = s.estimate_theta.data() + jat;
+    jx[m] = neighbour_rows[0] + jat;
+    jy[m] = neighbour_rows[1] + jat;
+    jt[m] = neighbour_rows[2] + jat;
   }
   const float* __restrict rx = ref_rows[0];
   const float* __restrict ry = ref_rows[1];
@@ -94,6 +95,148 @@ template <int kDegree>
     ny[k] = next.y;
     nt[k] = next.theta;
   }
+}
+
+// Base pointers of three N x B pose rows (x, y, theta): robot i of formation k at i * B + k.
+struct PoseRows {
+  const float* x;
+  const float* y;
+  const float* theta;
+};
+
+// Writes the observation fields 0-3 and 6.. of formations [k0, k0 + len) from the poses `pose`
+// (the state's, or the measured ones) and the state's estimates, with the same robot_model.h
+// functions as FormationBatch::write_observations_of, in loops over formations (the heading's
+// sincos included, vectorized like step 1's). fresh_episode: fields 4 and 5 (the last applied
+// action) are zero; otherwise they are left as they are.
+[[gnu::always_inline]] inline void observe_rows(const StepBlockData& io, std::int64_t k0,
+                                                std::int64_t len, PoseRows pose, float* obs,
+                                                bool fresh_episode) {
+  const FormationModel& model = *io.model;
+  const FormationParams& p = model.params;
+  const int n_robots = model.num_robots;
+  const std::int64_t b = io.num_formations;
+  const std::int64_t obs_dim = model.observation_dim;
+  const FormationState& s = *io.state;
+  const float d = p.hand_offset;
+  for (int i = 0; i < n_robots; ++i) {
+    const std::int64_t at = i * b + k0;
+    const float* __restrict x = pose.x + at;
+    const float* __restrict y = pose.y + at;
+    const float* __restrict th = pose.theta + at;
+    const float* __restrict ex = s.estimate_x.data() + at;
+    const float* __restrict ey = s.estimate_y.data() + at;
+    const float* __restrict et = s.estimate_theta.data() + at;
+    float* __restrict o = obs + (i * obs_dim) * b + k0;
+    float* __restrict cs = o + 2 * b;
+    float* __restrict sn = o + 3 * b;
+    const Vec2 f = p.offsets[static_cast<std::size_t>(i)];
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const fastmath::SinCos heading = fastmath::sincos(th[k]);
+      cs[k] = heading.cos;
+      sn[k] = heading.sin;
+    }
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) {
+      const Vec2 desired = desired_position({ex[k], ey[k], et[k]}, f);
+      const Vec2 hand = hand_point(x[k], y[k], cs[k], sn[k], d);
+      o[0 * b + k] = desired.x - hand.x;
+      o[1 * b + k] = desired.y - hand.y;
+    }
+    if (fresh_episode) {
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
+        o[4 * b + k] = 0.0F;
+        o[5 * b + k] = 0.0F;
+      }
+    }
+  }
+  const float sensing = p.sensing_radius;
+  for (int i = 0; i < n_robots; ++i) {
+    for (int j = i + 1; j < n_robots; ++j) {
+      const float* __restrict xi = pose.x + i * b + k0;
+      const float* __restrict yi = pose.y + i * b + k0;
+      const float* __restrict xj = pose.x + j * b + k0;
+      const float* __restrict yj = pose.y + j * b + k0;
+      float* __restrict oij = obs + (i * obs_dim + 6 + 2 * (j - 1)) * b + k0;
+      float* __restrict oji = obs + (j * obs_dim + 6 + 2 * i) * b + k0;
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
+        const Vec2 seen_by_i = sensed_offset(xi[k], yi[k], xj[k], yj[k], sensing);
+        const Vec2 seen_by_j = sensed_offset(xj[k], yj[k], xi[k], yi[k], sensing);
+        oij[k] = seen_by_i.x;
+        oij[b + k] = seen_by_i.y;
+        oji[k] = seen_by_j.x;
+        oji[b + k] = seen_by_j.y;
+      }
+    }
+  }
+}
+
+// Moves robot i's slots one step older over a chunk (slot q <- slot q - 1, q = slots-1 .. 1);
+// the caller then writes slot 0. `row` points at slot 0 of robot i, formation k0; slot q is
+// q * N * B further.
+[[gnu::always_inline]] inline void age_slots(float* row, int slots, std::int64_t nb,
+                                             std::int64_t len) {
+  for (int q = slots - 1; q >= 1; --q) {
+    float* __restrict to = row + q * nb;
+    const float* __restrict from = row + (q - 1) * nb;
+#pragma GCC ivdep
+    for (std::int64_t k = 0; k < len; ++k) to[k] = from[k];
+  }
+}
+
+// Robot i's pose of formations [k0, k0 + len) as measured at its episode step + step_offset
+// (pose noise on), into out (three rows at i * B + k0).
+[[gnu::always_inline]] inline void measure_robot(const StepBlockData& io, int i, std::int64_t k0,
+                                                 std::int64_t len, std::int32_t step_offset,
+                                                 float* __restrict out_x, float* __restrict out_y,
+                                                 float* __restrict out_theta) {
+  const FormationState& s = *io.state;
+  const DeployEffects& fx = io.model->params.deploy;
+  const int n_robots = io.model->num_robots;
+  const std::int64_t at = i * io.num_formations + k0;
+  const float* __restrict x = s.robot_x.data() + at;
+  const float* __restrict y = s.robot_y.data() + at;
+  const float* __restrict th = s.robot_theta.data() + at;
+  const std::int32_t* __restrict step_of = s.episode_step.data() + k0;
+  const std::uint64_t* __restrict episode_of = s.episode_index.data() + k0;
+  const std::uint64_t seed = io.seed;
+  const rng::Stream starts = io.starts;
+  const float noise_xy = fx.pose_noise_xy;
+  const float noise_theta = fx.pose_noise_theta;
+#pragma GCC ivdep
+  for (std::int64_t k = 0; k < len; ++k) {
+    const Pose m = measured_pose(
+        {x[k], y[k], th[k]}, seed, effect_lane_index(starts, static_cast<std::uint32_t>(k0 + k)),
+        pose_noise_counter(episode_of[k], step_of[k] + step_offset, n_robots, i), noise_xy,
+        noise_theta);
+    out_x[k] = m.x;
+    out_y[k] = m.y;
+    out_theta[k] = m.theta;
+  }
+}
+
+// The poses the observation of formations [k0, k0 + len) is computed from (measured
+// observations): with a delay of k steps the state's oldest pose-history slot; with noise alone
+// the poses measured now (episode step + step_offset), written to io.measured_*.
+[[gnu::always_inline]] inline PoseRows measured_rows(const StepBlockData& io, std::int64_t k0,
+                                                     std::int64_t len, std::int32_t step_offset) {
+  const FormationState& s = *io.state;
+  const int delay = io.model->params.deploy.observation_delay_steps;
+  const std::int64_t nb = io.model->num_robots * io.num_formations;
+  if (delay > 0) {
+    const std::int64_t oldest = (delay - 1) * nb;
+    return {s.pose_history_x.data() + oldest, s.pose_history_y.data() + oldest,
+            s.pose_history_theta.data() + oldest};
+  }
+  for (int i = 0; i < io.model->num_robots; ++i) {
+    const std::int64_t at = i * io.num_formations + k0;
+    measure_robot(io, i, k0, len, step_offset, io.measured_x + at, io.measured_y + at,
+                  io.measured_theta + at);
+  }
+  return {io.measured_x, io.measured_y, io.measured_theta};
 }
 
 // Steps formations [k0, k0 + len) (len <= chunk_length), all inside one block. Returns the
@@ -126,6 +269,13 @@ template <int kDegree>
   const float d = p.hand_offset;
   const float v_max = p.v_max;
   const float omega_max = p.omega_max;
+  // The deploy effects (deploy_effects.h); each adds its loops only when it is on.
+  const DeployEffects& fx = p.deploy;
+  const bool measured = measured_observations(fx);
+  const bool noise = pose_noise_on(fx);
+  const int delay = fx.observation_delay_steps;
+  const int latency_slots = fx.actuation_latency_max_steps;
+  const std::int64_t nb = n_robots * b;
 
   // The reference at each formation's current episode step. Formations that started together
   // stay in step (same horizon), so usually the whole chunk shares one step: a broadcast then
@@ -160,7 +310,9 @@ template <int kDegree>
   // 1. Limits, conversion to (v, omega), exact unicycle integration, the new heading's sincos.
   // The heading's cos/sin and the applied action live in the observations only (fields 2, 3 and
   // 4, 5): the old cos/sin are read from s (io.observations); the applied action and the new
-  // cos/sin are written to s' and read back from there (in L1) later in the step.
+  // cos/sin are written to s' and read back from there (in L1) later in the step. With measured
+  // observations, fields 2 and 3 of s hold the measured heading: the conversion uses it, as the
+  // robot does, and the integration the true heading's own sincos.
   std::uint64_t nonfinite = 0;
   for (int i = 0; i < n_robots; ++i) {
     const std::int64_t at = i * b + k0;
@@ -194,12 +346,90 @@ template <int kDegree>
       lv[k] = u.v;
       lw[k] = u.omega;
     }
+    if (fx.gate) {
+      float* __restrict gv = s.gate_v.data() + at;
+      float* __restrict gw = s.gate_omega.data() + at;
+      const GateStep gate = gate_step(fx, dt);
 #pragma GCC ivdep
-    for (std::int64_t k = 0; k < len; ++k) {
-      const Pose moved = integrate_unicycle({x[k], y[k], th[k]}, cs[k], sn[k], {lv[k], lw[k]}, dt);
-      x[k] = moved.x;
-      y[k] = moved.y;
-      th[k] = moved.theta;
+      for (std::int64_t k = 0; k < len; ++k) {
+        const Twist u = gate_twist({lv[k], lw[k]}, {gv[k], gw[k]}, gate);
+        gv[k] = u.v;
+        gw[k] = u.omega;
+        lv[k] = u.v;
+        lw[k] = u.omega;
+      }
+    }
+    if (latency_slots > 0) {
+      // The twist applied is the command of `latency` steps ago (slot latency - 1, read before
+      // the queue moves), this step's for latency 0; then this step's command enters slot 0.
+      float* __restrict qv = s.command_v.data() + at;
+      float* __restrict qw = s.command_omega.data() + at;
+      const std::int32_t* __restrict lat = s.actuation_latency.data() + at;
+      for (std::int64_t k = 0; k < len; ++k) {
+        float v = lv[k];
+        float w = lw[k];
+        for (int q = 0; q < latency_slots; ++q) {
+          const bool pick = lat[k] == q + 1;
+          v = pick ? qv[q * nb + k] : v;
+          w = pick ? qw[q * nb + k] : w;
+        }
+        for (int q = latency_slots - 1; q >= 1; --q) {
+          qv[q * nb + k] = qv[(q - 1) * nb + k];
+          qw[q * nb + k] = qw[(q - 1) * nb + k];
+        }
+        qv[k] = lv[k];
+        qw[k] = lw[k];
+        lv[k] = v;
+        lw[k] = w;
+      }
+    }
+    if (actuation_scale_on(fx)) {
+      const float* __restrict scale = s.actuation_scale.data() + at;
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
+        const Twist u = scaled_twist({lv[k], lw[k]}, scale[k]);
+        lv[k] = u.v;
+        lw[k] = u.omega;
+      }
+    }
+    if (delay > 0) {
+      // This step's measurement of the pose (before it moves) enters slot 0 of the history.
+      float* hx = s.pose_history_x.data() + at;
+      float* hy = s.pose_history_y.data() + at;
+      float* ht = s.pose_history_theta.data() + at;
+      age_slots(hx, delay, nb, len);
+      age_slots(hy, delay, nb, len);
+      age_slots(ht, delay, nb, len);
+      if (noise) {
+        measure_robot(io, i, k0, len, 0, hx, hy, ht);
+      } else {
+#pragma GCC ivdep
+        for (std::int64_t k = 0; k < len; ++k) {
+          hx[k] = x[k];
+          hy[k] = y[k];
+          ht[k] = th[k];
+        }
+      }
+    }
+    if (measured) {
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
+        const fastmath::SinCos heading = fastmath::sincos(th[k]);
+        const Pose moved =
+            integrate_unicycle({x[k], y[k], th[k]}, heading.cos, heading.sin, {lv[k], lw[k]}, dt);
+        x[k] = moved.x;
+        y[k] = moved.y;
+        th[k] = moved.theta;
+      }
+    } else {
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
+        const Pose moved =
+            integrate_unicycle({x[k], y[k], th[k]}, cs[k], sn[k], {lv[k], lw[k]}, dt);
+        x[k] = moved.x;
+        y[k] = moved.y;
+        th[k] = moved.theta;
+      }
     }
 #pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) {
@@ -264,6 +494,13 @@ template <int kDegree>
   // 3. Consensus (Jacobi): every robot reads its neighbours' old estimates from the state; the
   // new ones go to scratch and replace the old in step 4 (after every robot has read them).
   const float kappa = p.consensus_gain;
+  // With an observation delay of k the neighbours' estimates are k steps old (they arrive with
+  // their poses): the oldest slot of the estimate history.
+  const std::int64_t oldest = (delay - 1) * nb;
+  const float* const neighbour_rows[3] = {
+      delay > 0 ? s.estimate_history_x.data() + oldest : s.estimate_x.data(),
+      delay > 0 ? s.estimate_history_y.data() + oldest : s.estimate_y.data(),
+      delay > 0 ? s.estimate_history_theta.data() + oldest : s.estimate_theta.data()};
   for (int i = 0; i < n_robots; ++i) {
     const std::int64_t at = i * b + k0;
     const float* __restrict ex = s.estimate_x.data() + at;
@@ -281,16 +518,16 @@ template <int kDegree>
     const int* neighbours_of_i = model.neighbours.data() + first;
     switch (last - first) {
       case 1:
-        consensus_fused<1>(s, b, k0, len, neighbours_of_i, ex, ey, et, ref_rows, gain_i, kappa, dt,
-                           nx, ny, nt);
+        consensus_fused<1>(neighbour_rows, b, k0, len, neighbours_of_i, ex, ey, et, ref_rows,
+                           gain_i, kappa, dt, nx, ny, nt);
         continue;
       case 2:
-        consensus_fused<2>(s, b, k0, len, neighbours_of_i, ex, ey, et, ref_rows, gain_i, kappa, dt,
-                           nx, ny, nt);
+        consensus_fused<2>(neighbour_rows, b, k0, len, neighbours_of_i, ex, ey, et, ref_rows,
+                           gain_i, kappa, dt, nx, ny, nt);
         continue;
       case 3:
-        consensus_fused<3>(s, b, k0, len, neighbours_of_i, ex, ey, et, ref_rows, gain_i, kappa, dt,
-                           nx, ny, nt);
+        consensus_fused<3>(neighbour_rows, b, k0, len, neighbours_of_i, ex, ey, et, ref_rows,
+                           gain_i, kappa, dt, nx, ny, nt);
         continue;
       default:
         break;
@@ -302,9 +539,9 @@ template <int kDegree>
     for (std::int64_t k = 0; k < len; ++k) sx[k] = sy[k] = st[k] = 0.0F;
     for (int m = first; m < last; ++m) {
       const std::int64_t jat = model.neighbours[static_cast<std::size_t>(m)] * b + k0;
-      const float* __restrict jx = s.estimate_x.data() + jat;
-      const float* __restrict jy = s.estimate_y.data() + jat;
-      const float* __restrict jt = s.estimate_theta.data() + jat;
+      const float* __restrict jx = neighbour_rows[0] + jat;
+      const float* __restrict jy = neighbour_rows[1] + jat;
+      const float* __restrict jt = neighbour_rows[2] + jat;
 #pragma GCC ivdep
       for (std::int64_t k = 0; k < len; ++k) {
         const Estimate diff = estimate_difference({jx[k], jy[k], jt[k]}, {ex[k], ey[k], et[k]});
@@ -350,6 +587,22 @@ template <int kDegree>
     float* __restrict rew = io.rewards + at;
     float* __restrict ret = s.episode_return.data() + at;
     const Vec2 f = p.offsets[static_cast<std::size_t>(i)];
+    if (delay > 0) {
+      // Every robot has read its neighbours' delayed estimates (step 3): this step's estimate
+      // enters slot 0 of the history before the new one replaces it.
+      float* hx = s.estimate_history_x.data() + at;
+      float* hy = s.estimate_history_y.data() + at;
+      float* ht = s.estimate_history_theta.data() + at;
+      age_slots(hx, delay, nb, len);
+      age_slots(hy, delay, nb, len);
+      age_slots(ht, delay, nb, len);
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
+        hx[k] = ex[k];
+        hy[k] = ey[k];
+        ht[k] = et[k];
+      }
+    }
 #pragma GCC ivdep
     for (std::int64_t k = 0; k < len; ++k) {
       ex[k] = nx[k];
@@ -367,6 +620,12 @@ template <int kDegree>
       rew[k] = r;
       ret[k] += r;
     }
+  }
+
+  // 4b. Measured observations: fields 0-3 and 6.. again, from the poses the robots observe
+  // (the reward, the errors and the pairs above stay on the true state); fields 4 and 5 stay.
+  if (measured) {
+    observe_rows(io, k0, len, measured_rows(io, k0, len, 1), next_obs, false);
   }
 
   // 5. Per-formation outputs and episode bookkeeping.
@@ -447,69 +706,20 @@ template <int kDegree>
   io.block_any_end[static_cast<std::size_t>(block)] = any_end;
 }
 
-// Writes every observation field of formations [k0, k0 + len) from the state (after a reset of
-// all of them): the same robot_model.h functions as FormationBatch::write_observations_of, in
-// loops over formations (the heading's sincos included, vectorized like step 1's). A fresh
-// episode has applied no action yet: fields 4 and 5 are zero.
+// Every observation field of formations [k0, k0 + len) after a reset of all of them: from the
+// state, or from the start's measurement when the observation is measured. A fresh episode has
+// applied no action yet: fields 4 and 5 are zero.
 [[gnu::always_inline]] inline void observe_body(const StepBlockData& io, std::int64_t block,
                                                 float* obs) {
-  const FormationModel& model = *io.model;
-  const FormationParams& p = model.params;
-  const int n_robots = model.num_robots;
-  const std::int64_t b = io.num_formations;
-  const std::int64_t obs_dim = model.observation_dim;
-  const FormationState& s = *io.state;
   const std::int64_t k0 = block * io.block_size;
-  const std::int64_t len = std::min<std::int64_t>(io.block_size, b - k0);
-  const float d = p.hand_offset;
-  for (int i = 0; i < n_robots; ++i) {
-    const std::int64_t at = i * b + k0;
-    const float* __restrict x = s.robot_x.data() + at;
-    const float* __restrict y = s.robot_y.data() + at;
-    const float* __restrict th = s.robot_theta.data() + at;
-    const float* __restrict ex = s.estimate_x.data() + at;
-    const float* __restrict ey = s.estimate_y.data() + at;
-    const float* __restrict et = s.estimate_theta.data() + at;
-    float* __restrict o = obs + (i * obs_dim) * b + k0;
-    float* __restrict cs = o + 2 * b;
-    float* __restrict sn = o + 3 * b;
-    const Vec2 f = p.offsets[static_cast<std::size_t>(i)];
-#pragma GCC ivdep
-    for (std::int64_t k = 0; k < len; ++k) {
-      const fastmath::SinCos heading = fastmath::sincos(th[k]);
-      cs[k] = heading.cos;
-      sn[k] = heading.sin;
-    }
-#pragma GCC ivdep
-    for (std::int64_t k = 0; k < len; ++k) {
-      const Vec2 desired = desired_position({ex[k], ey[k], et[k]}, f);
-      const Vec2 hand = hand_point(x[k], y[k], cs[k], sn[k], d);
-      o[0 * b + k] = desired.x - hand.x;
-      o[1 * b + k] = desired.y - hand.y;
-      o[4 * b + k] = 0.0F;
-      o[5 * b + k] = 0.0F;
-    }
+  const std::int64_t len = std::min<std::int64_t>(io.block_size, io.num_formations - k0);
+  const FormationState& s = *io.state;
+  if (!measured_observations(io.model->params.deploy)) {
+    observe_rows(io, k0, len, {s.robot_x.data(), s.robot_y.data(), s.robot_theta.data()}, obs,
+                 true);
+    return;
   }
-  const float sensing = p.sensing_radius;
-  for (int i = 0; i < n_robots; ++i) {
-    for (int j = i + 1; j < n_robots; ++j) {
-      const float* __restrict xi = s.robot_x.data() + i * b + k0;
-      const float* __restrict yi = s.robot_y.data() + i * b + k0;
-      const float* __restrict xj = s.robot_x.data() + j * b + k0;
-      const float* __restrict yj = s.robot_y.data() + j * b + k0;
-      float* __restrict oij = obs + (i * obs_dim + 6 + 2 * (j - 1)) * b + k0;
-      float* __restrict oji = obs + (j * obs_dim + 6 + 2 * i) * b + k0;
-#pragma GCC ivdep
-      for (std::int64_t k = 0; k < len; ++k) {
-        const Vec2 seen_by_i = sensed_offset(xi[k], yi[k], xj[k], yj[k], sensing);
-        const Vec2 seen_by_j = sensed_offset(xj[k], yj[k], xi[k], yi[k], sensing);
-        oij[k] = seen_by_i.x;
-        oij[b + k] = seen_by_i.y;
-        oji[k] = seen_by_j.x;
-        oji[b + k] = seen_by_j.y;
-      }
-    }
-  }
+  observe_rows(io, k0, len, measured_rows(io, k0, len, 0), obs, true);
 }
 
 }  // namespace

@@ -16,6 +16,7 @@
 #include "env_conformance.h"
 #include "formation/core/checkpoint_file.h"
 #include "formation/envs/batch_checkpoint.h"
+#include "formation/envs/deploy_effects.h"
 #include "formation/envs/formation_batch.h"
 #include "formation/envs/reference_step.h"
 
@@ -334,7 +335,49 @@ struct FormationBatchTraits {
     }
     s.nonfinite_actions = r.nonfinite;
     s.initial_state_fallbacks = r.fallbacks;
+    fill_deploy_effect_state(r, s);
     return record_of(observations, r.last, s);
+  }
+
+  // The deploy effects' arrays of the batch's state from the reference robots (slot q of robot i
+  // of formation k at (q * N + i) * B + k; empty while the effect is off).
+  static void fill_deploy_effect_state(const Reference& r, FormationState& s) {
+    const FormationParams& p = r.model.params;
+    const DeployEffects& fx = p.deploy;
+    const int B = r.c.num_envs;
+    const int n = r.model.num_robots;
+    for_each_state_array(s, [&](const StateArrayInfo& info, auto& v) {
+      if (info.deploy_effect())
+        v.assign(static_cast<std::size_t>(state_rows(p, info.rows) * B), {});
+    });
+    for (int k = 0; k < B; ++k) {
+      for (int i = 0; i < n; ++i) {
+        const ReferenceRobot& robot =
+            r.formations[static_cast<std::size_t>(k)].robots[static_cast<std::size_t>(i)];
+        const auto at = static_cast<std::size_t>(i * B + k);
+        const auto slot = [&](int q) { return static_cast<std::size_t>(q * n * B) + at; };
+        if (fx.gate) {
+          s.gate_v[at] = robot.gate_output.v;
+          s.gate_omega[at] = robot.gate_output.omega;
+        }
+        for (int q = 0; q < fx.observation_delay_steps; ++q) {
+          const Pose& pose = robot.pose_history[static_cast<std::size_t>(q)];
+          const Estimate& e = robot.estimate_history[static_cast<std::size_t>(q)];
+          s.pose_history_x[slot(q)] = pose.x;
+          s.pose_history_y[slot(q)] = pose.y;
+          s.pose_history_theta[slot(q)] = pose.theta;
+          s.estimate_history_x[slot(q)] = e.x;
+          s.estimate_history_y[slot(q)] = e.y;
+          s.estimate_history_theta[slot(q)] = e.theta;
+        }
+        for (int q = 0; q < fx.actuation_latency_max_steps; ++q) {
+          s.command_v[slot(q)] = robot.commands[static_cast<std::size_t>(q)].v;
+          s.command_omega[slot(q)] = robot.commands[static_cast<std::size_t>(q)].omega;
+        }
+        if (actuation_latency_on(fx)) s.actuation_latency[at] = robot.actuation.latency;
+        if (actuation_scale_on(fx)) s.actuation_scale[at] = robot.actuation.scale;
+      }
+    }
   }
 
   // ---- checkpoint: the env's own section --------------------------------------------------
@@ -350,11 +393,119 @@ struct FormationBatchTraits {
   }
 };
 
+// Every deploy effect on (DeployEffects): the gate with limits the random actions exceed, a delay,
+// pose noise, actuation scale and latency ranges. The same shared test set: reference equality,
+// threads and backends, batch and block sizes, allocations, restore-continues.
+FormationParams with_every_deploy_effect(FormationParams p, int delay) {
+  DeployEffects& fx = p.deploy;
+  fx.gate = true;
+  fx.gate_v_max = 0.5F;      // below v_max = 1: the clamp acts
+  fx.gate_omega_max = 0.8F;  // below omega_max = 1
+  fx.gate_accel_max = 1.0F;  // 0.1 m/s per step: the ramp acts
+  fx.gate_alpha_max = 2.0F;
+  fx.observation_delay_steps = delay;
+  fx.pose_noise_xy = 0.05F;
+  fx.pose_noise_theta = 0.05F;
+  fx.actuation_scale_min = 0.8F;
+  fx.actuation_scale_max = 1.2F;
+  fx.actuation_latency_min_steps = 0;
+  fx.actuation_latency_max_steps = 3;
+  return p;
+}
+
+struct DeployEffectsTraits : FormationBatchTraits {
+  static std::vector<Case> reference_cases() {
+    std::vector<Case> cases;
+    for (Case c : FormationBatchTraits::reference_cases()) {
+      c.name += ", every deploy effect, delay 2";
+      c.params = with_every_deploy_effect(c.params, 2);
+      cases.push_back(c);
+    }
+    // Noise without a delay: the observation measures the pose it is written from.
+    Case noise_only{"4 robots, B = 7 in blocks of 3, pose noise alone",
+                    7,
+                    3,
+                    250,
+                    FormationParams{},
+                    42,
+                    true,
+                    2};
+    noise_only.params.deploy.pose_noise_xy = 0.02F;
+    noise_only.params.deploy.pose_noise_theta = 0.03F;
+    cases.push_back(noise_only);
+    Case complete{"4 robots, complete graph, circle, sensing, every effect, delay 1",
+                  9,
+                  4,
+                  130,
+                  FormationParams{},
+                  5,
+                  true,
+                  0};
+    complete.params.graph = GraphKind::complete;
+    complete.params.consensus_gain = 1.0F;
+    complete.params.reference.kind = ReferenceKind::circle;
+    complete.params.sensing_radius = 2.5F;
+    complete.params = with_every_deploy_effect(complete.params, 1);
+    cases.push_back(complete);
+    return cases;
+  }
+  static Case determinism_case() {
+    Case c = FormationBatchTraits::determinism_case();
+    c.name += ", every deploy effect";
+    c.params = with_every_deploy_effect(c.params, 3);
+    return c;
+  }
+  static Case allocation_case() {
+    Case c = FormationBatchTraits::allocation_case();
+    c.name += ", every deploy effect";
+    c.params = with_every_deploy_effect(c.params, 2);
+    return c;
+  }
+  static void expect_case_covered(const Case& c, const FormationBatch& b) {
+    FormationBatchTraits::expect_case_covered(c, b);
+    const DeployEffects& fx = c.params.deploy;
+    const FormationState& s = b.state();
+    if (actuation_latency_on(fx)) {  // every latency of the range was drawn
+      for (int latency = fx.actuation_latency_min_steps; latency <= fx.actuation_latency_max_steps;
+           ++latency) {
+        EXPECT_NE(std::find(s.actuation_latency.begin(), s.actuation_latency.end(), latency),
+                  s.actuation_latency.end())
+            << "latency " << latency;
+      }
+    }
+    if (actuation_scale_on(fx)) {
+      const auto [lo, hi] = std::minmax_element(s.actuation_scale.begin(), s.actuation_scale.end());
+      EXPECT_GE(*lo, fx.actuation_scale_min);
+      EXPECT_LE(*hi, fx.actuation_scale_max);
+      EXPECT_LT(*lo, *hi) << "every robot drew the same scale";
+    }
+    if (fx.gate) {  // the gate's last outputs are within its clamps
+      for (float v : s.gate_v) EXPECT_LE(std::fabs(v), fx.gate_v_max);
+      for (float w : s.gate_omega) EXPECT_LE(std::fabs(w), fx.gate_omega_max);
+    }
+    if (measured_observations(fx)) {  // the observed heading is not the true one
+      const int B = b.num_formations();
+      int differ = 0;
+      for (int i = 0; i < b.num_robots(); ++i) {
+        for (int k = 0; k < B; ++k) {
+          const float theta = s.robot_theta[static_cast<std::size_t>(i * B + k)];
+          const float observed_cos =
+              b.observations()[static_cast<std::size_t>((i * b.observation_dim() + 2) * B + k)];
+          differ += observed_cos != fastmath::sincos(theta).cos ? 1 : 0;
+        }
+      }
+      EXPECT_GT(differ, 0) << "every observed heading is the true one";
+    }
+  }
+};
+
 }  // namespace
 
 namespace conformance {
 INSTANTIATE_TYPED_TEST_SUITE_P(FormationBatch, EnvConformance,
                                ::testing::Types<FormationBatchTraits>);
+INSTANTIATE_TYPED_TEST_SUITE_P(FormationBatchDeployEffects, EnvConformance,
+                               ::testing::Types<DeployEffectsTraits>);
 }  // namespace conformance
 
 }  // namespace formation::envs

@@ -1,6 +1,7 @@
 // Runtime ISA dispatch: every compiled copy of the batched step (baseline = the build's -march,
 // AVX2, AVX-512) produces the same bits as the baseline copy, for every output and every state
-// field, over random, extreme and non-finite actions and across auto-resets. A copy this CPU
+// field, over random, extreme and non-finite actions and across auto-resets, with the deploy
+// effects off and on. A copy this CPU
 // cannot run is skipped with the reason printed. Recording the twist changes no other bit.
 #include <gtest/gtest.h>
 
@@ -60,6 +61,18 @@ void expect_same_state(const FormationState& a, const FormationState& b, const s
   expect_same(a.episode_collided, b.episode_collided, at + " episode_collided");
   expect_same(a.episode_time_to_formation, b.episode_time_to_formation,
               at + " episode_time_to_formation");
+  expect_same(a.gate_v, b.gate_v, at + " gate_v");
+  expect_same(a.gate_omega, b.gate_omega, at + " gate_omega");
+  expect_same(a.pose_history_x, b.pose_history_x, at + " pose_history_x");
+  expect_same(a.pose_history_y, b.pose_history_y, at + " pose_history_y");
+  expect_same(a.pose_history_theta, b.pose_history_theta, at + " pose_history_theta");
+  expect_same(a.estimate_history_x, b.estimate_history_x, at + " estimate_history_x");
+  expect_same(a.estimate_history_y, b.estimate_history_y, at + " estimate_history_y");
+  expect_same(a.estimate_history_theta, b.estimate_history_theta, at + " estimate_history_theta");
+  expect_same(a.command_v, b.command_v, at + " command_v");
+  expect_same(a.command_omega, b.command_omega, at + " command_omega");
+  expect_same(a.actuation_latency, b.actuation_latency, at + " actuation_latency");
+  expect_same(a.actuation_scale, b.actuation_scale, at + " actuation_scale");
   ASSERT_EQ(a.nonfinite_actions, b.nonfinite_actions) << at;
   ASSERT_EQ(a.initial_state_fallbacks, b.initial_state_fallbacks) << at;
 }
@@ -106,6 +119,28 @@ FormationParams varied_params() {
   return p;
 }
 
+// Every deploy effect on (DeployEffects), with limits the actions exceed.
+FormationParams with_every_deploy_effect(FormationParams p, int delay) {
+  DeployEffects& fx = p.deploy;
+  fx.gate = true;
+  fx.gate_v_max = 0.5F;
+  fx.gate_omega_max = 0.8F;
+  fx.observation_delay_steps = delay;
+  fx.pose_noise_xy = 0.05F;
+  fx.pose_noise_theta = 0.05F;
+  fx.actuation_scale_min = 0.8F;
+  fx.actuation_scale_max = 1.2F;
+  fx.actuation_latency_max_steps = 3;
+  return p;
+}
+
+FormationParams noise_alone() {
+  FormationParams p;
+  p.deploy.pose_noise_xy = 0.02F;
+  p.deploy.pose_noise_theta = 0.03F;
+  return p;
+}
+
 struct Case {
   const char* name;
   FormationParams params;
@@ -123,7 +158,12 @@ void expect_isa_matches_baseline(KernelIsa isa) {
   // Sizes not a multiple of any vector width, blocks with a remainder, B = 1.
   const Case cases[] = {{"defaults B=300 block=64", FormationParams{}, 300, 64},
                         {"complete/circle/sensing B=37 block=37", varied_params(), 37, 37},
-                        {"defaults B=1", FormationParams{}, 1, 256}};
+                        {"defaults B=1", FormationParams{}, 1, 256},
+                        {"every deploy effect, delay 2, B=300 block=64",
+                         with_every_deploy_effect(FormationParams{}, 2), 300, 64},
+                        {"complete/circle/sensing, every deploy effect, delay 1, B=37 block=37",
+                         with_every_deploy_effect(varied_params(), 1), 37, 37},
+                        {"pose noise alone B=45 block=16", noise_alone(), 45, 16}};
   const par::Executor executor({2, par::Backend::tbb});
   for (const Case& c : cases) {
     SCOPED_TRACE(c.name);

@@ -45,7 +45,8 @@ inline Vec2 repulsion(float rel_x, float rel_y, float gain, float radius) {
 }
 
 // Writes the controller's actions for every formation of the batch in the batch's action
-// layout (act[(i * 2 + c) * B + k]). No heap allocation.
+// layout (act[(i * 2 + c) * B + k]). It reads the true state (a privileged baseline), also when
+// the deploy effects make the observations delayed or noisy. No heap allocation.
 void analytic_actions(const par::Executor& executor, const FormationBatch& batch,
                       const AnalyticControllerParams& controller, std::span<float> actions);
 

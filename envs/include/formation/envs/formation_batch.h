@@ -81,13 +81,42 @@ struct FormationState {
   // Counters since construction.
   std::uint64_t nonfinite_actions = 0;        // agent-actions applied as zero
   std::uint64_t initial_state_fallbacks = 0;  // starts that exhausted max_initial_attempts
+
+  // The deploy effects' state (DeployEffects): each array is EMPTY while its effect is off.
+  // Slot arrays hold slot s of robot i of formation k at (s * N + i) * B + k, newest first.
+  SpreadVector<float> gate_v, gate_omega;  // N x B: the gate's last output (0 at a start)
+  // Observation delay k: the measured poses of steps t-1 .. t-k (k x N x B; at a start every slot
+  // holds the start's measurement), and the estimates s_i of steps t-1 .. t-k, which the
+  // neighbours read k steps late (every slot holds the initial estimate at a start).
+  SpreadVector<float> pose_history_x, pose_history_y, pose_history_theta;
+  SpreadVector<float> estimate_history_x, estimate_history_y, estimate_history_theta;
+  // Actuation latency up to L = actuation-latency-max-steps: the gated commands of steps
+  // t-1 .. t-L (L x N x B, zero at a start), and each robot's latency this episode (N x B).
+  SpreadVector<float> command_v, command_omega;
+  SpreadVector<std::int32_t> actuation_latency;
+  SpreadVector<float> actuation_scale;  // N x B: each robot's scale this episode
 };
+
+// How many rows of B values one state array has.
+enum class StateRows : std::uint8_t {
+  formation,      // 1
+  robot,          // N
+  gate,           // N with the gate on, else 0
+  delay_slots,    // observation-delay-steps x N
+  latency_slots,  // actuation-latency-max-steps x N
+  latency,        // N with a latency (actuation-latency-max-steps > 0), else 0
+  scale,          // N with a scale other than 1, else 0
+};
+std::int64_t state_rows(const FormationParams& params, StateRows rows);
 
 // What for_each_state_array tells about one array of a FormationState.
 struct StateArrayInfo {
   const char* name;  // the field's name (checkpoint sections and error messages use it)
-  bool per_robot;    // N x B values; otherwise B
+  StateRows rows;    // rows x B values
   bool angle;        // a heading, in [-pi, pi]
+  // Part of a deploy effect: empty while the effect is off, and written in the checkpoint
+  // section's tail (batch_checkpoint.h) only when some effect is on.
+  bool deploy_effect() const { return rows != StateRows::formation && rows != StateRows::robot; }
 };
 
 // Calls fn(info, array) for every array of the state, in one fixed order (the checkpoint's): the
@@ -95,22 +124,36 @@ struct StateArrayInfo {
 // left out of one of them. State is FormationState or const FormationState.
 template <class State, class Fn>
 void for_each_state_array(State& s, Fn&& fn) {
-  fn(StateArrayInfo{"robot_x", true, false}, s.robot_x);
-  fn(StateArrayInfo{"robot_y", true, false}, s.robot_y);
-  fn(StateArrayInfo{"robot_theta", true, true}, s.robot_theta);
-  fn(StateArrayInfo{"estimate_x", true, false}, s.estimate_x);
-  fn(StateArrayInfo{"estimate_y", true, false}, s.estimate_y);
-  fn(StateArrayInfo{"estimate_theta", true, true}, s.estimate_theta);
-  fn(StateArrayInfo{"last_action_x", true, false}, s.last_action_x);
-  fn(StateArrayInfo{"last_action_y", true, false}, s.last_action_y);
-  fn(StateArrayInfo{"last_v", true, false}, s.last_v);
-  fn(StateArrayInfo{"last_omega", true, false}, s.last_omega);
-  fn(StateArrayInfo{"episode_step", false, false}, s.episode_step);
-  fn(StateArrayInfo{"episode_index", false, false}, s.episode_index);
-  fn(StateArrayInfo{"episode_return", true, false}, s.episode_return);
-  fn(StateArrayInfo{"episode_min_distance", false, false}, s.episode_min_distance);
-  fn(StateArrayInfo{"episode_collided", false, false}, s.episode_collided);
-  fn(StateArrayInfo{"episode_time_to_formation", false, false}, s.episode_time_to_formation);
+  fn(StateArrayInfo{"robot_x", StateRows::robot, false}, s.robot_x);
+  fn(StateArrayInfo{"robot_y", StateRows::robot, false}, s.robot_y);
+  fn(StateArrayInfo{"robot_theta", StateRows::robot, true}, s.robot_theta);
+  fn(StateArrayInfo{"estimate_x", StateRows::robot, false}, s.estimate_x);
+  fn(StateArrayInfo{"estimate_y", StateRows::robot, false}, s.estimate_y);
+  fn(StateArrayInfo{"estimate_theta", StateRows::robot, true}, s.estimate_theta);
+  fn(StateArrayInfo{"last_action_x", StateRows::robot, false}, s.last_action_x);
+  fn(StateArrayInfo{"last_action_y", StateRows::robot, false}, s.last_action_y);
+  fn(StateArrayInfo{"last_v", StateRows::robot, false}, s.last_v);
+  fn(StateArrayInfo{"last_omega", StateRows::robot, false}, s.last_omega);
+  fn(StateArrayInfo{"episode_step", StateRows::formation, false}, s.episode_step);
+  fn(StateArrayInfo{"episode_index", StateRows::formation, false}, s.episode_index);
+  fn(StateArrayInfo{"episode_return", StateRows::robot, false}, s.episode_return);
+  fn(StateArrayInfo{"episode_min_distance", StateRows::formation, false}, s.episode_min_distance);
+  fn(StateArrayInfo{"episode_collided", StateRows::formation, false}, s.episode_collided);
+  fn(StateArrayInfo{"episode_time_to_formation", StateRows::formation, false},
+     s.episode_time_to_formation);
+  fn(StateArrayInfo{"gate_v", StateRows::gate, false}, s.gate_v);
+  fn(StateArrayInfo{"gate_omega", StateRows::gate, false}, s.gate_omega);
+  fn(StateArrayInfo{"pose_history_x", StateRows::delay_slots, false}, s.pose_history_x);
+  fn(StateArrayInfo{"pose_history_y", StateRows::delay_slots, false}, s.pose_history_y);
+  fn(StateArrayInfo{"pose_history_theta", StateRows::delay_slots, true}, s.pose_history_theta);
+  fn(StateArrayInfo{"estimate_history_x", StateRows::delay_slots, false}, s.estimate_history_x);
+  fn(StateArrayInfo{"estimate_history_y", StateRows::delay_slots, false}, s.estimate_history_y);
+  fn(StateArrayInfo{"estimate_history_theta", StateRows::delay_slots, true},
+     s.estimate_history_theta);
+  fn(StateArrayInfo{"command_v", StateRows::latency_slots, false}, s.command_v);
+  fn(StateArrayInfo{"command_omega", StateRows::latency_slots, false}, s.command_omega);
+  fn(StateArrayInfo{"actuation_latency", StateRows::latency, false}, s.actuation_latency);
+  fn(StateArrayInfo{"actuation_scale", StateRows::scale, false}, s.actuation_scale);
 }
 
 // Summary of one finished episode of one formation.
@@ -218,10 +261,16 @@ class FormationBatch {
   // Draws formation k's initial state for its episode state_.episode_index[k]; returns false
   // when the rejection rounds ran out (the last draw is kept).
   bool start_episode(int k);
-  // Formation k's observations from the state into obs; its last actions from
-  // last_action_x/y[i * B + k], or zero (a fresh episode) when they are null.
+  // The deploy effects' state at the start of formation k's episode (after its poses and
+  // estimates): zero gate output and commands, the histories filled, the actuation drawn.
+  void start_deploy_effects(int k);
+  // Formation k's observations from the state into obs (from the measured poses when the deploy
+  // effects measure them); its last actions from last_action_x/y[i * B + k], or zero (a fresh
+  // episode) when they are null.
   void write_observations_of(int k, float* obs, const float* last_action_x = nullptr,
                              const float* last_action_y = nullptr) const;
+  // The pose robot i of formation k observes itself at now: the true pose, or the measured one.
+  Pose observed_pose(int i, int k) const;
   detail::StepBlockData step_data();
   void finish_block(const detail::StepBlockData& data, std::int64_t block, const float* next_obs,
                     float* obs);
@@ -250,6 +299,9 @@ class FormationBatch {
       completed_min_distance_, completed_time_to_formation_;
   SpreadVector<std::uint8_t> completed_collided_;
   SpreadVector<std::uint64_t> completed_episode_index_;
+  // Pose noise without a delay: the measured poses of the observation being written (N x B;
+  // derived data, empty otherwise).
+  SpreadVector<float> measured_x_, measured_y_, measured_theta_;
   std::vector<std::uint64_t> block_nonfinite_;  // per block, summed in block order after a step
   std::vector<std::uint64_t> block_fallbacks_;
   std::vector<std::uint8_t> block_any_end_;

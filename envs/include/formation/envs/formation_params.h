@@ -92,6 +92,34 @@ std::vector<Vec2> table2_offsets();
 // N slots evenly on a circle of `radius` (slot 0 on the +x axis): a default for N != 4.
 std::vector<Vec2> circle_offsets(int num_robots, float radius);
 
+// What the deploy path (deploy/) does between the policy and the wheels and between the world and
+// the observation, as options of the model (docs/envs.md, "Deploy effects"). Every default is
+// off, and with every option off the model is design.md's, bit for bit. deploy_effects.h holds
+// their formulas.
+struct DeployEffects {
+  // The deploy safety gate (deploy/safety_gate.h, GateLimits): the twist after the hand-point
+  // conversion and the omega limit is clamped to the speed limits and ramped from the gate's
+  // previous output by at most accel * dt per step.
+  bool gate = false;
+  float gate_v_max = 0.7F;      // m/s
+  float gate_omega_max = 1.0F;  // rad/s
+  float gate_accel_max = 1.0F;  // m/s^2
+  float gate_alpha_max = 2.0F;  // rad/s^2
+  // The observation is computed from poses this many steps old (own and peers'), and the
+  // neighbours' consensus estimates, which come in the same ROS message as their poses, are as
+  // old. 0: off.
+  int observation_delay_steps = 0;
+  // Gaussian noise (std) on the poses the observation is computed from, not on the true state.
+  float pose_noise_xy = 0.0F;     // m
+  float pose_noise_theta = 0.0F;  // rad
+  // Per robot and episode, uniform in [min, max]: a scale on the applied (v, omega) and a
+  // latency in steps (the twist applied is the one commanded that many steps before).
+  float actuation_scale_min = 1.0F;
+  float actuation_scale_max = 1.0F;
+  int actuation_latency_min_steps = 0;
+  int actuation_latency_max_steps = 0;
+};
+
 struct FormationParams {
   // Keys, units and valid ranges: formation_params_schema.h.
   int num_robots = 4;        // N
@@ -125,14 +153,16 @@ struct FormationParams {
   float r_safe = 0.6F;            // m, reward's safety zone (axle centres)
   float r_col = 0.4F;             // m, a collision (axle centres); r_col <= r_safe
 
-  int horizon = 100;                 // T, steps per episode [assumed]
-  float initial_half_width = 3.0F;   // m: initial axle positions uniform in a square of side 2*this
+  int horizon = 100;                // T, steps per episode [assumed]
+  float initial_half_width = 3.0F;  // m: initial axle positions uniform in a square of side 2*this
   // m: initial axle centres at least this far apart (design.md: r_safe = 0.6). Its own key, so a
   // trainer may widen the reward's zone without making the starts easier.
   float initial_min_distance = 0.6F;
   int max_initial_attempts = 1000;   // rejection rounds for a start with all pairs >= that
   float sensing_radius = 0.0F;       // m: 0 = unlimited; robots farther away read as (0, 0)
   float formation_threshold = 0.1F;  // m: "in formation" when the mean error drops below this
+
+  DeployEffects deploy;  // all off by default
 };
 
 // The shortest text that reads back as the same float ("0.1", "-3", "inf", "nan"): how every

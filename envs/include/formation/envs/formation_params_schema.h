@@ -16,6 +16,49 @@
 namespace formation::envs {
 
 inline constexpr int max_robots = 64;
+// Bound of observation-delay-steps and of the actuation latency: the state holds that many poses,
+// estimates and commands per robot. One second at the default dt, more than ROS adds.
+inline constexpr int max_effect_steps = 10;
+
+// The keys of the deploy effects (DeployEffects). They came after actor exports had been written:
+// an export without them was trained with every effect off, so params_from_texts reads a missing
+// one as its default (off). Every other key must be present.
+template <class D, class Visit>  // D: DeployEffects or const DeployEffects
+void for_each_deploy_effect_param(D& d, Visit&& visit) {
+  using schema::closed;
+  using schema::open;
+  using S = schema::Real;
+  // The gate's ranges are deploy/'s GateLimits ranges (P3DX absolute limits and sanity bounds),
+  // so a trained gate is always one the robot's gate accepts.
+  visit(schema::Flag{"gate", "train behind the deploy safety gate (speed clamps and ramps)"},
+        d.gate);
+  visit(S{"gate-v-max", "gate: speed clamp |v|", "m/s", 0, 2.2, open, closed}, d.gate_v_max);
+  visit(S{"gate-omega-max", "gate: turn-rate clamp |omega|", "rad/s", 0, 8.7, open, closed},
+        d.gate_omega_max);
+  visit(S{"gate-accel-max", "gate: |dv| per second", "m/s^2", 0, 10, open, closed},
+        d.gate_accel_max);
+  visit(S{"gate-alpha-max", "gate: |d omega| per second", "rad/s^2", 0, 20, open, closed},
+        d.gate_alpha_max);
+  visit(schema::Int{"observation-delay-steps",
+                    "observed poses (own, peers') and peers' estimates are this many steps old",
+                    "steps", 0, max_effect_steps},
+        d.observation_delay_steps);
+  visit(S{"pose-noise-xy", "std of the noise on observed x, y", "m", 0, 1}, d.pose_noise_xy);
+  visit(S{"pose-noise-theta", "std of the noise on observed headings", "rad", 0, 1},
+        d.pose_noise_theta);
+  visit(S{"actuation-scale-min", "per-episode scale on the applied (v, omega): lowest", "", 0, 2,
+          open, closed},
+        d.actuation_scale_min);
+  visit(S{"actuation-scale-max", "per-episode scale on the applied (v, omega): highest", "", 0, 2,
+          open, closed},
+        d.actuation_scale_max);
+  visit(schema::Int{"actuation-latency-min-steps", "per-episode command latency: lowest", "steps",
+                    0, max_effect_steps},
+        d.actuation_latency_min_steps);
+  visit(schema::Int{"actuation-latency-max-steps", "per-episode command latency: highest", "steps",
+                    0, max_effect_steps},
+        d.actuation_latency_max_steps);
+}
 
 template <class P, class Visit>  // P: FormationParams or const FormationParams
 void for_each_param(P& p, Visit&& visit) {
@@ -84,13 +127,15 @@ void for_each_param(P& p, Visit&& visit) {
         p.sensing_radius);
   visit(S{"formation-threshold", "'in formation' below this error", "m", 0, 100, open, closed},
         p.formation_threshold);
+  for_each_deploy_effect_param(p.deploy, visit);
 }
 
 // Every key with its value as TOML literal text: actor.bin's env section.
 std::map<std::string, std::string> param_texts(const FormationParams& params);
 
-// The inverse: every key of the schema must be present, no other key may be, and the result
-// passes validate(). Throws std::invalid_argument "<where>: <key> ...".
+// The inverse: every key of the schema must be present (a deploy-effect key may be missing: it
+// reads as off), no other key may be, and the result passes validate(). Throws
+// std::invalid_argument "<where>: <key> ...".
 FormationParams params_from_texts(const std::map<std::string, std::string>& texts,
                                   const std::string& where);
 

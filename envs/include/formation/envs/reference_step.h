@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "formation/core/rng.h"
+#include "formation/envs/deploy_effects.h"
 #include "formation/envs/formation_params.h"
 #include "formation/envs/robot_model.h"
 
@@ -17,12 +18,22 @@ struct ReferenceRobot {
   Pose pose;
   Estimate estimate;
   Vec2 last_action;
-  Twist last_twist;
+  Twist last_twist;  // applied: after the gate, the latency and the scale
+  // The deploy effects' state (DeployEffects), kept only while the effect is on.
+  Twist gate_output;                       // the gate's last output
+  std::vector<Twist> commands;             // latency L: gated commands of steps t-1 .. t-L
+  Actuation actuation;                     // this episode's scale and latency
+  std::vector<Pose> pose_history;          // delay k: measured poses of steps t-1 .. t-k
+  std::vector<Estimate> estimate_history;  // delay k: estimates of steps t-1 .. t-k
 };
 
 struct ReferenceFormation {
   std::vector<ReferenceRobot> robots;
   int episode_step = 0;
+  // The keys of the deploy effects' random lanes (pose noise, actuation).
+  std::uint64_t seed = 0;
+  std::uint32_t lane_index = 0;  // effect_lane_index(stream of the starts, formation)
+  std::uint64_t episode = 0;
 };
 
 struct ReferenceStepResult {
@@ -40,6 +51,10 @@ struct ReferenceStepResult {
 // Returns false when the rejection rounds ran out (the last draw is used then).
 bool reference_initial_state(const FormationModel& model, std::uint64_t seed, rng::Stream stream,
                              std::uint32_t index, std::uint64_t episode, ReferenceFormation& out);
+
+// The pose robot i observes itself at now: the true pose, or (deploy effects) the measured one.
+Pose reference_observed_pose(const FormationModel& model, const ReferenceFormation& formation,
+                             int robot);
 
 // Agent-major observations of the current state.
 std::vector<float> reference_observations(const FormationModel& model,

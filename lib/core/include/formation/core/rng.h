@@ -25,6 +25,8 @@ enum class Stream : std::uint32_t {
   evaluation = 5,     // held-out initial states, index = episode
   policy_sample = 6,  // sampling from Gaussian policy approximations
   approx_minibatch = 7,  // replay sampling of the approximations' latest samples, index = block
+  pose_noise = 8,     // env: noise on observed poses, index = formation (envs/deploy_effects.h)
+  actuation = 9,      // env: per-episode actuation scale and latency, index = formation
   test = 100,         // tests and benchmarks
 };
 

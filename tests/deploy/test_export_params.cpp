@@ -96,3 +96,30 @@ TEST(ExportParams, MissingKeyIsNamed) {
     EXPECT_NE(std::string(e.what()).find("hand-offset: missing"), std::string::npos) << e.what();
   }
 }
+
+// Exports written before the deploy effects existed have none of their keys: they were trained
+// with every effect off, which is what the missing keys read as. Any other key stays required.
+TEST(ExportParams, DeployEffectKeysMayBeMissingAndReadAsOff) {
+  fe::FormationParams gated;
+  gated.deploy.gate = true;
+  gated.deploy.gate_v_max = 0.5F;
+  gated.deploy.observation_delay_steps = 2;
+  formation::ActorExport a = fd::testing::random_actor_export(gated, 1);
+  EXPECT_EQ(a.env_params.at("gate"), "true");
+  EXPECT_EQ(a.env_params.at("gate-v-max"), "0.5");
+  const fe::FormationParams back = fd::formation_params_from_export(a);
+  EXPECT_TRUE(back.deploy.gate);
+  EXPECT_EQ(back.deploy.gate_v_max, 0.5F);
+  EXPECT_EQ(back.deploy.observation_delay_steps, 2);
+  for (const char* key :
+       {"gate", "gate-v-max", "gate-omega-max", "gate-accel-max", "gate-alpha-max",
+        "observation-delay-steps", "pose-noise-xy", "pose-noise-theta", "actuation-scale-min",
+        "actuation-scale-max", "actuation-latency-min-steps", "actuation-latency-max-steps"}) {
+    ASSERT_EQ(a.env_params.erase(key), 1U) << key;
+  }
+  const fe::FormationParams old = fd::formation_params_from_export(a);
+  EXPECT_FALSE(old.deploy.gate);
+  EXPECT_EQ(old.deploy.gate_v_max, 0.7F);
+  EXPECT_EQ(old.deploy.observation_delay_steps, 0);
+  EXPECT_EQ(old.deploy.actuation_scale_max, 1.0F);
+}

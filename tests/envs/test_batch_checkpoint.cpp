@@ -38,8 +38,34 @@ void write_by_hand(SectionWriter& w, const FormationState& s) {
   w.value(s.initial_state_fallbacks);
 }
 
-FormationBatch stepped_batch(int formations) {
-  FormationBatch batch(FormationParams{}, formations, 11);
+// The deploy effects' arrays in for_each_state_array's order: the section's tail.
+void write_effects_by_hand(SectionWriter& w, const FormationState& s) {
+  w.values<float>(s.gate_v);
+  w.values<float>(s.gate_omega);
+  w.values<float>(s.pose_history_x);
+  w.values<float>(s.pose_history_y);
+  w.values<float>(s.pose_history_theta);
+  w.values<float>(s.estimate_history_x);
+  w.values<float>(s.estimate_history_y);
+  w.values<float>(s.estimate_history_theta);
+  w.values<float>(s.command_v);
+  w.values<float>(s.command_omega);
+  w.values<std::int32_t>(s.actuation_latency);
+  w.values<float>(s.actuation_scale);
+}
+
+FormationParams every_deploy_effect() {
+  FormationParams p;
+  p.deploy.gate = true;
+  p.deploy.observation_delay_steps = 2;
+  p.deploy.pose_noise_xy = 0.01F;
+  p.deploy.actuation_scale_min = 0.9F;
+  p.deploy.actuation_latency_max_steps = 1;
+  return p;
+}
+
+FormationBatch stepped_batch(int formations, const FormationParams& params = FormationParams{}) {
+  FormationBatch batch(params, formations, 11);
   batch.set_record_twist(true);
   const par::Executor executor;
   std::vector<float> actions(static_cast<std::size_t>(batch.action_size()), 0.3F);
@@ -66,6 +92,61 @@ TEST(BatchCheckpoint, BytesAreTheDocumentedLayout) {
                       [&](SectionWriter& w) { write_by_hand(w, batch.saved_state()); });
   EXPECT_EQ(ours.bytes(), by_hand.bytes());
   EXPECT_EQ(batch.state().nonfinite_actions, 5U);  // the counters are not all zero
+}
+
+TEST(BatchCheckpoint, TheDeployEffectsStateIsTheSectionsTail) {
+  const FormationBatch batch = stepped_batch(3, every_deploy_effect());
+  CheckpointWriter ours(CheckpointKind::learner_state);
+  save_batch(ours, batch);
+  CheckpointWriter by_hand(CheckpointKind::learner_state);
+  by_hand.add_section("env.state", [&](SectionWriter& w) {
+    write_by_hand(w, batch.saved_state());
+    write_effects_by_hand(w, batch.saved_state());
+  });
+  EXPECT_EQ(ours.bytes(), by_hand.bytes());
+  EXPECT_EQ(batch.state().pose_history_x.size(), 24U);  // 2 slots x 4 robots x 3 formations
+  EXPECT_EQ(batch.state().actuation_latency.size(), 12U);
+  EXPECT_EQ(batch.state().command_v.size(), 12U);
+  // And it loads back, every array included.
+  FormationBatch loaded(every_deploy_effect(), 3, 11);
+  load_batch(CheckpointReader(ours.bytes(), "ckpt.bin", CheckpointKind::learner_state), loaded);
+  CheckpointWriter again(CheckpointKind::learner_state);
+  save_batch(again, loaded);
+  EXPECT_EQ(again.bytes(), ours.bytes());
+}
+
+// A section without the tail (every checkpoint written before the deploy effects existed, and
+// every one written with them off) loads into a batch whose effects keep no state; a batch
+// whose effects keep state refuses it naming the first array it misses.
+TEST(BatchCheckpoint, ASectionWithoutTheEffectsStateLoadsOnlyWhereNoEffectKeepsState) {
+  const FormationBatch saved = stepped_batch(3);
+  CheckpointWriter writer(CheckpointKind::learner_state);
+  writer.add_section("env.state", [&](SectionWriter& w) { write_by_hand(w, saved.saved_state()); });
+  const std::vector<std::byte> old_bytes = writer.bytes();
+
+  FormationParams noise_only;
+  noise_only.deploy.pose_noise_theta = 0.01F;  // stateless: drawn from the counters
+  FormationBatch noisy(noise_only, 3, 11);
+  load_batch(CheckpointReader(old_bytes, "ckpt.bin", CheckpointKind::learner_state), noisy);
+  EXPECT_EQ(noisy.state().robot_x, saved.state().robot_x);
+  CheckpointWriter again(CheckpointKind::learner_state);
+  save_batch(again, noisy);
+  EXPECT_EQ(again.bytes(), old_bytes);
+
+  FormationBatch with_state = stepped_batch(3, every_deploy_effect());
+  const std::vector<float> before(with_state.observations().begin(),
+                                  with_state.observations().end());
+  EXPECT_EQ(error_of(old_bytes, with_state),
+            "ckpt.bin: section 'env.state': env state: gate_v has 0 values, expected 12 (the state "
+            "of a deploy effect: saved with other effects?)");
+  EXPECT_EQ(std::vector<float>(with_state.observations().begin(), with_state.observations().end()),
+            before);
+  // And a tail where this batch expects none.
+  CheckpointWriter effects(CheckpointKind::learner_state);
+  save_batch(effects, with_state);
+  FormationBatch plain = stepped_batch(3);
+  EXPECT_NE(error_of(effects.bytes(), plain).find("gate_v"), std::string::npos)
+      << error_of(effects.bytes(), plain);
 }
 
 TEST(BatchCheckpoint, LoadsIntoAnotherBatchUnderAnyName) {

@@ -30,6 +30,23 @@ FormationParams with(const std::function<void(FormationParams&)>& change) {
   return p;
 }
 
+TEST(FormationParams, EveryDeployEffectIsOffByDefault) {
+  const DeployEffects fx = FormationParams{}.deploy;
+  EXPECT_FALSE(fx.gate);
+  EXPECT_EQ(fx.observation_delay_steps, 0);
+  EXPECT_EQ(fx.pose_noise_xy, 0.0F);
+  EXPECT_EQ(fx.pose_noise_theta, 0.0F);
+  EXPECT_EQ(fx.actuation_scale_min, 1.0F);
+  EXPECT_EQ(fx.actuation_scale_max, 1.0F);
+  EXPECT_EQ(fx.actuation_latency_min_steps, 0);
+  EXPECT_EQ(fx.actuation_latency_max_steps, 0);
+  // The gate's values are deploy/'s GateLimits defaults (deploy/safety_gate.h).
+  EXPECT_EQ(fx.gate_v_max, 0.7F);
+  EXPECT_EQ(fx.gate_omega_max, 1.0F);
+  EXPECT_EQ(fx.gate_accel_max, 1.0F);
+  EXPECT_EQ(fx.gate_alpha_max, 2.0F);
+}
+
 TEST(FormationParams, DefaultsAreValidAndMatchTheDesignCard) {
   const FormationParams p;
   EXPECT_NO_THROW(validate(p));
@@ -231,6 +248,36 @@ TEST(FormationParams, EveryValidationMessage) {
        "sensing-radius: -1 is outside the valid range [0, 1e+06]"},
       {"threshold", [](FormationParams& p) { p.formation_threshold = 0.0F; },
        "formation-threshold: 0 is outside the valid range (0, 100]"},
+      {"gate v", [](FormationParams& p) { p.deploy.gate_v_max = 3.0F; },
+       "gate-v-max: 3 is outside the valid range (0, 2.2]"},
+      {"gate omega", [](FormationParams& p) { p.deploy.gate_omega_max = 0.0F; },
+       "gate-omega-max: 0 is outside the valid range (0, 8.7]"},
+      {"gate accel", [](FormationParams& p) { p.deploy.gate_accel_max = 11.0F; },
+       "gate-accel-max: 11 is outside the valid range (0, 10]"},
+      {"gate alpha", [](FormationParams& p) { p.deploy.gate_alpha_max = -1.0F; },
+       "gate-alpha-max: -1 is outside the valid range (0, 20]"},
+      {"delay", [](FormationParams& p) { p.deploy.observation_delay_steps = 11; },
+       "observation-delay-steps: 11 is outside the valid range [0, 10]"},
+      {"noise xy", [](FormationParams& p) { p.deploy.pose_noise_xy = -0.1F; },
+       "pose-noise-xy: -0.1 is outside the valid range [0, 1]"},
+      {"noise theta", [](FormationParams& p) { p.deploy.pose_noise_theta = 1.5F; },
+       "pose-noise-theta: 1.5 is outside the valid range [0, 1]"},
+      {"scale 0", [](FormationParams& p) { p.deploy.actuation_scale_min = 0.0F; },
+       "actuation-scale-min: 0 is outside the valid range (0, 2]"},
+      {"scale min > max", [](FormationParams& p) { p.deploy.actuation_scale_min = 1.2F; },
+       "actuation-scale-min: 1.2 is outside the valid range (0, actuation-scale-max = 1]"},
+      {"scaled turn",
+       [](FormationParams& p) {
+         p.omega_max = 8.0F;
+         p.deploy.actuation_scale_max = 1.5F;
+       },
+       "actuation-scale-max: dt * omega-max * actuation-scale-max = 1.2 is outside the valid range "
+       "(0, 1] (at most 1 rad of turn per step)"},
+      {"latency", [](FormationParams& p) { p.deploy.actuation_latency_max_steps = 11; },
+       "actuation-latency-max-steps: 11 is outside the valid range [0, 10]"},
+      {"latency min > max", [](FormationParams& p) { p.deploy.actuation_latency_min_steps = 2; },
+       "actuation-latency-min-steps: 2 is outside the valid range [0, "
+       "actuation-latency-max-steps = 0]"},
   };
   for (const Case& c : cases) {
     EXPECT_EQ(message_of(with(c.change)), c.message) << c.name;

@@ -171,6 +171,7 @@ TEST(SchemaWalk, EveryEnvKeyChangedSurvivesActorBin) {
       base.edges = {{0, 1}, {1, 2}, {2, 3}, {3, 0}};
     }
     if (key == "robots") base.offsets = envs::circle_offsets(3, 2.0F);
+    if (key == "actuation-latency-min-steps") base.deploy.actuation_latency_max_steps = 10;
     bool tried = false;
     for (int variant = 0; variant < 7 && !tried; ++variant) {
       std::map<std::string, std::string> texts = envs::param_texts(base);

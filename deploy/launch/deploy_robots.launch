@@ -8,10 +8,13 @@
 <launch>
   <arg name="checkpoint"/>
   <arg name="rate" default="10"/>
-  <arg name="v_max" default="0.7"/>
-  <arg name="omega_max" default="1.0"/>
-  <arg name="accel_max" default="1.0"/>
-  <arg name="alpha_max" default="2.0"/>
+  <!-- The gate's limits. Empty: the checkpoint's, when its actor was trained behind the gate
+       (env key gate = true), else 0.7 m/s, 1.0 rad/s, 1.0 m/s^2, 2.0 rad/s^2. A value that
+       differs from the trained one is logged once at start. -->
+  <arg name="v_max" default=""/>
+  <arg name="omega_max" default=""/>
+  <arg name="accel_max" default=""/>
+  <arg name="alpha_max" default=""/>
   <arg name="pose_timeout" default="0.5"/>
   <arg name="peer_timeout" default="0.5"/>
   <arg name="origin1" default="[0.0, 0.0, 0.0]"/>

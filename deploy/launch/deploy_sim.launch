@@ -6,10 +6,13 @@
   <arg name="checkpoint"/>
   <arg name="initial_poses" default="[2.8, 0.4, 2.5,  -0.6, 2.9, -1.2,  0.3, -2.8, 0.9,  -2.9, -0.5, -2.2]"/>
   <arg name="rate" default="10"/>
-  <arg name="v_max" default="0.7"/>
-  <arg name="omega_max" default="1.0"/>
-  <arg name="accel_max" default="1.0"/>
-  <arg name="alpha_max" default="2.0"/>
+  <!-- The gate's limits. Empty: the checkpoint's, when its actor was trained behind the gate
+       (env key gate = true), else 0.7 m/s, 1.0 rad/s, 1.0 m/s^2, 2.0 rad/s^2. A value that
+       differs from the trained one is logged once at start. -->
+  <arg name="v_max" default=""/>
+  <arg name="omega_max" default=""/>
+  <arg name="accel_max" default=""/>
+  <arg name="alpha_max" default=""/>
   <arg name="noise_xy" default="0.0"/>
   <arg name="noise_theta" default="0.0"/>
   <arg name="latency" default="0.0"/>

@@ -61,11 +61,14 @@ NodeConfig read_config(const ros::NodeHandle& pnh) {
     c.controller.neighbours_from_checkpoint = false;
     for (int j : neighbours) c.controller.neighbours.push_back(j - 1);  // 1-based on the wire
   }
+  // The gate's speed and ramp limits: unset, they are the checkpoint's when its actor was trained
+  // behind the gate, else GateLimits' defaults (RobotController, GateOverrides).
+  fd::GateOverrides& o = c.controller.gate_overrides;
+  o.v_max = rp::get_optional_double(pnh, "v_max", 1e-3, 2.2);
+  o.omega_max = rp::get_optional_double(pnh, "omega_max", 1e-3, 8.7);
+  o.accel_max = rp::get_optional_double(pnh, "accel_max", 1e-3, 10.0);
+  o.alpha_max = rp::get_optional_double(pnh, "alpha_max", 1e-3, 20.0);
   fd::GateLimits& g = c.controller.limits;
-  g.v_max = rp::get_double(pnh, "v_max", g.v_max, 1e-3, 2.2);
-  g.omega_max = rp::get_double(pnh, "omega_max", g.omega_max, 1e-3, 8.7);
-  g.accel_max = rp::get_double(pnh, "accel_max", g.accel_max, 1e-3, 10.0);
-  g.alpha_max = rp::get_double(pnh, "alpha_max", g.alpha_max, 1e-3, 20.0);
   g.pose_timeout_s = rp::get_double(pnh, "pose_timeout", g.pose_timeout_s, 0.02, 10.0);
   c.controller.peer_timeout_s =
       rp::get_double(pnh, "peer_timeout", c.controller.peer_timeout_s, 0.02, 10.0);
@@ -152,18 +155,23 @@ int main(int argc, char** argv) {
       "rate=%.3f Hz v_max=%.3f m/s omega_max=%.3f rad/s accel_max=%.3f m/s^2 "
       "alpha_max=%.3f rad/s^2 pose_timeout=%.3f s peer_timeout=%.3f s odom_frame='%s' "
       "odom_origin=(%.3f, %.3f, %.3f) peer_prefix=%s obs_dim=%d model dt=%.3f d=%.3f "
-      "model v_max=%.3f omega_max=%.3f trained by '%s' controller=%s",
+      "model v_max=%.3f omega_max=%.3f trained by '%s' with deploy effects: %s controller=%s",
       ros::this_node::getName().c_str(), config.controller.checkpoint.c_str(), self + 1,
       info.robots, join(info.neighbours, 1).c_str(), join(info.default_neighbours, 1).c_str(),
-      config.rate_hz, config.controller.limits.v_max, config.controller.limits.omega_max,
-      config.controller.limits.accel_max, config.controller.limits.alpha_max,
-      config.controller.limits.pose_timeout_s, config.controller.peer_timeout_s,
+      config.rate_hz, info.gate.v_max, info.gate.omega_max, info.gate.accel_max,
+      info.gate.alpha_max, info.gate.pose_timeout_s, config.controller.peer_timeout_s,
       config.odom_frame.c_str(), config.odom_origin.x, config.odom_origin.y,
       config.odom_origin.theta, config.peer_prefix.c_str(), info.observation_dim, info.model_dt,
       info.hand_offset, info.model_v_max, info.model_omega_max, info.build_fingerprint.c_str(),
+      info.trained_effects.c_str(),
       config.controller.proportional_gain > 0.0
           ? ("analytic (gain " + std::to_string(config.controller.proportional_gain) + ")").c_str()
           : "learned");
+
+  // Where this robot and training disagree, once.
+  for (const std::string& warning : info.warnings) {
+    ROS_WARN("deploy_node robot%d: %s", self + 1, warning.c_str());
+  }
 
   ros::Publisher cmd_pub = nh.advertise<geometry_msgs::Twist>("RosAria/cmd_vel", 1);
   ros::Publisher state_pub = nh.advertise<std_msgs::Float64MultiArray>("formation/state", 1);

@@ -8,6 +8,7 @@
 #include <csignal>
 #include <cstdlib>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -40,6 +41,18 @@ inline double get_double(const ros::NodeHandle& nh, const std::string& key, doub
     throw std::invalid_argument(s.str());
   }
   return x;
+}
+
+// A number in [lo, hi], or nothing when the parameter is absent or an empty string (how a launch
+// file leaves a parameter unset: <param name="v_max" value="$(arg v_max)"/> with v_max "").
+inline std::optional<double> get_optional_double(const ros::NodeHandle& nh, const std::string& key,
+                                                 double lo, double hi) {
+  XmlRpc::XmlRpcValue v;
+  if (!nh.getParam(key, v)) return std::nullopt;
+  if (v.getType() == XmlRpc::XmlRpcValue::TypeString && static_cast<std::string>(v).empty()) {
+    return std::nullopt;
+  }
+  return get_double(nh, key, 0.0, lo, hi);
 }
 
 inline int get_int(const ros::NodeHandle& nh, const std::string& key, int default_value, int lo,

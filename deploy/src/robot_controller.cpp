@@ -5,6 +5,7 @@
 
 #include "formation/core/actor_export.h"
 #include "formation/deploy/agent_model.h"
+#include "formation/envs/deploy_effects.h"
 
 namespace formation::deploy {
 namespace {
@@ -46,6 +47,85 @@ ActorExport load_checked(const ControllerOptions& o) {
   return load_actor_export(o.checkpoint);  // CheckpointError names the file
 }
 
+std::string text(double value) { return envs::format_value(value); }
+std::string text(float value) { return envs::format_value(static_cast<double>(value)); }
+
+// The gate in effect and where it disagrees with training (see GateOverrides).
+struct GateSetup {
+  GateLimits limits;
+  std::vector<std::string> warnings;
+};
+
+GateSetup gate_setup(const envs::FormationParams& params, const ControllerOptions& o) {
+  const envs::DeployEffects& fx = params.deploy;
+  GateSetup setup{o.limits, {}};
+  struct Limit {
+    const char* parameter;  // the node's ROS parameter
+    const char* key;        // the env key of training
+    const char* unit;
+    double GateLimits::*field;
+    float trained;
+    const std::optional<double>& robot;
+  };
+  const Limit limits[] = {
+      {"v_max", "gate-v-max", "m/s", &GateLimits::v_max, fx.gate_v_max, o.gate_overrides.v_max},
+      {"omega_max", "gate-omega-max", "rad/s", &GateLimits::omega_max, fx.gate_omega_max,
+       o.gate_overrides.omega_max},
+      {"accel_max", "gate-accel-max", "m/s^2", &GateLimits::accel_max, fx.gate_accel_max,
+       o.gate_overrides.accel_max},
+      {"alpha_max", "gate-alpha-max", "rad/s^2", &GateLimits::alpha_max, fx.gate_alpha_max,
+       o.gate_overrides.alpha_max},
+  };
+  for (const Limit& l : limits) {
+    // Training ran the gate in float: a robot value that rounds to the trained float agrees.
+    if (fx.gate) setup.limits.*l.field = static_cast<double>(l.trained);
+    if (!l.robot) continue;
+    if (fx.gate && static_cast<float>(*l.robot) != l.trained) {
+      setup.warnings.push_back(std::string("gate ") + l.parameter + " = " + text(*l.robot) + " " +
+                               l.unit + " differs from the trained " + l.key + " = " +
+                               text(l.trained) + " " + l.unit + " of " + o.checkpoint +
+                               "; the robot's value is used");
+    }
+    setup.limits.*l.field = *l.robot;
+  }
+  if (!fx.gate) {
+    const GateLimits& g = setup.limits;
+    setup.warnings.push_back(
+        "the actor of " + o.checkpoint +
+        " was trained without the gate (env key gate = false): the robot's gate (v_max " +
+        text(g.v_max) + " m/s, omega_max " + text(g.omega_max) + " rad/s, accel_max " +
+        text(g.accel_max) + " m/s^2, alpha_max " + text(g.alpha_max) +
+        " rad/s^2) limits what it learned");
+  }
+  return setup;
+}
+
+// The deploy effects training modelled (DeployEffects), as one line for the start log.
+std::string trained_effects(const envs::DeployEffects& fx) {
+  std::string out;
+  const auto add = [&](const std::string& part) { out += (out.empty() ? "" : ", ") + part; };
+  if (fx.gate) {
+    add("gate (v " + text(fx.gate_v_max) + " m/s, omega " + text(fx.gate_omega_max) +
+        " rad/s, accel " + text(fx.gate_accel_max) + " m/s^2, alpha " + text(fx.gate_alpha_max) +
+        " rad/s^2)");
+  }
+  if (fx.observation_delay_steps > 0) {
+    add("observation delay " + std::to_string(fx.observation_delay_steps) + " steps");
+  }
+  if (envs::pose_noise_on(fx)) {
+    add("pose noise " + text(fx.pose_noise_xy) + " m / " + text(fx.pose_noise_theta) + " rad");
+  }
+  if (envs::actuation_scale_on(fx)) {
+    add("actuation scale [" + text(fx.actuation_scale_min) + ", " + text(fx.actuation_scale_max) +
+        "]");
+  }
+  if (envs::actuation_latency_on(fx)) {
+    add("actuation latency [" + std::to_string(fx.actuation_latency_min_steps) + ", " +
+        std::to_string(fx.actuation_latency_max_steps) + "] steps");
+  }
+  return out.empty() ? "none" : out;
+}
+
 }  // namespace
 
 struct RobotController::Impl {
@@ -53,6 +133,7 @@ struct RobotController::Impl {
   ActorExport actors;
   envs::FormationModel model;
   AgentModel agent;
+  GateSetup gate_limits;
   SafetyGate gate;
   ControllerInfo info;
   int self = 0;
@@ -81,7 +162,8 @@ struct RobotController::Impl {
         actors(std::move(a)),
         model(model_of(actors, o)),
         agent(actors, model, o.robot, neighbours_of(model, o)),
-        gate(o.limits),
+        gate_limits(gate_setup(model.params, o)),
+        gate(gate_limits.limits),
         self(o.robot) {
     if (!std::isfinite(o.proportional_gain) || o.proportional_gain < 0.0 ||
         o.proportional_gain > 20.0) {
@@ -105,6 +187,10 @@ struct RobotController::Impl {
     info.neighbours = agent.neighbours();
     info.default_neighbours = graph_neighbours(model, self);
     info.build_fingerprint = actors.build_fingerprint;
+    info.gate = gate.limits();
+    info.trained_with_gate = model.params.deploy.gate;
+    info.trained_effects = trained_effects(model.params.deploy);
+    info.warnings = gate_limits.warnings;
   }
 
   bool peers_ok(double now) const {

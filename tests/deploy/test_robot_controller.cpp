@@ -222,6 +222,85 @@ TEST_F(ControllerTest, RunsWithinLimitsAndStopsOnStaleData) {
   EXPECT_EQ(c.tick(10.35).state, fd::GateState::stale_pose);
 }
 
+// An actor trained behind the gate (env key gate = true) brings the gate's limits: the robot's
+// gate takes them unless its own parameters set others, and each robot value that differs from
+// the trained one is reported once (the node logs ControllerInfo::warnings at start).
+TEST_F(ControllerTest, TheGateTakesItsLimitsFromATrainedGateAndReportsADifferingOverride) {
+  fe::FormationParams gated = params_;
+  gated.deploy.gate = true;
+  gated.deploy.gate_v_max = 0.5F;
+  gated.deploy.gate_omega_max = 0.8F;
+  gated.deploy.gate_accel_max = 0.6F;
+  gated.deploy.gate_alpha_max = 1.5F;
+  gated.deploy.observation_delay_steps = 1;
+  const auto file = fd::testing::temp_path("gated.bin");
+  formation::save_actor_export(file, fd::testing::random_actor_export(gated, 5));
+  fd::ControllerOptions o = options();
+  o.checkpoint = file.string();
+  {
+    fd::RobotController c(o);
+    const fd::ControllerInfo& info = c.info();
+    EXPECT_TRUE(info.trained_with_gate);
+    EXPECT_EQ(info.gate.v_max, static_cast<double>(0.5F));
+    EXPECT_EQ(info.gate.omega_max, static_cast<double>(0.8F));
+    EXPECT_EQ(info.gate.accel_max, static_cast<double>(0.6F));
+    EXPECT_EQ(info.gate.alpha_max, static_cast<double>(1.5F));
+    EXPECT_EQ(info.gate.pose_timeout_s, 0.3);  // not a trained value: the options'
+    EXPECT_TRUE(info.warnings.empty()) << info.warnings.front();
+    EXPECT_EQ(info.trained_effects,
+              "gate (v 0.5 m/s, omega 0.8 rad/s, accel 0.6 m/s^2, alpha 1.5 rad/s^2), observation "
+              "delay 1 steps");
+    // The commands keep to the trained gate.
+    double now = 0.0, last_v = 0.0;
+    for (int k = 0; k < 30; ++k, now += 0.1) {
+      feed_all(c, now);
+      const fd::TickResult r = c.tick(now);
+      ASSERT_EQ(r.state, fd::GateState::running);
+      EXPECT_LE(std::abs(r.v), info.gate.v_max);
+      EXPECT_LE(std::abs(r.v - last_v), info.gate.accel_max * 0.1 + 1e-12);
+      last_v = r.v;
+    }
+    EXPECT_TRUE(c.info().warnings.empty()) << "ticks added a warning";
+  }
+  // The trained value itself (as a robot parameter in double): no warning; another one: one
+  // warning naming both, and the robot's value is used.
+  o.gate_overrides.v_max = 0.5;
+  o.gate_overrides.accel_max = 0.9;
+  fd::RobotController c(o);
+  EXPECT_EQ(c.info().gate.v_max, 0.5);
+  EXPECT_EQ(c.info().gate.accel_max, 0.9);
+  EXPECT_EQ(c.info().gate.omega_max, static_cast<double>(0.8F));
+  ASSERT_EQ(c.info().warnings.size(), 1U);
+  EXPECT_EQ(c.info().warnings[0],
+            "gate accel_max = 0.9 m/s^2 differs from the trained "
+            "gate-accel-max = 0.6 m/s^2 of " +
+                file.string() + "; the robot's value is used");
+  feed_all(c, 0.0);
+  c.tick(0.0);
+  EXPECT_EQ(c.info().warnings.size(), 1U) << "reported once";
+  std::filesystem::remove(file);
+}
+
+TEST_F(ControllerTest, AnActorTrainedWithoutTheGateKeepsTheRobotsGateAndSaysSo) {
+  fd::ControllerOptions o = options();
+  fd::RobotController c(o);
+  EXPECT_FALSE(c.info().trained_with_gate);
+  EXPECT_EQ(c.info().trained_effects, "none");
+  EXPECT_EQ(c.info().gate.v_max, fd::GateLimits{}.v_max);
+  EXPECT_EQ(c.info().gate.alpha_max, fd::GateLimits{}.alpha_max);
+  ASSERT_EQ(c.info().warnings.size(), 1U);
+  EXPECT_EQ(c.info().warnings[0], "the actor of " + file_.string() +
+                                      " was trained without the gate (env key gate = false): the "
+                                      "robot's gate (v_max 0.7 m/s, omega_max 1 rad/s, accel_max "
+                                      "1 m/s^2, alpha_max 2 rad/s^2) limits what it learned");
+  o.gate_overrides.omega_max = 0.5;  // nothing trained to compare with: used as given
+  fd::RobotController overridden(o);
+  EXPECT_EQ(overridden.info().gate.omega_max, 0.5);
+  EXPECT_EQ(overridden.info().warnings.size(), 1U);
+  o.gate_overrides.omega_max = 9.0;  // the gate's own range still holds
+  EXPECT_NE(error_of(o).find("omega_max"), std::string::npos) << error_of(o);
+}
+
 TEST_F(ControllerTest, ZeroOnNonFiniteInputs) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -24,14 +25,26 @@ struct ReferenceEstimate {
   double x = 0.0, y = 0.0, theta = 0.0;
 };
 
+// The gate's speed and ramp limits as the robot itself sets them (the node's ROS parameters
+// v_max, omega_max, accel_max, alpha_max). An unset one comes from the checkpoint when its actor
+// was trained behind the gate (env key gate = true: gate-v-max, ...), else from
+// ControllerOptions::limits. A set one that differs from the trained value is reported once
+// (ControllerInfo::warnings): training and the robot must not disagree silently.
+struct GateOverrides {
+  std::optional<double> v_max, omega_max, accel_max, alpha_max;
+};
+
 struct ControllerOptions {
   std::string checkpoint;       // path of actor.bin
   int robot = 0;                // 0-based agent index; the ROS node's `robot` param is 1-based
   int expected_robots = 0;      // fleet size the caller runs; 0 = accept the checkpoint's
   std::vector<int> neighbours;  // 0-based; empty = the checkpoint's communication graph
   bool neighbours_from_checkpoint = true;  // false: use `neighbours` as given (may not be empty)
-  GateLimits limits;                       // speed/accel limits, control period and pose timeout
-  double peer_timeout_s = 0.5;             // a peer's broadcast older than this => zero
+  // Control period and pose timeout; its speed and ramp limits are the defaults for an actor
+  // trained without the gate (see GateOverrides).
+  GateLimits limits;
+  GateOverrides gate_overrides;
+  double peer_timeout_s = 0.5;  // a peer's broadcast older than this => zero
   // > 0: demo mode, the proportional hand-point law a = gain (p^d − h) instead of the actor
   // (same observation, consensus, limits and gate; no avoidance). 0: the trained actor.
   double proportional_gain = 0.0;
@@ -48,6 +61,12 @@ struct ControllerInfo {
   std::vector<int> neighbours;          // effective, 0-based
   std::vector<int> default_neighbours;  // from the checkpoint's graph, 0-based
   std::string build_fingerprint;        // of the build that trained the actor
+  GateLimits gate;                      // the gate in effect (limits after the defaults above)
+  bool trained_with_gate = false;       // the checkpoint's env key `gate`
+  std::string trained_effects;          // the deploy effects training modelled, one line
+  // Where training and this robot disagree (a gate parameter unlike the trained one, a gate the
+  // actor was not trained behind): one line each, for the node to log once at start.
+  std::vector<std::string> warnings;
 };
 
 struct TickResult {

@@ -35,6 +35,26 @@ std::string metrics_without_speed(const fs::path& p) {
   return out;
 }
 
+// Runs `args` to the end; the wall time in ms (at least 20).
+std::int64_t timed_run_ms(const std::vector<std::string>& args) {
+  const auto started = std::chrono::steady_clock::now();
+  EXPECT_EQ(run(args).exit_code, 0);
+  return std::max<std::int64_t>(20, std::chrono::duration_cast<std::chrono::milliseconds>(
+                                        std::chrono::steady_clock::now() - started)
+                                        .count());
+}
+
+// Random kill moments on purpose (any moment must be safe); the seed is printed so that a
+// failure can be replayed with FORMATION_KILL_SEED.
+std::uint64_t kill_moments_seed() {
+  const char* fixed_seed = std::getenv("FORMATION_KILL_SEED");
+  const std::uint64_t seed =
+      fixed_seed != nullptr ? std::stoull(fixed_seed) : std::random_device{}();
+  std::printf("SIGKILL moments from FORMATION_KILL_SEED=%llu\n",
+              static_cast<unsigned long long>(seed));
+  return seed;
+}
+
 TEST(TrainerResume, StopAndResumeEqualsUninterrupted) {
   const fs::path full = fresh_dir("resume_full");
   const fs::path split = fresh_dir("resume_split");
@@ -79,23 +99,10 @@ TEST(TrainerResume, SigkillAtRandomMomentsThenResumeEqualsUninterrupted) {
   const int iterations = 300;
   const fs::path full = fresh_dir("kill_full");
   const fs::path killed = fresh_dir("kill_run");
-  const auto started = std::chrono::steady_clock::now();
-  ASSERT_EQ(run(tiny_run(full, iterations)).exit_code, 0);
   // Kill moments are drawn relative to how long the whole run takes on this machine, so that
   // the first one lands inside the run on a fast idle machine as on a loaded one.
-  const auto full_ms =
-      std::max<std::int64_t>(20, std::chrono::duration_cast<std::chrono::milliseconds>(
-                                     std::chrono::steady_clock::now() - started)
-                                     .count());
-
-  // Random moments on purpose (any moment must be safe); the seed is printed so that a failure
-  // can be replayed with FORMATION_KILL_SEED.
-  const char* fixed_seed = std::getenv("FORMATION_KILL_SEED");
-  const std::uint64_t seed =
-      fixed_seed != nullptr ? std::stoull(fixed_seed) : std::random_device{}();
-  std::printf("SIGKILL moments from FORMATION_KILL_SEED=%llu\n",
-              static_cast<unsigned long long>(seed));
-  rng::Lane pick(seed, rng::Stream::test, 0);
+  const std::int64_t full_ms = timed_run_ms(tiny_run(full, iterations));
+  rng::Lane pick(kill_moments_seed(), rng::Stream::test, 0);
   std::vector<std::string> args = tiny_run(killed, iterations);
   std::int64_t last_seen = -1;
   int kills = 0;
@@ -190,19 +197,9 @@ TEST(TrainerResume, SigkilledWritesLeaveNoTemporaryAfterResume) {
   const fs::path killed = fresh_dir("kill_writes_run");
   const std::vector<std::string> fresh =
       with_value(tiny_run(killed, iterations), "--checkpoint-every", "1");
-  const auto started = std::chrono::steady_clock::now();
-  ASSERT_EQ(run(with_value(tiny_run(full, iterations), "--checkpoint-every", "1")).exit_code, 0);
-  const auto full_ms =
-      std::max<std::int64_t>(20, std::chrono::duration_cast<std::chrono::milliseconds>(
-                                     std::chrono::steady_clock::now() - started)
-                                     .count());
-
-  const char* fixed_seed = std::getenv("FORMATION_KILL_SEED");
-  const std::uint64_t seed =
-      fixed_seed != nullptr ? std::stoull(fixed_seed) : std::random_device{}();
-  std::printf("SIGKILL moments from FORMATION_KILL_SEED=%llu\n",
-              static_cast<unsigned long long>(seed));
-  rng::Lane pick(seed, rng::Stream::test, 0);
+  const std::int64_t full_ms =
+      timed_run_ms(with_value(tiny_run(full, iterations), "--checkpoint-every", "1"));
+  rng::Lane pick(kill_moments_seed(), rng::Stream::test, 0);
   std::vector<std::string> args = fresh;
   int kills = 0, leftovers_seen = 0;
   const int rounds = 8;

@@ -34,17 +34,7 @@ maddpg::MaddpgConfig TrainConfig::default_learner() {
   return l;
 }
 
-std::string_view to_string(ParamGroup group) {
-  switch (group) {
-    case ParamGroup::run:
-      return "run";
-    case ParamGroup::env:
-      return "env";
-    case ParamGroup::learner:
-      return "learner";
-  }
-  return "?";
-}
+std::string_view to_string(ParamGroup group) { return schema::name_of(param_group_names, group); }
 
 std::vector<KeyDescription> describe_keys(const TrainConfig& config) {
   std::vector<KeyDescription> keys;

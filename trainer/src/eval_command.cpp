@@ -1,6 +1,6 @@
 #include <cstdio>
 
-#include "figures_json.h"
+#include "json_fields.h"
 #include "formation/core/checkpoint_file.h"
 #include "formation/envs/formation_params_schema.h"
 #include "formation/trainer/commands.h"
@@ -97,7 +97,7 @@ int eval_command(const EvalRequest& request) {
     j["seed"] = request.seed;
     j["iteration"] = actors.iteration;
     j["primary"] = learned_first ? "learned" : "analytic";
-    for (const ControllerFigures& f : figures) j[f.controller] = figures_json(f);
+    for (const ControllerFigures& f : figures) j[f.controller] = f;
     std::printf("%s\n", json_text(j).c_str());
   } else {
     std::printf("formation eval: %s (iteration %llu), %d held-out episodes, seed %llu\n",

@@ -7,29 +7,12 @@
 #include <stdexcept>
 
 #include "formation/trainer/errors.h"
+#include "json_fields.h"
 #include "json_text.h"
 
 namespace formation::trainer {
 
-// The keys of docs/trainer.md, in that order (tests/trainer/test_json_keys.cpp pins them).
-std::string to_json(const MetricsLine& m) {
-  nlohmann::ordered_json j;
-  j["iteration"] = m.iteration;
-  j["env_steps"] = m.env_steps;
-  j["episodes"] = m.episodes;
-  j["interval_episodes"] = m.interval_episodes;
-  j["episode_reward"] = m.episode_reward;
-  j["formation_error"] = m.formation_error;
-  j["collision_fraction"] = m.collision_fraction;
-  j["collisions_per_episode"] = m.collisions_per_episode;
-  j["critic_loss"] = m.critic_loss;
-  j["actor_loss"] = m.actor_loss;
-  j["approx_loss"] = m.approx_loss;
-  j["approx_distance"] = m.approx_distance;
-  j["noise_std"] = m.noise_std;
-  j["steps_per_second"] = m.steps_per_second;
-  return json_text(j);
-}
+std::string to_json(const MetricsLine& m) { return json_text(nlohmann::ordered_json(m)); }
 
 std::string metrics_lines_through(const std::filesystem::path& path, std::int64_t last_iteration) {
   std::error_code ec;

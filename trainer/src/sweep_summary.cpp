@@ -6,7 +6,7 @@
 #include <numeric>
 
 #include "formation/core/percentile.h"
-#include "figures_json.h"
+#include "json_fields.h"
 #include "json_text.h"
 
 namespace formation::trainer {
@@ -21,16 +21,6 @@ std::string csv_number(double v) {
   return buffer;
 }
 
-nlohmann::ordered_json spread_json(const Spread& s) {
-  nlohmann::ordered_json j;
-  j["count"] = s.count;
-  j["mean"] = s.mean;
-  j["std"] = s.std;
-  j["min"] = s.min;
-  j["median"] = s.median;
-  j["max"] = s.max;
-  return j;
-}
 
 }  // namespace
 
@@ -90,14 +80,14 @@ std::string sweep_json(const SweepSummary& summary) {
     j["runs"].push_back({{"seed", r.seed},
                          {"iteration", r.iteration},
                          {"actor_sha256", r.actor_sha256},
-                         {"learned", figures_json(r.learned)}});
+                         {"learned", r.learned}});
   }
   j["spread"] = nlohmann::ordered_json::object();
   for (const SpreadMetric& m : spread_metrics()) {
-    j["spread"][m.key] = spread_json(spread_of_metric(summary, m));
+    j["spread"][m.key] = spread_of_metric(summary, m);
   }
-  j["analytic"] = figures_json(summary.analytic);
-  j["analytic_avoidance"] = figures_json(summary.analytic_avoidance);
+  j["analytic"] = summary.analytic;
+  j["analytic_avoidance"] = summary.analytic_avoidance;
   return json_text(j, 2) + "\n";
 }
 

@@ -100,7 +100,9 @@ struct TrainConfig {
 };
 
 enum class ParamGroup : std::uint8_t { run, env, learner };
-// "run", "env", "learner": the section comments of config.toml.
+// The section comments of config.toml.
+inline constexpr std::pair<std::string_view, ParamGroup> param_group_names[] = {
+    {"run", ParamGroup::run}, {"env", ParamGroup::env}, {"learner", ParamGroup::learner}};
 std::string_view to_string(ParamGroup group);
 
 // Every key of the three schemas, in config.toml order: visit(group, spec, field).

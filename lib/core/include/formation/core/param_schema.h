@@ -129,19 +129,13 @@ constexpr bool list_of_integers() {
   }
 }
 
+// A number as TOML text (floats keep a fraction: "2.0") or, `shown`, as messages print it ("2").
 template <class T>
-std::string number_text(T value) {
+std::string number_text(T value, bool shown = false) {
   if constexpr (std::is_floating_point_v<T>) {
-    return real_text(static_cast<double>(value), std::is_same_v<T, float>);
-  } else {
-    return std::to_string(value);
-  }
-}
-
-template <class T>
-std::string shown_number(T value) {
-  if constexpr (std::is_floating_point_v<T>) {
-    return shown_real(static_cast<double>(value), std::is_same_v<T, float>);
+    const bool single = std::is_same_v<T, float>;
+    return shown ? shown_real(static_cast<double>(value), single)
+                 : real_text(static_cast<double>(value), single);
   } else {
     return std::to_string(value);
   }
@@ -297,7 +291,7 @@ void parse_value(const List& spec, T& field, std::string_view text) {
 template <class T>
 void check_range(const Real& spec, const T& value) {
   if (!detail::in_range(spec, static_cast<double>(value))) {
-    detail::out_of_range(spec.key, detail::shown_number(value), range_text(spec));
+    detail::out_of_range(spec.key, detail::number_text(value, true), range_text(spec));
   }
 }
 template <class T>
@@ -308,7 +302,7 @@ void check_range(const Int& spec, const T& value) {
   const bool above =
       static_cast<unsigned long long>(value) > static_cast<unsigned long long>(spec.hi) &&
       !(std::is_signed_v<T> && value < 0);
-  if (below || above) detail::out_of_range(spec.key, detail::shown_number(value), range_text(spec));
+  if (below || above) detail::out_of_range(spec.key, detail::number_text(value, true), range_text(spec));
 }
 inline void check_range(const Flag&, bool) {}
 template <class E>
@@ -327,7 +321,7 @@ void check_range(const List& spec, const T& values) {
   const auto check = [&](auto number) {
     const auto v = static_cast<double>(number);
     if (!(v >= spec.lo && v <= spec.hi)) {
-      detail::out_of_range(spec.key, detail::shown_number(number), range);
+      detail::out_of_range(spec.key, detail::number_text(number, true), range);
     }
   };
   for (const auto& item : values) {

@@ -7,3 +7,6 @@ foreach(src ${FORMATION_IO_TEST_SOURCES})
   formation_test(io_${name} SOURCES ${src}
                  LIBS formation::lib formation_test_support LABELS io TIMEOUT 120)
 endforeach()
+# Files of earlier builds that must load and re-save to the same bytes (tests/data/README.md).
+target_compile_definitions(io_test_actor_export PRIVATE
+                           FORMATION_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../data")

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <cstring>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 namespace formation::test {
@@ -54,6 +55,16 @@ inline std::size_t section_index(const std::vector<std::byte>& b, const char* na
       return i;
   }
   throw std::out_of_range(std::string("no section ") + name);
+}
+inline std::size_t section_count(const std::vector<std::byte>& b) { return get_u32(b, 16); }
+inline std::string section_name(const std::vector<std::byte>& b, std::size_t i) {
+  const char* name = reinterpret_cast<const char*>(b.data() + entry_at(i));
+  return std::string(name, strnlen(name, 32));
+}
+// Section i's bytes (cereal's endianness flag first).
+inline std::vector<std::byte> section_bytes(const std::vector<std::byte>& b, std::size_t i) {
+  const auto begin = b.begin() + static_cast<std::ptrdiff_t>(section_offset(b, i));
+  return {begin, begin + static_cast<std::ptrdiff_t>(section_size(b, i))};
 }
 inline void rehash_header(std::vector<std::byte>& b) {
   const std::size_t head = head_bytes(b);

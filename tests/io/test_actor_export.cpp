@@ -369,6 +369,31 @@ TEST(MlpShapeIo, RoundTripAndBounds) {
   }
 }
 
+// Exports written by earlier builds (tests/data/README.md) re-save to the same bytes: the
+// encoding is the file format, whatever code writes it.
+TEST(ActorExportCompat, AnEarlierBuildsExportResavesToTheSameBytes) {
+  const fs::path path = fs::path(FORMATION_TEST_DATA) / "actor.bin";
+  EXPECT_EQ(actor_export_bytes(load_actor_export(path)), read_file(path));
+}
+
+// maddpg_actor.bin has the env layout from before the env schema (each key twice): its "env"
+// section is re-saved with each key once, every other section byte for byte.
+TEST(ActorExportCompat, TheOldEnvLayoutResavesItsOtherSectionsUnchanged) {
+  const fs::path path = fs::path(FORMATION_TEST_DATA) / "maddpg_actor.bin";
+  const std::vector<std::byte> old = read_file(path);
+  const std::vector<std::byte> fresh = actor_export_bytes(load_actor_export(path));
+  ASSERT_EQ(test::section_count(fresh), test::section_count(old));
+  for (std::size_t i = 0; i < test::section_count(old); ++i) {
+    const std::string name = test::section_name(old, i);
+    ASSERT_EQ(test::section_name(fresh, i), name);
+    if (name == "env") {
+      EXPECT_LT(test::section_size(fresh, i), test::section_size(old, i));
+    } else {
+      EXPECT_EQ(test::section_bytes(fresh, i), test::section_bytes(old, i)) << name;
+    }
+  }
+}
+
 TEST(ActorExport, EnvParamLookup) {
   const ActorExport a = sample_export();
   EXPECT_EQ(env_param(a, "d"), "0.6");

@@ -6,6 +6,11 @@ formation_test(trainer_test_schema_walk SOURCES test_schema_walk.cpp LIBS format
                LABELS trainer TIMEOUT 60)
 formation_test(trainer_test_seed_list SOURCES test_seed_list.cpp LIBS formation::trainer
                LABELS trainer TIMEOUT 60)
+# A checkpoint of an earlier build re-saves to the same bytes (tests/data/README.md).
+formation_test(trainer_test_checkpoint_compat SOURCES test_checkpoint_compat.cpp
+               LIBS formation::trainer LABELS trainer TIMEOUT 60)
+target_compile_definitions(trainer_test_checkpoint_compat PRIVATE
+                           FORMATION_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../data")
 foreach(name cli resume determinism eval sweep json_keys)
   formation_test(trainer_test_${name} SOURCES test_${name}.cpp
                  LIBS formation::trainer nlohmann_json::nlohmann_json LABELS trainer TIMEOUT 300)

@@ -19,10 +19,10 @@
 //    24+56n    XXH64 (seed 0) of bytes [0, 24+56n): header and table
 //    32+56n    the sections, contiguous, in table order, ending exactly at the end of the file
 //
-// A section is one cereal PortableBinary archive (it starts with cereal's endianness byte).
-// Sections are written through SectionWriter and read through SectionReader, whose every
-// length prefix is checked against the bytes left in the section (and a caller-given maximum)
-// before anything is allocated; a section must be consumed exactly.
+// A section is one cereal PortableBinary archive (it starts with cereal's endianness byte),
+// written through SectionWriter and read through SectionReader (checkpoint_section.h), whose
+// every length prefix is checked against the bytes left in the section (and a caller-given
+// maximum) before anything is allocated; a section must be consumed exactly.
 //
 // Files are byte-identical for the same content: no timestamps, no padding with garbage.
 //
@@ -31,35 +31,19 @@
 // failed write removes its temporary file and leaves the old file untouched.
 #pragma once
 
-#include <Eigen/Core>
-
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
-#include <limits>
-#include <memory>
 #include <set>
 #include <span>
-#include <stdexcept>
 #include <string>
 #include <string_view>
-#include <type_traits>
 #include <vector>
 
-namespace cereal {
-class PortableBinaryOutputArchive;
-class PortableBinaryInputArchive;
-}  // namespace cereal
+#include "formation/core/checkpoint_section.h"
 
 namespace formation {
-
-// Every problem with a checkpoint file: what() is one line,
-// "<path>: <what is wrong> (<valid range or expected value>)".
-class CheckpointError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 // Values are part of the file format: never renumber.
 enum class CheckpointKind : std::uint32_t {
@@ -79,35 +63,6 @@ inline constexpr std::size_t checkpoint_header_bytes = 24;
 inline constexpr std::size_t checkpoint_table_entry_bytes = 56;
 
 // ---- writing -----------------------------------------------------------------------------------
-
-// Serializes values into one section (a cereal portable binary archive over a byte vector).
-class SectionWriter {
- public:
-  explicit SectionWriter(std::vector<char>& out);
-  ~SectionWriter();
-  SectionWriter(const SectionWriter&) = delete;
-  SectionWriter& operator=(const SectionWriter&) = delete;
-
-  // One arithmetic value (bool, integers, float, double) or an enum (as its underlying type).
-  template <class T>
-  void value(const T& x);
-  // A length prefix (u64) then the elements: strings, arrays of arithmetic values.
-  void string(std::string_view s);
-  template <class T>
-  void values(std::span<const T> xs);  // arithmetic T
-  void floats(std::span<const float> xs) { values<float>(xs); }
-  // Eigen: rows and cols (u64 each) then the coefficients column-major.
-  void matrix(const Eigen::Ref<const Eigen::MatrixXf>& m);
-  void vector(const Eigen::Ref<const Eigen::VectorXf>& v);
-
- private:
-  void write_bytes_(const void* data, std::size_t bytes, std::size_t element_size);
-  void write_u64_(std::uint64_t x);
-  std::vector<char>& out_;
-  std::unique_ptr<std::streambuf> buf_;
-  std::unique_ptr<std::ostream> stream_;
-  std::unique_ptr<cereal::PortableBinaryOutputArchive> archive_;
-};
 
 // Collects sections in memory, then writes the file atomically.
 class CheckpointWriter {
@@ -139,59 +94,6 @@ class CheckpointWriter {
 };
 
 // ---- reading -----------------------------------------------------------------------------------
-
-// Reads one section from memory. Every length prefix is checked before anything is resized:
-// against the bytes left in the section and against the caller's maximum. Errors throw
-// CheckpointError "<path>: section '<name>': <what> (<expected>)".
-class SectionReader {
- public:
-  SectionReader(std::span<const char> bytes, std::string context);
-  ~SectionReader();
-  SectionReader(const SectionReader&) = delete;
-  SectionReader& operator=(const SectionReader&) = delete;
-
-  template <class T>
-  void value(T& x);  // arithmetic or enum
-  template <class T>
-  T value() {
-    T x{};
-    value(x);
-    return x;
-  }
-  // `what` names the field in error messages.
-  std::string string(std::size_t max_size, std::string_view what);
-  // Any length up to max_count elements.
-  template <class T>
-  void values(std::vector<T>& out, std::size_t max_count, std::string_view what);
-  // Exactly out.size() elements, read into existing memory (no allocation).
-  template <class T>
-  void values_exact(std::span<T> out, std::string_view what);
-  void floats(std::vector<float>& out, std::size_t max_count, std::string_view what) {
-    values<float>(out, max_count, what);
-  }
-  // Matrix of any shape within the bounds, or (exact) of the given shape.
-  void matrix(Eigen::MatrixXf& m, std::int64_t max_rows, std::int64_t max_cols,
-              std::string_view what);
-  void matrix_exact(Eigen::Ref<Eigen::MatrixXf> m, std::string_view what);
-  void vector(Eigen::VectorXf& v, std::int64_t max_size, std::string_view what);
-  void vector_exact(Eigen::Ref<Eigen::VectorXf> v, std::string_view what);
-
-  // Reads a length prefix and checks it: <= max_count and count*element_size <= remaining().
-  std::uint64_t length(std::size_t element_size, std::uint64_t max_count, std::string_view what);
-
-  std::uint64_t remaining() const;
-  const std::string& context() const { return context_; }
-  // Throws CheckpointError "<context>: <what> (<expected>)".
-  [[noreturn]] void fail(std::string_view what, std::string_view expected) const;
-
- private:
-  void read_bytes_(void* data, std::size_t bytes, std::size_t element_size);
-  std::uint64_t read_u64_();
-  std::string context_;
-  std::unique_ptr<std::streambuf> buf_;
-  std::unique_ptr<std::istream> stream_;
-  std::unique_ptr<cereal::PortableBinaryInputArchive> archive_;
-};
 
 // Opens and fully validates a file: size, magic, version, kind, table, no trailing bytes, every
 // checksum. It reads the fixed header first, then the table, and the sections only once the
@@ -238,63 +140,5 @@ class CheckpointReader {
 // Reads the kind of a checkpoint file without validating the rest (for `formation inspect`).
 // Throws CheckpointError when the file is too small or its magic is wrong.
 CheckpointKind peek_checkpoint_kind(const std::filesystem::path& path);
-
-// ---- templates ---------------------------------------------------------------------------------
-
-template <class T>
-void SectionWriter::value(const T& x) {
-  if constexpr (std::is_enum_v<T>) {
-    const auto u = static_cast<std::underlying_type_t<T>>(x);
-    value(u);
-  } else {
-    static_assert(std::is_arithmetic_v<T>, "SectionWriter::value: arithmetic or enum types only");
-    write_bytes_(&x, sizeof(T), sizeof(T));
-  }
-}
-
-template <class T>
-void SectionWriter::values(std::span<const T> xs) {
-  static_assert(std::is_arithmetic_v<T>, "SectionWriter::values: arithmetic types only");
-  write_u64_(xs.size());
-  write_bytes_(xs.data(), xs.size_bytes(), sizeof(T));
-}
-
-template <class T>
-void SectionReader::value(T& x) {
-  if constexpr (std::is_enum_v<T>) {
-    std::underlying_type_t<T> u{};
-    value(u);
-    x = static_cast<T>(u);
-  } else if constexpr (std::is_same_v<T, bool>) {
-    std::uint8_t b = 0;
-    read_bytes_(&b, 1, 1);
-    if (b > 1) fail("bool value " + std::to_string(b), "0 or 1");
-    x = b != 0;
-  } else {
-    static_assert(std::is_arithmetic_v<T>, "SectionReader::value: arithmetic or enum types only");
-    read_bytes_(&x, sizeof(T), sizeof(T));
-  }
-}
-
-template <class T>
-void SectionReader::values(std::vector<T>& out, std::size_t max_count, std::string_view what) {
-  static_assert(std::is_arithmetic_v<T> && !std::is_same_v<T, bool>,
-                "SectionReader::values: arithmetic types only");
-  const std::uint64_t n = length(sizeof(T), max_count, what);
-  out.resize(static_cast<std::size_t>(n));
-  read_bytes_(out.data(), static_cast<std::size_t>(n) * sizeof(T), sizeof(T));
-}
-
-template <class T>
-void SectionReader::values_exact(std::span<T> out, std::string_view what) {
-  static_assert(std::is_arithmetic_v<T> && !std::is_same_v<T, bool>,
-                "SectionReader::values_exact: arithmetic types only");
-  const std::uint64_t n = length(sizeof(T), std::numeric_limits<std::uint64_t>::max(), what);
-  if (n != out.size()) {
-    fail(std::string(what) + " has " + std::to_string(n) + " elements",
-         "expected " + std::to_string(out.size()));
-  }
-  read_bytes_(out.data(), out.size_bytes(), sizeof(T));
-}
 
 }  // namespace formation

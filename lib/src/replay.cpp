@@ -51,6 +51,24 @@ std::int64_t chunk_slots(const ReplayLayout& layout) {
 
 constexpr std::uint32_t replay_section_version = 1;
 
+// "<prefix>.meta" after its version (read first, so that a file of another version is named as
+// such before its fields are parsed). The chunks' columns take the bulk path
+// (checkpoint_section.h): each is a slice of a column of the preallocated storage.
+struct ReplayMeta {
+  ReplayLayout layout;
+  std::int64_t size = 0;
+  std::int64_t cursor = 0;
+  std::uint64_t total_added = 0;
+  std::int64_t per_chunk = 0;
+  std::int64_t chunks = 0;
+};
+
+template <class Archive>
+void serialize(Archive& ar, ReplayMeta& m) {
+  ar(m.layout.num_agents, m.layout.obs_dim, m.layout.act_dim, m.layout.capacity, m.size, m.cursor,
+     m.total_added, m.per_chunk, m.chunks);
+}
+
 }  // namespace
 
 std::int64_t floats_per_transition(const ReplayLayout& layout) {
@@ -289,15 +307,7 @@ void ReplayBuffer::save(CheckpointWriter& writer, std::string_view prefix) const
   const std::int64_t chunks = par::num_blocks_for(size_, per_chunk);
   writer.add_section(std::string(prefix) + ".meta", [&](SectionWriter& w) {
     w.value(replay_section_version);
-    w.value(static_cast<std::int32_t>(layout_.num_agents));
-    w.value(static_cast<std::int32_t>(layout_.obs_dim));
-    w.value(static_cast<std::int32_t>(layout_.act_dim));
-    w.value(layout_.capacity);
-    w.value(size_);
-    w.value(cursor_);
-    w.value(total_added_);
-    w.value(per_chunk);
-    w.value(chunks);
+    w.object(ReplayMeta{layout_, size_, cursor_, total_added_, per_chunk, chunks});
   });
   const std::int64_t cap = layout_.capacity;
   const std::int64_t obs_features = layout_.num_agents * layout_.obs_dim;
@@ -333,10 +343,9 @@ void ReplayBuffer::load(const CheckpointReader& reader, std::string_view prefix)
       r.fail("replay section version " + std::to_string(version),
              "expected " + std::to_string(replay_section_version));
     }
-    const auto agents = r.value<std::int32_t>();
-    const auto obs_dim = r.value<std::int32_t>();
-    const auto act_dim = r.value<std::int32_t>();
-    const auto capacity = r.value<std::int64_t>();
+    ReplayMeta stored;
+    r.object(stored);
+    const auto [agents, obs_dim, act_dim, capacity] = stored.layout;
     if (agents != layout_.num_agents || obs_dim != layout_.obs_dim || act_dim != layout_.act_dim ||
         capacity != layout_.capacity) {
       r.fail("stored layout is agents " + std::to_string(agents) + ", obs_dim " +
@@ -346,11 +355,11 @@ void ReplayBuffer::load(const CheckpointReader& reader, std::string_view prefix)
                  std::to_string(layout_.obs_dim) + ", act_dim " + std::to_string(layout_.act_dim) +
                  ", capacity " + std::to_string(layout_.capacity));
     }
-    size = r.value<std::int64_t>();
-    cursor = r.value<std::int64_t>();
-    total = r.value<std::uint64_t>();
-    const auto per_chunk = r.value<std::int64_t>();
-    chunks = r.value<std::int64_t>();
+    size = stored.size;
+    cursor = stored.cursor;
+    total = stored.total_added;
+    const std::int64_t per_chunk = stored.per_chunk;
+    chunks = stored.chunks;
     if (size < 0 || size > capacity) {
       r.fail("size " + std::to_string(size), "0.." + std::to_string(capacity));
     }

@@ -10,6 +10,9 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <limits>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -382,6 +385,167 @@ TEST(CheckpointFile, SectionContentErrorsNameFileAndSection) {
   // Exceptions thrown by the parser's own checks become CheckpointError too.
   EXPECT_EQ(message("alpha", [](SectionReader&) { throw std::invalid_argument("bad thing"); }),
             "s.ckpt: section 'alpha': bad thing (valid content)");
+}
+
+// ---- structured payloads through cereal serialize() (checkpoint_section.h) --------------------
+
+enum class Mode : std::uint8_t { off = 0, on = 1, both = 2 };
+
+struct Counters {
+  std::int64_t steps = 0;
+  double sum = 0;
+  std::int32_t robots = 0;
+  bool done = false;
+  Mode mode = Mode::off;
+};
+
+template <class Archive>
+void serialize(Archive& ar, Counters& c) {
+  ar(c.steps, c.sum, c.robots, c.done, c.mode);
+}
+
+struct Shape {
+  std::vector<int> sizes;
+  std::vector<Mode> modes;
+  std::string name;
+};
+
+template <class Archive>
+void serialize(Archive& ar, Shape& s) {
+  ar(bounded(s.sizes, 8, "sizes"), bounded(s.modes, 8, "modes"), bounded(s.name, 16, "name"));
+}
+
+const Counters sample_counters{-12345678901, 0.375, 64, true, Mode::both};
+const Shape sample_shape{{12, 64, 2}, {Mode::on, Mode::off}, "actor"};
+
+// The bytes of a section written by `fill`.
+std::vector<std::byte> section_of(const std::function<void(SectionWriter&)>& fill) {
+  CheckpointWriter w(CheckpointKind::learner_state);
+  w.add_section("s", fill);
+  return test::section_bytes(w.bytes(), 0);
+}
+
+TEST(CheckpointSection, ObjectsWriteTheBytesOfTheValuePath) {
+  const std::vector<std::byte> by_object = section_of([](SectionWriter& s) {
+    s.object(sample_counters, sample_shape);
+    s.object(std::vector<float>{1.5F, -2.0F}, std::string("text"),
+             std::map<std::string, std::string>{{"b", "2"}, {"a", "1"}});
+  });
+  const std::vector<std::byte> by_value = section_of([](SectionWriter& s) {
+    s.value(sample_counters.steps);
+    s.value(sample_counters.sum);
+    s.value(sample_counters.robots);
+    s.value(sample_counters.done);
+    s.value(sample_counters.mode);
+    s.values<int>(sample_shape.sizes);
+    s.value(std::uint64_t{2});
+    s.value(Mode::on);
+    s.value(Mode::off);
+    s.string("actor");
+    s.floats(std::vector<float>{1.5F, -2.0F});
+    s.string("text");
+    s.value(std::uint64_t{2});  // a map: its size, then key and value of each entry in key order
+    s.string("a");
+    s.string("1");
+    s.string("b");
+    s.string("2");
+  });
+  EXPECT_EQ(by_object, by_value);
+  // Little endian after cereal's endianness flag (1: little).
+  ASSERT_GE(by_object.size(), 9U);
+  EXPECT_EQ(by_object[0], std::byte{1});
+  EXPECT_EQ(test::get_u64(by_object, 1), static_cast<std::uint64_t>(sample_counters.steps));
+}
+
+TEST(CheckpointSection, ObjectsReadBackThroughTheirSerialize) {
+  CheckpointWriter w(CheckpointKind::learner_state);
+  w.add_section("s", [](SectionWriter& s) { s.object(sample_counters, sample_shape); });
+  const CheckpointReader r(w.bytes(), "o.ckpt", CheckpointKind::learner_state);
+  r.read_section("s", [](SectionReader& s) {
+    Counters c;
+    Shape shape;
+    s.object(c, shape);
+    EXPECT_EQ(c.steps, sample_counters.steps);
+    EXPECT_EQ(c.sum, sample_counters.sum);
+    EXPECT_EQ(c.robots, sample_counters.robots);
+    EXPECT_EQ(c.done, sample_counters.done);
+    EXPECT_EQ(c.mode, sample_counters.mode);
+    EXPECT_EQ(shape.sizes, sample_shape.sizes);
+    EXPECT_EQ(shape.modes, sample_shape.modes);
+    EXPECT_EQ(shape.name, sample_shape.name);
+  });
+}
+
+// What reading `bytes` (one section "s") as a Counters then a Shape says.
+std::string object_error(const std::vector<std::byte>& bytes) {
+  const CheckpointReader r(bytes, "o.ckpt", CheckpointKind::learner_state);
+  try {
+    r.read_section("s", [](SectionReader& s) {
+      Counters c;
+      Shape shape;
+      s.object(c, shape);
+    });
+  } catch (const CheckpointError& e) {
+    return e.what();
+  }
+  return "loaded";
+}
+
+TEST(CheckpointSection, ObjectsAreReadThroughTheChecks) {
+  auto bytes_of = [](const std::function<void(SectionWriter&)>& fill) {
+    CheckpointWriter w(CheckpointKind::learner_state);
+    w.add_section("s", fill);
+    return w.bytes();
+  };
+  // A short section fails at the first missing field.
+  EXPECT_EQ(object_error(bytes_of([](SectionWriter& s) { s.value(std::int64_t{1}); })),
+            "o.ckpt: section 's': truncated: 8 bytes needed (0 bytes left in the section)");
+  // A bool is 0 or 1.
+  EXPECT_EQ(object_error(bytes_of([](SectionWriter& s) {
+              s.value(std::int64_t{1});
+              s.value(1.0);
+              s.value(std::int32_t{4});
+              s.value(std::uint8_t{2});
+            })),
+            "o.ckpt: section 's': bool value 2 (0 or 1)");
+  // A bounded member's maximum.
+  Shape long_name = sample_shape;
+  long_name.name.assign(17, 'x');
+  EXPECT_EQ(object_error(bytes_of([&](SectionWriter& s) { s.object(sample_counters, long_name); })),
+            "o.ckpt: section 's': name has length 17 (at most 16)");
+}
+
+TEST(CheckpointSection, HugeBoundedLengthsAreRejectedWithoutAllocating) {
+  // Each of the shape's three containers in turn claims 2^40 elements, under a maximum the
+  // caller made huge: only the bytes left stop it.
+  struct Huge {
+    std::vector<int> sizes;
+    std::vector<Mode> modes;
+    std::string name;
+  };
+  for (int which = 0; which < 3; ++which) {
+    CheckpointWriter w(CheckpointKind::learner_state);
+    w.add_section("s", [&](SectionWriter& s) {
+      for (int k = 0; k < which; ++k) s.value(std::uint64_t{0});
+      s.value(std::uint64_t{1} << 40U);
+      s.value(std::uint32_t{7});
+    });
+    const CheckpointReader r(w.bytes(), "huge.ckpt", CheckpointKind::learner_state);
+    const test::CountedLoad load = count_failed_load([&] {
+      r.read_section("s", [&](SectionReader& s) {
+        Huge h;
+        const auto most = std::numeric_limits<std::uint64_t>::max();
+        s.object(bounded(h.sizes, most, "sizes"), bounded(h.modes, most, "modes"),
+                 bounded(h.name, most, "name"));
+      });
+    });
+    const char* names[] = {"sizes", "modes", "name"};
+    EXPECT_NE(load.what.find(std::string(names[which]) + " has length 1099511627776"),
+              std::string::npos)
+        << load.what;
+    EXPECT_NE(load.what.find("fit in the 4 bytes left"), std::string::npos) << load.what;
+    EXPECT_LT(load.stats.largest, 1 << 20);
+  }
 }
 
 TEST(CheckpointFile, BadEndiannessFlagIsRejected) {

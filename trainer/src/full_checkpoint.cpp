@@ -4,25 +4,47 @@
 #include "formation/core/checkpoint_file.h"
 
 namespace formation::trainer {
-namespace {
 
 constexpr std::size_t kMaxConfigText = 1 << 20;
+constexpr std::size_t kMaxFingerprint = 4096;
 
-void write_counters(SectionWriter& w, const TrainCounters& c) {
-  w.value(c.iteration);
-  w.value(c.env_steps);
-  w.value(c.episodes);
-  w.value(c.updates);
+// The sections' structs through cereal (checkpoint_section.h). In this namespace rather than an
+// unnamed one: cereal finds serialize() by argument-dependent lookup, which ignores the
+// using-directive of an unnamed namespace.
+template <class Archive>
+void serialize(Archive& ar, TrainCounters& c) {
+  ar(c.iteration, c.env_steps, c.episodes, c.updates);
 }
 
-void read_counters(SectionReader& r, TrainCounters& c) {
-  r.value(c.iteration);
-  r.value(c.env_steps);
-  r.value(c.episodes);
-  r.value(c.updates);
+template <class Archive>
+void serialize(Archive& ar, MetricWindow& m) {
+  ar(m.episodes, m.sum_return, m.sum_final_error, m.collided_episodes, m.collision_pair_steps,
+     m.updates, m.sum_critic_loss, m.sum_actor_loss, m.sum_approx_loss, m.sum_approx_distance);
+}
+
+// "trainer.meta" after its version, which is written and checked on its own first so that a file
+// of another version is named as such before its fields are parsed.
+template <class Archive>
+void serialize(Archive& ar, CheckpointMeta& m) {
+  ar(m.counters, bounded(m.config_toml, kMaxConfigText, "config"),
+     bounded(m.build_fingerprint, kMaxFingerprint, "build fingerprint"));
+}
+
+namespace {
+
+CheckpointMeta read_meta(SectionReader& r) {
+  CheckpointMeta meta;
+  r.value(meta.version);
+  if (meta.version != kTrainerCheckpointVersion) {
+    r.fail("trainer checkpoint version " + std::to_string(meta.version),
+           "version " + std::to_string(kTrainerCheckpointVersion));
+  }
+  r.object(meta);
+  const TrainCounters& c = meta.counters;
   if (c.iteration < 0 || c.env_steps < 0 || c.episodes < 0 || c.updates < 0) {
     r.fail("negative counter", "counters >= 0");
   }
+  return meta;
 }
 
 }  // namespace
@@ -30,24 +52,12 @@ void read_counters(SectionReader& r, TrainCounters& c) {
 void save_full_checkpoint(const std::filesystem::path& path, const TrainerState& s) {
   CheckpointWriter writer(CheckpointKind::learner_state);
   writer.add_section("trainer.meta", [&](SectionWriter& w) {
-    w.value(kTrainerCheckpointVersion);
-    write_counters(w, s.counters);
-    w.string(to_toml(s.config));
-    w.string(build_info::fingerprint);
+    const CheckpointMeta meta{kTrainerCheckpointVersion, s.counters, to_toml(s.config),
+                              build_info::fingerprint};
+    w.value(meta.version);
+    w.object(meta);
   });
-  writer.add_section("trainer.window", [&](SectionWriter& w) {
-    const MetricWindow& m = s.window;
-    w.value(m.episodes);
-    w.value(m.sum_return);
-    w.value(m.sum_final_error);
-    w.value(m.collided_episodes);
-    w.value(m.collision_pair_steps);
-    w.value(m.updates);
-    w.value(m.sum_critic_loss);
-    w.value(m.sum_actor_loss);
-    w.value(m.sum_approx_loss);
-    w.value(m.sum_approx_distance);
-  });
+  writer.add_section("trainer.window", [&](SectionWriter& w) { w.object(s.window); });
   maddpg::save_learner(s.learner, writer);
   s.replay.save(writer, "replay");
   writer.add_section("env.state", [&](SectionWriter& w) {
@@ -67,16 +77,7 @@ void save_full_checkpoint(const std::filesystem::path& path, const TrainerState&
 CheckpointMeta read_checkpoint_meta(const std::filesystem::path& path) {
   const CheckpointReader reader(path, CheckpointKind::learner_state);
   CheckpointMeta meta;
-  reader.read_section("trainer.meta", [&](SectionReader& r) {
-    r.value(meta.version);
-    if (meta.version != kTrainerCheckpointVersion) {
-      r.fail("trainer checkpoint version " + std::to_string(meta.version),
-             "version " + std::to_string(kTrainerCheckpointVersion));
-    }
-    read_counters(r, meta.counters);
-    meta.config_toml = r.string(kMaxConfigText, "config");
-    meta.build_fingerprint = r.string(4096, "build fingerprint");
-  });
+  reader.read_section("trainer.meta", [&](SectionReader& r) { meta = read_meta(r); });
   return meta;
 }
 
@@ -84,15 +85,9 @@ void load_full_checkpoint(const std::filesystem::path& path, TrainerState& s) {
   const CheckpointReader reader(path, CheckpointKind::learner_state);
   TrainCounters counters;
   reader.read_section("trainer.meta", [&](SectionReader& r) {
-    std::uint32_t version = 0;
-    r.value(version);
-    if (version != kTrainerCheckpointVersion) {
-      r.fail("trainer checkpoint version " + std::to_string(version),
-             "version " + std::to_string(kTrainerCheckpointVersion));
-    }
-    read_counters(r, counters);
-    const std::string config = r.string(kMaxConfigText, "config");
-    (void)r.string(4096, "build fingerprint");
+    const CheckpointMeta meta = read_meta(r);
+    counters = meta.counters;
+    const std::string& config = meta.config_toml;
     // Everything that shapes the trained bits must match; the resume-changeable keys may not.
     const TrainConfig stored = [&] {
       try {
@@ -111,18 +106,7 @@ void load_full_checkpoint(const std::filesystem::path& path, TrainerState& s) {
     }
   });
   MetricWindow window;
-  reader.read_section("trainer.window", [&](SectionReader& r) {
-    r.value(window.episodes);
-    r.value(window.sum_return);
-    r.value(window.sum_final_error);
-    r.value(window.collided_episodes);
-    r.value(window.collision_pair_steps);
-    r.value(window.updates);
-    r.value(window.sum_critic_loss);
-    r.value(window.sum_actor_loss);
-    r.value(window.sum_approx_loss);
-    r.value(window.sum_approx_distance);
-  });
+  reader.read_section("trainer.window", [&](SectionReader& r) { r.object(window); });
   maddpg::load_learner(s.learner, reader);
   s.replay.load(reader, "replay");
   envs::FormationState env = s.batch.saved_state();  // every field sized for this batch

@@ -31,6 +31,17 @@ std::map<std::string, std::string> current_env_keys(std::map<std::string, std::s
   return current;
 }
 
+// The "meta" section's fields in file order, for writing (Export = const ActorExport) and for
+// reading (ActorExport): num_robots and observation_dim (int: 4 bytes), the two strings, seed,
+// iteration.
+template <class Section, class Export>
+void meta_fields(Section& section, Export& a) {
+  section.object(a.num_robots, a.observation_dim,
+                 bounded(a.observation_layout, actor_export_max_string, "observation_layout"),
+                 bounded(a.build_fingerprint, actor_export_max_string, "build_fingerprint"), a.seed,
+                 a.iteration);
+}
+
 }  // namespace
 
 void validate(const ActorExport& actors) {
@@ -115,21 +126,9 @@ void validate(const ActorExport& actors) {
 std::vector<std::byte> actor_export_bytes(const ActorExport& actors) {
   validate(actors);
   CheckpointWriter writer(CheckpointKind::actor_export);
-  writer.add_section("meta", [&](SectionWriter& w) {
-    w.value(static_cast<std::int32_t>(actors.num_robots));
-    w.value(static_cast<std::int32_t>(actors.observation_dim));
-    w.string(actors.observation_layout);
-    w.string(actors.build_fingerprint);
-    w.value(actors.seed);
-    w.value(actors.iteration);
-  });
-  writer.add_section("env", [&](SectionWriter& w) {
-    w.value(static_cast<std::uint64_t>(actors.env_params.size()));
-    for (const auto& [key, value] : actors.env_params) {
-      w.string(key);
-      w.string(value);
-    }
-  });
+  writer.add_section("meta", [&](SectionWriter& w) { meta_fields(w, actors); });
+  // cereal's std::map: the entry count, then each key and value, in key order.
+  writer.add_section("env", [&](SectionWriter& w) { w.object(actors.env_params); });
   for (std::size_t i = 0; i < actors.shapes.size(); ++i) {
     writer.add_section("actor." + std::to_string(i), [&](SectionWriter& w) {
       write_mlp_shape(w, actors.shapes[i]);
@@ -148,8 +147,7 @@ namespace {
 ActorExport parse_actor_export(const CheckpointReader& reader) {
   ActorExport a;
   reader.read_section("meta", [&](SectionReader& r) {
-    a.num_robots = r.value<std::int32_t>();
-    a.observation_dim = r.value<std::int32_t>();
+    meta_fields(r, a);
     if (a.num_robots < 1 || a.num_robots > actor_export_max_robots) {
       r.fail("num_robots is " + std::to_string(a.num_robots),
              "1.." + std::to_string(actor_export_max_robots));
@@ -158,12 +156,10 @@ ActorExport parse_actor_export(const CheckpointReader& reader) {
       r.fail("observation_dim is " + std::to_string(a.observation_dim),
              "1.." + std::to_string(actor_export_max_observation_dim));
     }
-    a.observation_layout = r.string(actor_export_max_string, "observation_layout");
-    a.build_fingerprint = r.string(actor_export_max_string, "build_fingerprint");
-    a.seed = r.value<std::uint64_t>();
-    a.iteration = r.value<std::uint64_t>();
   });
   reader.read_section("env", [&](SectionReader& r) {
+    // cereal's std::map encoding, read entry by entry: each string bounded, and the keys checked
+    // to be sorted and unique (cereal's map loader keeps the first of two equal keys silently).
     // Each entry takes at least two 8-byte length prefixes.
     const std::uint64_t n = r.length(16, actor_export_max_env_params, "env parameter count");
     for (std::uint64_t k = 0; k < n; ++k) {

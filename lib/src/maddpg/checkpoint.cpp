@@ -9,12 +9,46 @@ namespace formation::maddpg {
 namespace {
 
 constexpr std::uint32_t learner_section_version = 1;
+constexpr std::size_t max_stored_hidden_layers = 64;
 
-void write_ints(SectionWriter& out, const std::vector<int>& v) {
-  std::vector<std::int32_t> copy(v.begin(), v.end());
-  out.values<std::int32_t>(copy);
+// "learner.meta" after its version, which is read first so that a file of another version is
+// named as such before its fields are parsed: the config fields that fix the sections' sizes,
+// and the update counter.
+struct LearnerMeta {
+  std::int32_t num_agents = 0;
+  std::int32_t obs_dim = 0;
+  std::int32_t act_dim = 0;
+  Algo algo = Algo::maddpg;
+  PolicyKnowledge policy_knowledge = PolicyKnowledge::known;
+  std::vector<int> actor_hidden;
+  std::vector<int> critic_hidden;
+  std::vector<int> approx_hidden;
+  std::int64_t update_count = 0;
+};
+
+template <class Archive>
+void serialize(Archive& ar, LearnerMeta& m) {
+  ar(m.num_agents, m.obs_dim, m.act_dim, m.algo, m.policy_knowledge,
+     bounded(m.actor_hidden, max_stored_hidden_layers, "actor_hidden"),
+     bounded(m.critic_hidden, max_stored_hidden_layers, "critic_hidden"),
+     bounded(m.approx_hidden, max_stored_hidden_layers, "approx_hidden"), m.update_count);
 }
 
+LearnerMeta learner_meta(const MaddpgLearner& learner) {
+  const MaddpgConfig& c = learner.config;
+  return {.num_agents = c.num_agents,
+          .obs_dim = c.obs_dim,
+          .act_dim = c.act_dim,
+          .algo = c.algo,
+          .policy_knowledge = c.policy_knowledge,
+          .actor_hidden = c.actor_hidden,
+          .critic_hidden = c.critic_hidden,
+          .approx_hidden = c.approx_hidden,
+          .update_count = learner.update_count};
+}
+
+// Weights and Adam moments take the bulk path (checkpoint_section.h): read with values_exact into
+// the vectors the config has already sized.
 void write_net(SectionWriter& out, const TrainedNet& net) {
   out.floats(net.params);
   out.floats(net.target);
@@ -44,10 +78,9 @@ void expect_equal(SectionReader& in, const char* key, T stored, T ours) {
   }
 }
 
-void expect_ints(SectionReader& in, const char* key, const std::vector<int>& ours) {
-  std::vector<std::int32_t> stored;
-  in.values<std::int32_t>(stored, 64, key);
-  if (stored.size() != ours.size() || !std::equal(stored.begin(), stored.end(), ours.begin())) {
+void expect_ints(SectionReader& in, const char* key, const std::vector<int>& stored,
+                 const std::vector<int>& ours) {
+  if (stored != ours) {
     in.fail(std::string("learner config ") + key + " differs", "this learner's layer sizes");
   }
 }
@@ -60,15 +93,7 @@ void save_learner(const MaddpgLearner& learner, CheckpointWriter& writer) {
   const MaddpgConfig& c = learner.config;
   writer.add_section("learner.meta", [&](SectionWriter& out) {
     out.value(learner_section_version);
-    out.value(static_cast<std::int32_t>(c.num_agents));
-    out.value(static_cast<std::int32_t>(c.obs_dim));
-    out.value(static_cast<std::int32_t>(c.act_dim));
-    out.value(c.algo);
-    out.value(c.policy_knowledge);
-    write_ints(out, c.actor_hidden);
-    write_ints(out, c.critic_hidden);
-    write_ints(out, c.approx_hidden);
-    out.value(learner.update_count);
+    out.object(learner_meta(learner));
   });
   for (int i = 0; i < c.num_agents; ++i) {
     const AgentNets& nets = learner.agents[static_cast<std::size_t>(i)];
@@ -91,16 +116,19 @@ void load_learner(MaddpgLearner& learner, const CheckpointReader& reader) {
       in.fail("learner section version " + std::to_string(version),
               std::to_string(learner_section_version));
     }
-    expect_equal<std::int32_t>(in, "num_agents", in.value<std::int32_t>(), c.num_agents);
-    expect_equal<std::int32_t>(in, "obs_dim", in.value<std::int32_t>(), c.obs_dim);
-    expect_equal<std::int32_t>(in, "act_dim", in.value<std::int32_t>(), c.act_dim);
-    expect_equal<int>(in, "algo", static_cast<int>(in.value<Algo>()), static_cast<int>(c.algo));
-    expect_equal<int>(in, "policy_knowledge", static_cast<int>(in.value<PolicyKnowledge>()),
-                      static_cast<int>(c.policy_knowledge));
-    expect_ints(in, "actor_hidden", c.actor_hidden);
-    expect_ints(in, "critic_hidden", c.critic_hidden);
-    expect_ints(in, "approx_hidden", c.approx_hidden);
-    in.value(update_count);
+    LearnerMeta stored;
+    in.object(stored);
+    const LearnerMeta ours = learner_meta(learner);
+    expect_equal(in, "num_agents", stored.num_agents, ours.num_agents);
+    expect_equal(in, "obs_dim", stored.obs_dim, ours.obs_dim);
+    expect_equal(in, "act_dim", stored.act_dim, ours.act_dim);
+    expect_equal<int>(in, "algo", static_cast<int>(stored.algo), static_cast<int>(ours.algo));
+    expect_equal<int>(in, "policy_knowledge", static_cast<int>(stored.policy_knowledge),
+                      static_cast<int>(ours.policy_knowledge));
+    expect_ints(in, "actor_hidden", stored.actor_hidden, ours.actor_hidden);
+    expect_ints(in, "critic_hidden", stored.critic_hidden, ours.critic_hidden);
+    expect_ints(in, "approx_hidden", stored.approx_hidden, ours.approx_hidden);
+    update_count = stored.update_count;
     if (update_count < 0) in.fail("update_count " + std::to_string(update_count), ">= 0");
   });
   for (int i = 0; i < c.num_agents; ++i) {

@@ -1,9 +1,48 @@
 // One section of a checkpoint file (checkpoint_file.h frames and checks the file around it): a
 // cereal PortableBinary archive, little endian, starting with cereal's endianness byte.
 // SectionWriter appends values to it; SectionReader reads them back from verified bytes in
-// memory, and every length prefix it reads is checked against the bytes left in the section (and
-// a caller-given maximum) before anything is allocated. A section must be consumed exactly.
+// memory. A section must be consumed exactly.
+//
+// Structured payloads (shapes, configs, counters) are plain structs with a cereal serialize()
+// beside them or in their io file, written with SectionWriter::object and read with
+// SectionReader::object:
+//
+//   template <class Archive>
+//   void serialize(Archive& ar, TrainCounters& c) {
+//     ar(c.iteration, c.env_steps, c.episodes, c.updates);
+//   }
+//   w.object(counters);  // cereal's PortableBinaryOutputArchive
+//   r.object(counters);  // the same serialize() through SectionInputArchive
+//
+// cereal validates nothing: its input archive resizes a vector or a string to whatever length
+// the bytes claim. So the reader never hands the bytes to it. SectionReader::object runs
+// serialize() with SectionInputArchive, which
+//   - reads every scalar through SectionReader::value: checked against the bytes left, a bool 0
+//     or 1; an enum goes through cereal's load_minimal as its underlying type (check its range
+//     after reading);
+//   - has no loader for cereal's size tags, so a std::vector or std::string member does not
+//     compile on the reading side. Such a member is wrapped in bounded(member, max, "name"): the
+//     writer encodes it as cereal encodes the container (a u64 count, then the elements), the
+//     reader checks the count against `max` and against the bytes left before it resizes.
+// A struct of arithmetic and enum members can therefore allocate nothing while it is read, and a
+// short section fails at its first missing field ("truncated: 8 bytes needed"), so such a struct
+// needs no size check of its own up front.
+//
+// The bulk path (values, values_exact, floats, matrix, vector) is for large arrays: weights, Adam
+// moments, replay columns, the env state. They are read into memory the config has already sized,
+// often a slice of a larger array (a replay chunk of a column), and values_exact checks the exact
+// count and allocates nothing, which cereal's vector loader cannot do. The bytes are the same as
+// cereal's encoding of a vector of arithmetic values: a u64 count, then the elements.
+//
+// Every length prefix SectionReader reads is checked against the bytes left in the section (and
+// a caller-given maximum) before anything is allocated.
 #pragma once
+
+#include <cereal/archives/portable_binary.hpp>
+#include <cereal/cereal.hpp>
+#include <cereal/types/map.hpp>
+#include <cereal/types/string.hpp>
+#include <cereal/types/vector.hpp>
 
 #include <Eigen/Core>
 
@@ -16,12 +55,13 @@
 #include <string>
 #include <string_view>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
-namespace cereal {
-class PortableBinaryOutputArchive;
-class PortableBinaryInputArchive;
-}  // namespace cereal
+// The format stores an int in 4 bytes and every length as a u64, cereal's size type.
+static_assert(sizeof(int) == 4, "checkpoint sections store int as 4 bytes");
+static_assert(std::is_same_v<cereal::size_type, std::uint64_t>,
+              "checkpoint sections store lengths as cereal's default u64 size type");
 
 namespace formation {
 
@@ -51,6 +91,12 @@ class SectionWriter {
   // Eigen: rows and cols (u64 each) then the coefficients column-major.
   void matrix(const Eigen::Ref<const Eigen::MatrixXf>& m);
   void vector(const Eigen::Ref<const Eigen::VectorXf>& v);
+  // Values cereal can serialize, in order, through the section's archive: arithmetic values,
+  // enums, std::string, std::vector, std::map, structs with serialize(), bounded() members.
+  template <class... T>
+  void object(const T&... xs) {
+    (*archive_)(xs...);
+  }
 
  private:
   void write_bytes_(const void* data, std::size_t bytes, std::size_t element_size);
@@ -96,6 +142,10 @@ class SectionReader {
   void matrix_exact(Eigen::Ref<Eigen::MatrixXf> m, std::string_view what);
   void vector(Eigen::VectorXf& v, std::int64_t max_size, std::string_view what);
   void vector_exact(Eigen::Ref<Eigen::VectorXf> v, std::string_view what);
+  // What SectionWriter::object wrote, through the same serialize() functions run by
+  // SectionInputArchive: arithmetic values, enums, structs, bounded() vectors and strings.
+  template <class... T>
+  void object(T&&... xs);
 
   // Reads a length prefix and checks it: <= max_count and count*element_size <= remaining().
   std::uint64_t length(std::size_t element_size, std::uint64_t max_count, std::string_view what);
@@ -113,6 +163,74 @@ class SectionReader {
   std::unique_ptr<std::istream> stream_;
   std::unique_ptr<cereal::PortableBinaryInputArchive> archive_;
 };
+
+// ---- reading cereal serialize() functions -------------------------------------------------------
+
+// The input archive of SectionReader::object (see the file comment): every scalar through
+// SectionReader::value, containers only through bounded().
+class SectionInputArchive
+    : public cereal::InputArchive<SectionInputArchive, cereal::AllowEmptyClassElision> {
+ public:
+  explicit SectionInputArchive(SectionReader& reader)
+      : cereal::InputArchive<SectionInputArchive, cereal::AllowEmptyClassElision>(this),
+        reader_(reader) {}
+  SectionReader& reader() { return reader_; }
+
+ private:
+  SectionReader& reader_;
+};
+
+template <class T>
+std::enable_if_t<std::is_arithmetic_v<T>> CEREAL_LOAD_FUNCTION_NAME(SectionInputArchive& ar, T& x) {
+  ar.reader().value(x);
+}
+
+// A std::string, or a std::vector of arithmetic or enum values, whose length the reader checks:
+// at most max_count elements, and no more than the bytes left in the section hold. `what` names
+// the member in messages.
+template <class C>
+struct Bounded {
+  C& items;
+  std::uint64_t max_count;
+  std::string_view what;
+};
+
+template <class C>
+Bounded<C> bounded(C& items, std::uint64_t max_count, std::string_view what) {
+  return {items, max_count, what};
+}
+
+// Written exactly as cereal writes the container itself.
+template <class Archive, class C>
+void CEREAL_SAVE_FUNCTION_NAME(Archive& ar, const Bounded<C>& b) {
+  ar(b.items);
+}
+
+template <class C>
+void CEREAL_LOAD_FUNCTION_NAME(SectionInputArchive& ar, Bounded<C>& b) {
+  SectionReader& reader = ar.reader();
+  if constexpr (std::is_same_v<C, std::string>) {
+    b.items = reader.string(b.max_count, b.what);
+  } else {
+    using T = typename C::value_type;
+    static_assert(std::is_same_v<C, std::vector<T>> && !std::is_same_v<T, bool> &&
+                      (std::is_arithmetic_v<T> || std::is_enum_v<T>),
+                  "bounded(): a std::string or a std::vector of arithmetic or enum values");
+    if constexpr (std::is_arithmetic_v<T>) {
+      reader.values<T>(b.items, b.max_count, b.what);
+    } else {
+      const std::uint64_t n = reader.length(sizeof(T), b.max_count, b.what);
+      b.items.resize(static_cast<std::size_t>(n));
+      for (T& x : b.items) ar(x);
+    }
+  }
+}
+
+template <class... T>
+void SectionReader::object(T&&... xs) {
+  SectionInputArchive archive(*this);
+  archive(std::forward<T>(xs)...);
+}
 
 // ---- templates ---------------------------------------------------------------------------------
 
@@ -172,3 +290,13 @@ void SectionReader::values_exact(std::span<T> out, std::string_view what) {
   read_bytes_(out.data(), out.size_bytes(), sizeof(T));
 }
 }  // namespace formation
+
+// cereal reads an enum through load_minimal, which looks up the output archive that belongs to
+// an input archive. This is half of CEREAL_SETUP_ARCHIVE_TRAITS: the other half would map
+// PortableBinaryOutputArchive back to this archive, and cereal maps it to its own.
+namespace cereal::traits::detail {
+template <>
+struct get_output_from_input<formation::SectionInputArchive> {
+  using type = cereal::PortableBinaryOutputArchive;
+};
+}  // namespace cereal::traits::detail

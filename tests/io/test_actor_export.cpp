@@ -373,7 +373,19 @@ TEST(MlpShapeIo, RoundTripAndBounds) {
 // encoding is the file format, whatever code writes it.
 TEST(ActorExportCompat, AnEarlierBuildsExportResavesToTheSameBytes) {
   const fs::path path = fs::path(FORMATION_TEST_DATA) / "actor.bin";
-  EXPECT_EQ(actor_export_bytes(load_actor_export(path)), read_file(path));
+  const ActorExport a = load_actor_export(path);
+  EXPECT_EQ(actor_export_bytes(a), read_file(path));
+  // Values known from how it was made (tests/data/README.md), so that two fields of one type
+  // read into each other's places cannot pass as a byte-identical re-save.
+  EXPECT_EQ(a.num_robots, 4);
+  EXPECT_EQ(a.observation_dim, 12);
+  EXPECT_EQ(a.seed, 1U);
+  EXPECT_EQ(a.iteration, 6000U);
+  const MlpShape shape{{12, 64, 64, 2}, {Activation::relu, Activation::relu, Activation::tanh}};
+  for (const MlpShape& s : a.shapes) {
+    EXPECT_EQ(s.sizes, shape.sizes);
+    EXPECT_EQ(s.activations, shape.activations);
+  }
 }
 
 // maddpg_actor.bin has the env layout from before the env schema (each key twice): its "env"
@@ -381,7 +393,11 @@ TEST(ActorExportCompat, AnEarlierBuildsExportResavesToTheSameBytes) {
 TEST(ActorExportCompat, TheOldEnvLayoutResavesItsOtherSectionsUnchanged) {
   const fs::path path = fs::path(FORMATION_TEST_DATA) / "maddpg_actor.bin";
   const std::vector<std::byte> old = read_file(path);
-  const std::vector<std::byte> fresh = actor_export_bytes(load_actor_export(path));
+  const ActorExport a = load_actor_export(path);
+  EXPECT_EQ(a.seed, 1U);
+  EXPECT_EQ(a.iteration, 3000U);
+  EXPECT_EQ(env_param(a, "graph"), "\"ring\"");
+  const std::vector<std::byte> fresh = actor_export_bytes(a);
   ASSERT_EQ(test::section_count(fresh), test::section_count(old));
   for (std::size_t i = 0; i < test::section_count(old); ++i) {
     const std::string name = test::section_name(old, i);

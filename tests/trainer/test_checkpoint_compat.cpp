@@ -42,6 +42,19 @@ TEST(CheckpointCompat, AnEarlierBuildsCheckpointResavesToTheSameBytes) {
   {
     TrainerState state(config);
     load_full_checkpoint(old_path, state);
+    // Values known from the run (tests/data/README.md: 12 iterations of 2 formations, 2 warm-up
+    // iterations, a 16-slot replay buffer), so that two fields of one type read into each
+    // other's places cannot pass as a byte-identical re-save.
+    EXPECT_EQ(state.counters.iteration, 12);
+    EXPECT_EQ(state.counters.env_steps, 24);
+    EXPECT_EQ(state.counters.episodes, 0);
+    EXPECT_EQ(state.counters.updates, 20);
+    EXPECT_EQ(state.learner.update_count, 20);
+    EXPECT_EQ(state.window.episodes, 0);
+    EXPECT_EQ(state.window.updates, 4);  // iterations 11 and 12, after the line at 10
+    EXPECT_EQ(state.replay.size(), 16);
+    EXPECT_EQ(state.replay.cursor(), 8);
+    EXPECT_EQ(state.replay.total_added(), 24U);
     save_full_checkpoint(new_path, state);
   }
   const std::vector<std::byte> old = read_bytes(old_path);

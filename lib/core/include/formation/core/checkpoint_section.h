@@ -26,7 +26,10 @@
 //     reader checks the count against `max` and against the bytes left before it resizes.
 // A struct of arithmetic and enum members can therefore allocate nothing while it is read, and a
 // short section fails at its first missing field ("truncated: 8 bytes needed"), so such a struct
-// needs no size check of its own up front.
+// needs no size check of its own up front. A payload's version goes before its struct, read with
+// value() and checked first, so a file of another version is named as such before its fields are
+// parsed. The writer also takes plain std::string, std::vector and std::map (cereal's encodings);
+// their reader reads them element by element through the checked calls below.
 //
 // The bulk path (values, values_exact, floats, matrix, vector) is for large arrays: weights, Adam
 // moments, replay columns, the env state. They are read into memory the config has already sized,

@@ -370,17 +370,18 @@ TEST(MlpShapeIo, RoundTripAndBounds) {
 }
 
 // Exports written by earlier builds (tests/data/README.md) re-save to the same bytes: the
-// encoding is the file format, whatever code writes it.
-TEST(ActorExportCompat, AnEarlierBuildsExportResavesToTheSameBytes) {
-  const fs::path path = fs::path(FORMATION_TEST_DATA) / "actor.bin";
+// encoding is the file format, whatever code writes it. The values known from how they were made
+// are checked too, so that two fields of one type read into each other's places cannot pass as
+// a byte-identical re-save.
+void expect_resaved_unchanged(const char* file, std::uint64_t seed, std::uint64_t iteration) {
+  const fs::path path = fs::path(FORMATION_TEST_DATA) / file;
   const ActorExport a = load_actor_export(path);
   EXPECT_EQ(actor_export_bytes(a), read_file(path));
-  // Values known from how it was made (tests/data/README.md), so that two fields of one type
-  // read into each other's places cannot pass as a byte-identical re-save.
   EXPECT_EQ(a.num_robots, 4);
   EXPECT_EQ(a.observation_dim, 12);
-  EXPECT_EQ(a.seed, 1U);
-  EXPECT_EQ(a.iteration, 6000U);
+  EXPECT_EQ(a.seed, seed);
+  EXPECT_EQ(a.iteration, iteration);
+  EXPECT_EQ(env_param(a, "graph"), "\"ring\"");
   const MlpShape shape{{12, 64, 64, 2}, {Activation::relu, Activation::relu, Activation::tanh}};
   for (const MlpShape& s : a.shapes) {
     EXPECT_EQ(s.sizes, shape.sizes);
@@ -388,26 +389,9 @@ TEST(ActorExportCompat, AnEarlierBuildsExportResavesToTheSameBytes) {
   }
 }
 
-// maddpg_actor.bin has the env layout from before the env schema (each key twice): its "env"
-// section is re-saved with each key once, every other section byte for byte.
-TEST(ActorExportCompat, TheOldEnvLayoutResavesItsOtherSectionsUnchanged) {
-  const fs::path path = fs::path(FORMATION_TEST_DATA) / "maddpg_actor.bin";
-  const std::vector<std::byte> old = read_file(path);
-  const ActorExport a = load_actor_export(path);
-  EXPECT_EQ(a.seed, 1U);
-  EXPECT_EQ(a.iteration, 3000U);
-  EXPECT_EQ(env_param(a, "graph"), "\"ring\"");
-  const std::vector<std::byte> fresh = actor_export_bytes(a);
-  ASSERT_EQ(test::section_count(fresh), test::section_count(old));
-  for (std::size_t i = 0; i < test::section_count(old); ++i) {
-    const std::string name = test::section_name(old, i);
-    ASSERT_EQ(test::section_name(fresh, i), name);
-    if (name == "env") {
-      EXPECT_LT(test::section_size(fresh, i), test::section_size(old, i));
-    } else {
-      EXPECT_EQ(test::section_bytes(fresh, i), test::section_bytes(old, i)) << name;
-    }
-  }
+TEST(ActorExportCompat, AnEarlierBuildsExportsResaveToTheSameBytes) {
+  expect_resaved_unchanged("actor.bin", 1, 6000);
+  expect_resaved_unchanged("maddpg_actor.bin", 1, 3000);
 }
 
 TEST(ActorExport, EnvParamLookup) {

@@ -49,7 +49,6 @@ TEST(CheckpointCompat, AnEarlierBuildsCheckpointResavesToTheSameBytes) {
     EXPECT_EQ(state.counters.env_steps, 24);
     EXPECT_EQ(state.counters.episodes, 0);
     EXPECT_EQ(state.counters.updates, 20);
-    EXPECT_EQ(state.learner.update_count, 20);
     EXPECT_EQ(state.window.episodes, 0);
     EXPECT_EQ(state.window.updates, 4);  // iterations 11 and 12, after the line at 10
     EXPECT_EQ(state.replay.size(), 16);

@@ -71,7 +71,7 @@ void add_key_options(CLI::App& command, TrainFlags& flags) {
   for (const KeyDescription& k : describe_keys(TrainConfig{})) {
     flags.values[k.key] = "";
     CLI::Option* option = command.add_option(
-        "--" + k.key, flags.values[k.key], k.help + " [" + k.range + "] (default " + k.value + ")");
+        "--" + k.key, flags.values[k.key], k.help + "; valid: " + k.range + "; default " + k.value);
     option->group(k.group == ParamGroup::run   ? "Run"
                   : k.group == ParamGroup::env ? "Environment"
                                                : "Learner");
@@ -101,7 +101,7 @@ int run_cli(int argc, char** argv) {
   // ---- train
   TrainFlags flags;
   CLI::App* train = app.add_subcommand("train", "train a formation controller");
-  train->add_option("--config", flags.config_file, "flat TOML file of keys (same names as flags)");
+  train->add_option("--config", flags.config_file, "TOML file of keys (the flags' names, every key flat)");
   train->add_option("--out", flags.out, "run directory (must be empty unless --force)")
       ->capture_default_str();
   train->add_option("--resume", flags.resume_dir, "continue the run in this directory");
@@ -149,7 +149,7 @@ int run_cli(int argc, char** argv) {
           "seeds and ranges, e.g. 1-8 or 1,4,9 (at most " + std::to_string(kMaxSweepSeeds) + ")")
       ->required();
   sweep->add_option("--config", sweep_flags.config_file,
-                    "flat TOML file of keys (its seed is replaced by --seeds)");
+                    "TOML file of keys (its seed is replaced by --seeds)");
   sweep->add_option("--out", sweep_flags.out, "sweep directory: seed-<S>/ runs, sweep.json")
       ->capture_default_str();
   sweep->add_flag("--force", sweep_flags.force,

@@ -369,6 +369,31 @@ TEST(MlpShapeIo, RoundTripAndBounds) {
   }
 }
 
+// Exports written by earlier builds (tests/data/README.md) re-save to the same bytes: the
+// encoding is the file format, whatever code writes it. The values known from how they were made
+// are checked too, so that two fields of one type read into each other's places cannot pass as
+// a byte-identical re-save.
+void expect_resaved_unchanged(const char* file, std::uint64_t seed, std::uint64_t iteration) {
+  const fs::path path = fs::path(FORMATION_TEST_DATA) / file;
+  const ActorExport a = load_actor_export(path);
+  EXPECT_EQ(actor_export_bytes(a), read_file(path));
+  EXPECT_EQ(a.num_robots, 4);
+  EXPECT_EQ(a.observation_dim, 12);
+  EXPECT_EQ(a.seed, seed);
+  EXPECT_EQ(a.iteration, iteration);
+  EXPECT_EQ(env_param(a, "graph"), "\"ring\"");
+  const MlpShape shape{{12, 64, 64, 2}, {Activation::relu, Activation::relu, Activation::tanh}};
+  for (const MlpShape& s : a.shapes) {
+    EXPECT_EQ(s.sizes, shape.sizes);
+    EXPECT_EQ(s.activations, shape.activations);
+  }
+}
+
+TEST(ActorExportCompat, AnEarlierBuildsExportsResaveToTheSameBytes) {
+  expect_resaved_unchanged("actor.bin", 1, 6000);
+  expect_resaved_unchanged("maddpg_actor.bin", 1, 3000);
+}
+
 TEST(ActorExport, EnvParamLookup) {
   const ActorExport a = sample_export();
   EXPECT_EQ(env_param(a, "d"), "0.6");

@@ -98,6 +98,7 @@ std::string to_toml(const TrainConfig& config) {
 
 TrainConfig config_from_toml_text(std::string_view text, const std::string& file_name) {
   TrainConfig config;
+  config.env.deploy = older_config_deploy_effects();
   apply_toml_text(config, text, file_name);
   validate(config);
   return config;

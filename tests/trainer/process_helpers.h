@@ -108,6 +108,19 @@ inline int count_lines(const std::string& text) {
   return n;
 }
 
+// `args` with every deploy effect on (docs/envs.md, "Deploy effects") and an env block size that
+// splits the formations, so that the thread, backend, rank and resume tests cover the effects'
+// state, its checkpoint and its random draws.
+inline std::vector<std::string> with_every_deploy_effect(std::vector<std::string> args) {
+  for (const char* a : {"--gate", "true", "--gate-v-max", "0.5", "--observation-delay-steps", "2",
+                        "--pose-noise-xy", "0.02", "--pose-noise-theta", "0.02",
+                        "--actuation-scale-min", "0.8", "--actuation-scale-max", "1.2",
+                        "--actuation-latency-max-steps", "2", "--env-block-size", "3"}) {
+    args.emplace_back(a);
+  }
+  return args;
+}
+
 // A small, quick run: few formations, small minibatch and buffer.
 inline std::vector<std::string> tiny_run(const fs::path& out, int iterations, int threads = 1,
                                          const std::string& backend = "omp",

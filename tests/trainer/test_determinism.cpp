@@ -1,4 +1,5 @@
 // Same seed: the same actor.bin for 1, 2 and 8 threads and both backends; another seed: another.
+// The same with every deploy effect on.
 #include <gtest/gtest.h>
 
 #include "process_helpers.h"
@@ -21,6 +22,24 @@ TEST(TrainerDeterminism, ThreadsAndBackendsGiveTheSameActor) {
   const fs::path other = fresh_dir("det_seed2");
   ASSERT_EQ(run(tiny_run(other, iterations, 2, "omp", "2")).exit_code, 0);
   EXPECT_NE(sha(other / "actor.bin"), expected);
+}
+
+TEST(TrainerDeterminism, EveryDeployEffectOnThreadsAndBackendsGiveTheSameActor) {
+  const int iterations = 30;
+  const fs::path base = fresh_dir("det_fx_1_omp");
+  ASSERT_EQ(run(with_every_deploy_effect(tiny_run(base, iterations, 1, "omp"))).exit_code, 0);
+  const std::string expected = sha(base / "actor.bin");
+  for (const auto& [threads, backend] :
+       std::vector<std::pair<int, std::string>>{{2, "omp"}, {3, "tbb"}, {8, "tbb"}}) {
+    const fs::path out = fresh_dir("det_fx_" + std::to_string(threads) + "_" + backend);
+    const RunResult r = run(with_every_deploy_effect(tiny_run(out, iterations, threads, backend)));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(sha(out / "actor.bin"), expected) << threads << " threads, " << backend;
+  }
+  // The effects do change what is learned.
+  const fs::path plain = fresh_dir("det_fx_off");
+  ASSERT_EQ(run(tiny_run(plain, iterations, 1, "omp")).exit_code, 0);
+  EXPECT_NE(sha(plain / "actor.bin"), expected);
 }
 
 }  // namespace

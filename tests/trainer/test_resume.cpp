@@ -68,6 +68,20 @@ TEST(TrainerResume, StopAndResumeEqualsUninterrupted) {
   EXPECT_EQ(count_lines(read_text(full / "metrics.jsonl")), 12);
 }
 
+// The env's checkpoint section carries the deploy effects' state (gate outputs, histories,
+// command queues, the episode's draws): a resumed run with every effect on is the uninterrupted.
+TEST(TrainerResume, StopAndResumeWithEveryDeployEffectEqualsUninterrupted) {
+  const fs::path full = fresh_dir("resume_fx_full");
+  const fs::path split = fresh_dir("resume_fx_split");
+  ASSERT_EQ(run(with_every_deploy_effect(tiny_run(full, 60))).exit_code, 0);
+  ASSERT_EQ(run(with_every_deploy_effect(tiny_run(split, 30))).exit_code, 0);
+  const RunResult resumed = run({"train", "--resume", split.string(), "--iterations", "60"});
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_EQ(sha(full / "actor.bin"), sha(split / "actor.bin"));
+  EXPECT_EQ(metrics_without_speed(full / "metrics.jsonl"),
+            metrics_without_speed(split / "metrics.jsonl"));
+}
+
 // A stop between the checkpoint's and actor.bin's atomic writes leaves a finished run without
 // its (newest) actor.bin: resuming it to the same iteration exports it again, with the same bits.
 TEST(TrainerResume, ResumingAFinishedRunRestoresItsActor) {

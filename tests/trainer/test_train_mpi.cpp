@@ -64,6 +64,18 @@ TEST(TrainMpi, TwoAndThreeRanksWriteTheRunOfOneProcess) {
   }
 }
 
+TEST(TrainMpi, EveryDeployEffectOnTwoRanksWriteTheRunOfOneProcess) {
+  use_local_mpi();
+  const fs::path alone = fresh_dir("train_mpi_fx_alone");
+  ASSERT_EQ(run(with_every_deploy_effect(four_block_run(alone, 40))).exit_code, 0);
+  const fs::path out = fresh_dir("train_mpi_fx_2");
+  const RunResult r =
+      run_program(mpiexec(), under_mpirun(2, with_every_deploy_effect(four_block_run(out, 40))));
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_EQ(sha(out / "actor.bin"), sha(alone / "actor.bin"));
+  EXPECT_EQ(latest_checkpoint_bytes(out), latest_checkpoint_bytes(alone));
+}
+
 TEST(TrainMpi, StoppedWithTwoRanksAndResumedWithThreeEqualsUninterrupted) {
   use_local_mpi();
   const int iterations = 600;

@@ -7,6 +7,9 @@ foreach(src ${FORMATION_IO_TEST_SOURCES})
   formation_test(io_${name} SOURCES ${src}
                  LIBS formation::lib formation_test_support LABELS io TIMEOUT 120)
 endforeach()
+# Files of earlier builds that must load and re-save to the same bytes (tests/data/README.md).
+target_compile_definitions(io_test_actor_export PRIVATE
+                           FORMATION_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../data")
 # The AVX copies of the network kernels export nothing but their entry points (the env step's
 # check, tests/envs/check_kernel_symbols.cmake, on formation::core's objects).
 if(CMAKE_NM AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")

@@ -7,8 +7,8 @@
 // scalar in a tail), initialized and summed in the order mlp_kernels.h states, whatever the lane
 // or the tile; the vectors are GCC/Clang vector extensions, whose + and * round each lane as the
 // scalar operation does; the translation units are built with -mno-fma -ffp-contract=off (no
-// contraction) and with no fast-math flag (no reassociation). The tile sizes change which elements are
-// computed together, never how one is computed.
+// contraction) and with no fast-math flag (no reassociation). The tile sizes change which
+// elements are computed together, never how one is computed.
 #pragma once
 
 #include <algorithm>

@@ -158,9 +158,9 @@ TEST(TrainerCli, EvalFlagErrors) {
   expect_usage_error(run({"eval", "--checkpoint", (out / "nope.bin").string()}), "nope.bin");
   // CLI11 alone would wrap -1 to 2^64 - 1 and evaluate on other starts than asked for.
   expect_usage_error(run({"eval", "--checkpoint", actor, "--seed", "-1"}), "--seed = '-1'",
-                     "[0, 18446744073709551615]");
+                     "[0, 9223372036854775807]");
   expect_usage_error(run({"eval", "--checkpoint", actor, "--seed", "18446744073709551616"}),
-                     "--seed", "[0, 18446744073709551615]");
+                     "--seed", "[0, 9223372036854775807]");
   EXPECT_EQ(
       run({"eval", "--checkpoint", actor, "--episodes", "2", "--set", "r-safe=0.6"}).exit_code, 0);
 }

@@ -14,8 +14,8 @@ TEST(SeedList, RangesAndListsKeepTheirOrder) {
   EXPECT_EQ(parse_seed_list("1-4"), (Seeds{1, 2, 3, 4}));
   EXPECT_EQ(parse_seed_list("7"), (Seeds{7}));
   EXPECT_EQ(parse_seed_list("9,3,5-6,0"), (Seeds{9, 3, 5, 6, 0}));
-  EXPECT_EQ(parse_seed_list("18446744073709551614-18446744073709551615"),
-            (Seeds{18446744073709551614ULL, 18446744073709551615ULL}));
+  EXPECT_EQ(parse_seed_list("9223372036854775806-9223372036854775807"),
+            (Seeds{9223372036854775806ULL, 9223372036854775807ULL}));
   EXPECT_EQ(parse_seed_list("1-4096").size(), 4096U);
 }
 
@@ -46,14 +46,15 @@ TEST(SeedList, MalformedListsAreRefusedByName) {
   expect_refused("1-2-3", "'1-2-3'");
   expect_refused("18446744073709551616", "'18446744073709551616'");
   expect_refused("1-4097", "more than 4096");
-  expect_refused("0-18446744073709551615", "more than 4096");
+  expect_refused("0-9223372036854775807", "more than 4096");
+  expect_refused("9223372036854775808", "[0, 9223372036854775807]");
   expect_refused("1-4000,5000-5100", "more than 4096");
 }
 
 TEST(SeedFlag, DigitsOnlyInRange) {
   EXPECT_EQ(parse_seed_flag("--eval-seed", "0"), 0U);
-  EXPECT_EQ(parse_seed_flag("--eval-seed", "18446744073709551615"), 18446744073709551615ULL);
-  for (const char* bad : {"-1", "", "1e3", "18446744073709551616", " 7", "7 "}) {
+  EXPECT_EQ(parse_seed_flag("--eval-seed", "9223372036854775807"), 9223372036854775807ULL);
+  for (const char* bad : {"-1", "", "1e3", "9223372036854775808", "18446744073709551616", " 7", "7 "}) {
     try {
       (void)parse_seed_flag("--eval-seed", bad);
       ADD_FAILURE() << "'" << bad << "' was accepted";

@@ -181,7 +181,7 @@ TEST(Sweep, BadDirectoriesAndFlagsAreRefusedBeforeAnythingIsWritten) {
   expect_refused(run(tiny_sweep(out, "2-1", 30)), {"--seeds", "'2-1'", "valid:"});
   std::vector<std::string> negative_eval_seed = tiny_sweep(out, "1", 30);
   negative_eval_seed.insert(negative_eval_seed.end(), {"--eval-seed", "-1"});
-  expect_refused(run(negative_eval_seed), {"--eval-seed = '-1'", "[0, 18446744073709551615]"});
+  expect_refused(run(negative_eval_seed), {"--eval-seed = '-1'", "[0, 9223372036854775807]"});
   std::vector<std::string> no_eval = tiny_sweep(out, "1", 30);
   for (std::size_t i = 0; i + 1 < no_eval.size(); ++i) {
     if (no_eval[i] == "--eval-episodes") no_eval[i + 1] = "0";

@@ -23,7 +23,7 @@ bool parse_digits(std::string_view digits, std::uint64_t& value);
 std::uint64_t parse_seed(std::string_view digits, std::string_view part) {
   std::uint64_t value = 0;
   if (!parse_digits(digits, value)) {
-    fail("'" + std::string(part) + "' is not a seed or range in [0, 18446744073709551615]");
+    fail("'" + std::string(part) + "' is not a seed or range in [0, " + std::to_string(kMaxSeed) + "]");
   }
   return value;
 }
@@ -32,7 +32,7 @@ bool parse_digits(std::string_view digits, std::uint64_t& value) {
   const char* end = digits.data() + digits.size();
   const auto [ptr, ec] = std::from_chars(digits.data(), end, value);
   // from_chars accepts no sign and no space, so "-3", "+3" and " 3" are errors here.
-  return !digits.empty() && ec == std::errc{} && ptr == end;
+  return !digits.empty() && ec == std::errc{} && ptr == end && value <= kMaxSeed;
 }
 
 }  // namespace
@@ -40,7 +40,8 @@ bool parse_digits(std::string_view digits, std::uint64_t& value) {
 std::uint64_t parse_seed_flag(const std::string& flag, const std::string& text) {
   std::uint64_t value = 0;
   if (!parse_digits(text, value)) {
-    throw UsageError(flag + " = '" + text + "' is invalid; valid: [0, 18446744073709551615]");
+    throw UsageError(flag + " = '" + text + "' is invalid; valid: [0, " + std::to_string(kMaxSeed) +
+                     "]");
   }
   return value;
 }

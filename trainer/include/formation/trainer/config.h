@@ -21,6 +21,7 @@
 #include "formation/lib/maddpg/config_schema.h"
 #include "formation/lib/replay.h"
 #include "formation/par/parallel.h"
+#include "formation/trainer/seed_list.h"
 
 namespace formation::trainer {
 
@@ -56,7 +57,8 @@ template <class R, class Visit>  // R: RunSettings or const RunSettings
 void for_each_param(R& r, Visit&& visit) {
   using schema::Int;
   constexpr long long count_max = 1000000000;
-  visit(Int{"seed", "master seed of every random stream", "", 0, INT64_MAX}, r.seed);
+  visit(Int{"seed", "master seed of every random stream", "", 0, static_cast<long long>(kMaxSeed)},
+        r.seed);
   visit(Int{"threads", "worker threads (results do not depend on it)", "", 1, 256}, r.threads);
   visit(schema::Choice<par::Backend>{"backend", "threading runtime (results do not depend on it)",
                                      backend_names},

@@ -8,6 +8,8 @@
 
 namespace formation::trainer {
 
+// The largest seed: config.toml stores the seed as a TOML integer, which is 64-bit signed.
+inline constexpr std::uint64_t kMaxSeed = 9223372036854775807ULL;
 inline constexpr int kMaxSweepSeeds = 4096;
 
 // Throws UsageError naming --seeds, the bad part and the valid form: empty parts, a range whose

@@ -23,7 +23,8 @@ bool parse_digits(std::string_view digits, std::uint64_t& value);
 std::uint64_t parse_seed(std::string_view digits, std::string_view part) {
   std::uint64_t value = 0;
   if (!parse_digits(digits, value)) {
-    fail("'" + std::string(part) + "' is not a seed or range in [0, " + std::to_string(kMaxSeed) + "]");
+    fail("'" + std::string(part) + "' is not a seed or range in [0, " + std::to_string(kMaxSeed) +
+         "]");
   }
   return value;
 }

@@ -78,7 +78,9 @@ TEST(TrainMpi, EveryDeployEffectOnTwoRanksWriteTheRunOfOneProcess) {
 
 TEST(TrainMpi, StoppedWithTwoRanksAndResumedWithThreeEqualsUninterrupted) {
   use_local_mpi();
-  const int iterations = 600;
+  // Long enough that the run is still going when the SIGTERM arrives: mpirun forwards it only
+  // after its kill timeout (docs/trainer.md), and the network kernels train this config fast.
+  const int iterations = 3000;
   const fs::path whole = fresh_dir("train_mpi_whole");
   ASSERT_EQ(run(four_block_run(whole, iterations)).exit_code, 0);
   const fs::path cut = fresh_dir("train_mpi_cut");

@@ -255,14 +255,19 @@ struct Pair {
   FormationBatch plain;
 };
 
+// Both batches of b formations recording their applied twists.
+Pair recording_pair(const FormationParams& with_effect, int b) {
+  Pair run{FormationBatch(with_effect, b, 8), FormationBatch(FormationParams{}, b, 8)};
+  run.with_effect.set_record_twist(true);
+  run.plain.set_record_twist(true);
+  return run;
+}
+
 TEST(DeployEffects, TheLatencyAppliesTheCommandOfLStepsBeforeAndZeroBeforeThat) {
   FormationParams params;
   params.deploy.actuation_latency_min_steps = 2;
   params.deploy.actuation_latency_max_steps = 2;
-  const int b = 3;
-  Pair run{FormationBatch(params, b, 8), FormationBatch(FormationParams{}, b, 8)};
-  run.with_effect.set_record_twist(true);
-  run.plain.set_record_twist(true);
+  Pair run = recording_pair(params, 3);
   const par::Executor executor;
   // The same actions for both; at step 0 both are in the same state, so the command the latency
   // batch applies at step 2 is the twist the plain batch applied at step 0.
@@ -292,10 +297,7 @@ TEST(DeployEffects, TheScaleMultipliesTheAppliedTwist) {
   FormationParams params;
   params.deploy.actuation_scale_min = 0.7F;
   params.deploy.actuation_scale_max = 0.7F;
-  const int b = 3;
-  Pair run{FormationBatch(params, b, 8), FormationBatch(FormationParams{}, b, 8)};
-  run.with_effect.set_record_twist(true);
-  run.plain.set_record_twist(true);
+  Pair run = recording_pair(params, 3);
   const par::Executor executor;
   const std::vector<float> act = twist_actions(run.plain, 0.4F, 0.5F);
   run.plain.step(executor, act);

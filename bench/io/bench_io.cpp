@@ -111,7 +111,7 @@ void add_constant_transitions(formation::replay::ReplayBuffer& buf,
   std::vector<float> obs(per_agent(layout.obs_dim), 0.5F), act(per_agent(layout.act_dim), 0.1F),
       rew(per_agent(1), -1.0F);
   std::vector<std::uint8_t> term(static_cast<std::size_t>(batch), 0);
-  for (int i = 0; i < batches; ++i) buf.add_batch({obs, act, rew, obs, term, batch});
+  for (int i = 0; i < batches; ++i) buf.add_batch({obs, act, rew, obs, term, batch, {}});
 }
 
 // Replay: sample and gather a 1024 minibatch of the paper's 4-agent layout (10^6 slots).

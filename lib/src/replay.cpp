@@ -95,7 +95,8 @@ Minibatch::Minibatch(const ReplayLayout& layout, std::int64_t batch)
       act(batch, layout.num_agents * layout.act_dim),
       rew(batch, layout.num_agents),
       next_obs(batch, layout.num_agents * layout.obs_dim),
-      terminal(batch, 1) {}
+      terminal(batch, 1),
+      discount(batch, 1) {}
 
 template <class T>
 ReplayBuffer::Storage<T>::Storage(std::size_t count) : size_(count) {
@@ -140,7 +141,7 @@ ReplayBuffer::ReplayBuffer(const ReplayLayout& layout) : layout_(layout) {
   act_ = Storage<float>(n * static_cast<std::size_t>(layout_.act_dim) * cap);
   rew_ = Storage<float>(n * cap);
   next_obs_ = Storage<float>(obs_.size());
-  terminal_ = Storage<std::uint8_t>(cap);
+  flags_ = Storage<std::uint8_t>(cap);
 }
 
 void ReplayBuffer::add_batch(const TransitionBatch& batch) {
@@ -154,19 +155,26 @@ void ReplayBuffer::add_batch(const TransitionBatch& batch) {
   const auto ub = static_cast<std::size_t>(b);
   const std::size_t obs_size = n * static_cast<std::size_t>(layout_.obs_dim) * ub;
   const std::size_t act_size = n * static_cast<std::size_t>(layout_.act_dim) * ub;
+  const bool has_ends = !batch.episode_end.empty();
   if (batch.obs.size() != obs_size || batch.next_obs.size() != obs_size ||
-      batch.act.size() != act_size || batch.rew.size() != n * ub || batch.terminal.size() != ub) {
+      batch.act.size() != act_size || batch.rew.size() != n * ub || batch.terminal.size() != ub ||
+      (has_ends && batch.episode_end.size() != ub)) {
     throw std::invalid_argument(
         "replay: add_batch spans have sizes obs " + std::to_string(batch.obs.size()) + ", act " +
         std::to_string(batch.act.size()) + ", rew " + std::to_string(batch.rew.size()) +
         ", next_obs " + std::to_string(batch.next_obs.size()) + ", terminal " +
-        std::to_string(batch.terminal.size()) + " (expected " + std::to_string(obs_size) + ", " +
+        std::to_string(batch.terminal.size()) + ", episode_end " +
+        std::to_string(batch.episode_end.size()) + " (expected " + std::to_string(obs_size) + ", " +
         std::to_string(act_size) + ", " + std::to_string(n * ub) + ", " + std::to_string(obs_size) +
-        ", " + std::to_string(ub) + ")");
+        ", " + std::to_string(ub) + ", " + std::to_string(ub) + " or 0)");
   }
   for (std::uint8_t t : batch.terminal) {
     if (t > 1)
       throw std::invalid_argument("replay: terminal flag " + std::to_string(t) + " (0 or 1)");
+  }
+  for (std::uint8_t e : batch.episode_end) {
+    if (e > 1)
+      throw std::invalid_argument("replay: episode_end flag " + std::to_string(e) + " (0 or 1)");
   }
   const std::int64_t cap = layout_.capacity;
   const std::int64_t obs_features = layout_.num_agents * layout_.obs_dim;
@@ -181,13 +189,11 @@ void ReplayBuffer::add_batch(const TransitionBatch& batch) {
   for (std::int64_t f = 0; f < layout_.num_agents; ++f) {
     put_column(rew_.data() + f * cap, cap, cursor_, batch.rew.data() + f * b, b);
   }
-  {
-    const std::int64_t first = std::min(b, cap - cursor_);
-    std::memcpy(terminal_.data() + cursor_, batch.terminal.data(), static_cast<std::size_t>(first));
-    if (first < b) {
-      std::memcpy(terminal_.data(), batch.terminal.data() + first,
-                  static_cast<std::size_t>(b - first));
-    }
+  for (std::int64_t k = 0; k < b; ++k) {
+    const auto uk = static_cast<std::size_t>(k);
+    const std::uint8_t end = has_ends && batch.episode_end[uk] != 0 ? episode_end_flag : 0;
+    flags_.data()[(cursor_ + k) % cap] =
+        static_cast<std::uint8_t>((batch.terminal[uk] != 0 ? terminal_flag : 0) | end);
   }
   cursor_ = (cursor_ + b) % cap;
   size_ = std::min(cap, size_ + b);
@@ -278,7 +284,60 @@ void ReplayBuffer::gather(std::span<const std::int64_t> indices, const par::Exec
     copy_field(rew_, out.rew, layout_.num_agents);
     copy_field(next_obs_, out.next_obs, obs_features);
     float* t = const_cast<float*>(out.terminal.col(0).data());
-    for (std::int64_t r = r0; r < r1; ++r) t[r] = static_cast<float>(terminal_.data()[idx[r]]);
+    for (std::int64_t r = r0; r < r1; ++r) {
+      t[r] = (flags_.data()[idx[r]] & terminal_flag) != 0 ? 1.0F : 0.0F;
+    }
+  });
+}
+
+void ReplayBuffer::gather_n_step(std::span<const std::int64_t> indices, const NStepReturn& n_step,
+                                 const par::Executor& executor, const MinibatchView& out) const {
+  check_range("n-step", n_step.steps, 1, max_n_step);
+  check_range("n-step stride", n_step.stride, 1, layout_.capacity);
+  if (!(n_step.gamma >= 0.0F && n_step.gamma <= 1.0F)) {
+    throw std::invalid_argument("replay: n-step gamma " + std::to_string(n_step.gamma) +
+                                " is outside the valid range [0, 1]");
+  }
+  const auto batch = static_cast<Eigen::Index>(indices.size());
+  if (out.discount.rows() != batch || out.discount.cols() != 1) {
+    throw std::invalid_argument(
+        "replay: gather_n_step output discount is " + std::to_string(out.discount.rows()) + "x" +
+        std::to_string(out.discount.cols()) + " (expected " + std::to_string(batch) + "x1)");
+  }
+  gather(indices, executor, out);  // o, a, r, o', terminal of the first transition; checks
+  const std::int64_t cap = layout_.capacity;
+  const std::int64_t stride = n_step.stride;
+  const std::int64_t newest = (cursor_ + cap - 1) % cap;
+  const std::int64_t obs_features = layout_.num_agents * layout_.obs_dim;
+  const std::int64_t blocks = par::num_blocks_for(batch, gather_block_size);
+  executor.for_each_block(blocks, [&](std::int64_t block) {
+    const std::int64_t r0 = block * gather_block_size;
+    const std::int64_t r1 = std::min<std::int64_t>(batch, r0 + gather_block_size);
+    float* discount = const_cast<float*>(out.discount.col(0).data());
+    float* terminal = const_cast<float*>(out.terminal.col(0).data());
+    for (std::int64_t r = r0; r < r1; ++r) {
+      std::int64_t last = indices[static_cast<std::size_t>(r)];
+      float factor = n_step.gamma;  // gamma^m after m transitions
+      for (int m = 1; m < n_step.steps; ++m) {
+        // The formation's next transition exists when at least `stride` newer ones do.
+        const std::int64_t newer = (newest - last + cap) % cap;
+        if ((flags_.data()[last] & (terminal_flag | episode_end_flag)) != 0 || newer < stride) {
+          break;
+        }
+        last = (last + stride) % cap;
+        for (int a = 0; a < layout_.num_agents; ++a) {
+          float& sum = const_cast<float*>(out.rew.col(a).data())[r];
+          sum += factor * rew_.data()[a * cap + last];
+        }
+        factor *= n_step.gamma;
+      }
+      discount[r] = factor;
+      if (last == indices[static_cast<std::size_t>(r)]) continue;
+      for (std::int64_t f = 0; f < obs_features; ++f) {
+        const_cast<float*>(out.next_obs.col(f).data())[r] = next_obs_.data()[f * cap + last];
+      }
+      terminal[r] = (flags_.data()[last] & terminal_flag) != 0 ? 1.0F : 0.0F;
+    }
   });
 }
 
@@ -328,7 +387,7 @@ void ReplayBuffer::save(CheckpointWriter& writer, std::string_view prefix) const
       field(act_, act_features);
       field(rew_, layout_.num_agents);
       field(next_obs_, obs_features);
-      w.values<std::uint8_t>(std::span<const std::uint8_t>(terminal_.data() + s0, ulen));
+      w.values<std::uint8_t>(std::span<const std::uint8_t>(flags_.data() + s0, ulen));
     });
   }
 }
@@ -403,10 +462,12 @@ void ReplayBuffer::load(const CheckpointReader& reader, std::string_view prefix)
       field(act_, act_features, "act column");
       field(rew_, layout_.num_agents, "rew column");
       field(next_obs_, obs_features, "next_obs column");
-      std::span<std::uint8_t> t(terminal_.data() + s0, ulen);
-      r.values_exact<std::uint8_t>(t, "terminal column");
+      std::span<std::uint8_t> t(flags_.data() + s0, ulen);
+      r.values_exact<std::uint8_t>(t, "flags column");
       for (std::uint8_t v : t) {
-        if (v > 1) r.fail("terminal flag " + std::to_string(v), "0 or 1");
+        if (v > (terminal_flag | episode_end_flag)) {
+          r.fail("transition flags " + std::to_string(v), "0..3 (terminal 1 | episode end 2)");
+        }
       }
     });
   }

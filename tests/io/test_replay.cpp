@@ -49,7 +49,7 @@ struct EnvBatch {
       terminal[static_cast<std::size_t>(k)] = static_cast<std::uint8_t>(t % 3 == 0);
     }
   }
-  TransitionBatch view() const { return {obs, act, rew, next_obs, terminal, size}; }
+  TransitionBatch view() const { return {obs, act, rew, next_obs, terminal, size, {}}; }
 };
 
 const ReplayLayout small{2, 3, 2, 10};
@@ -67,7 +67,7 @@ void expect_slots(const ReplayBuffer& buf, const std::vector<std::int64_t>& expe
       for (int c = 0; c < l.act_dim; ++c) ASSERT_EQ(buf.act_column(a, c)[s], code(1, a, c, t));
       ASSERT_EQ(buf.rew_column(a)[s], code(2, a, 0, t));
     }
-    ASSERT_EQ(buf.terminal_column()[s], t % 3 == 0 ? 1 : 0);
+    ASSERT_EQ(buf.flags_column()[s], t % 3 == 0 ? 1 : 0);
   }
 }
 
@@ -259,6 +259,127 @@ TEST(ReplayBuffer, GatherCopiesTheSampledTransitions) {
   EXPECT_THROW(buf.gather(idx, ex, mb.view()), std::out_of_range);
 }
 
+// 12 iterations of B = 4 formations into 40 slots (transition t = 4 * iteration + formation at
+// slot t % 40; t in [8, 48) are held). Formation 1's episode ends at iterations 5 and 9;
+// formation 2's is terminal at iteration 7.
+constexpr std::int64_t n_step_formations = 4;
+constexpr std::int64_t n_step_transitions = 48;
+bool n_step_ends(std::int64_t t) { return t == 21 || t == 37 || t == 30; }
+bool n_step_terminal(std::int64_t t) { return t == 30; }
+
+ReplayBuffer n_step_buffer(const ReplayLayout& l) {
+  ReplayBuffer buf(l);
+  for (std::int64_t t = 0; t < n_step_transitions; t += n_step_formations) {
+    EnvBatch b(l, t, n_step_formations);
+    std::vector<std::uint8_t> ends(static_cast<std::size_t>(n_step_formations), 0);
+    for (std::int64_t k = 0; k < n_step_formations; ++k) {
+      b.terminal[static_cast<std::size_t>(k)] = n_step_terminal(t + k) ? 1 : 0;
+      ends[static_cast<std::size_t>(k)] = n_step_ends(t + k) ? 1 : 0;
+    }
+    TransitionBatch v = b.view();
+    v.episode_end = ends;
+    buf.add_batch(v);
+  }
+  return buf;
+}
+
+TEST(ReplayBuffer, NStepReturnsFollowTheFormationAndStopAtEpisodeEnds) {
+  const ReplayLayout l{2, 3, 2, 40};
+  const ReplayBuffer buf = n_step_buffer(l);
+  const float gamma = 0.5F;
+  // Transition, and the transitions its 3-step return sums: its formation's next ones, ending
+  // after an episode end and at the newest iteration.
+  const std::vector<std::pair<std::int64_t, std::vector<std::int64_t>>> cases = {
+      {8, {8, 12, 16}},    // formation 0, a full 3-step return
+      {21, {21}},          // the end of an episode: one step
+      {17, {17, 21}},      // stops after the episode end at 21
+      {13, {13, 17, 21}},  // reaches it at the third step
+      {26, {26, 30}},      // a terminal transition: stops, and terminal holds
+      {40, {40, 44}},      // the newest iteration has no successor
+      {47, {47}},          // itself among the newest
+      {25, {25, 29, 33}},  // formation 1 after its first end: a new episode
+  };
+  std::vector<std::int64_t> idx;
+  for (const auto& c : cases) idx.push_back(c.first % l.capacity);
+  Minibatch mb(l, static_cast<std::int64_t>(idx.size()));
+  buf.gather_n_step(idx, {3, gamma, n_step_formations}, par::Executor({2, par::Backend::openmp}),
+                    mb.view());
+  for (std::size_t r = 0; r < cases.size(); ++r) {
+    const auto& [first, summed] = cases[r];
+    const std::int64_t last = summed.back();
+    float factor = gamma;
+    for (int a = 0; a < l.num_agents; ++a) {
+      float expected = code(2, a, 0, first);
+      float f = gamma;
+      for (std::size_t m = 1; m < summed.size(); ++m) {
+        expected += f * code(2, a, 0, summed[m]);
+        f *= gamma;
+      }
+      factor = f;
+      EXPECT_EQ(mb.rew(static_cast<Eigen::Index>(r), a), expected) << "transition " << first;
+      for (int o = 0; o < l.obs_dim; ++o) {
+        EXPECT_EQ(mb.obs(static_cast<Eigen::Index>(r), a * l.obs_dim + o), code(0, a, o, first));
+        EXPECT_EQ(mb.next_obs(static_cast<Eigen::Index>(r), a * l.obs_dim + o), code(3, a, o, last))
+            << "transition " << first;
+      }
+    }
+    EXPECT_EQ(mb.discount(static_cast<Eigen::Index>(r), 0), factor) << "transition " << first;
+    EXPECT_EQ(mb.terminal(static_cast<Eigen::Index>(r), 0), n_step_terminal(last) ? 1.0F : 0.0F)
+        << "transition " << first;
+  }
+}
+
+TEST(ReplayBuffer, OneStepReturnIsGatherWithDiscountGamma) {
+  const ReplayLayout l{2, 3, 2, 40};
+  const ReplayBuffer buf = n_step_buffer(l);
+  std::vector<std::int64_t> idx(33);
+  buf.sample_indices(5, 2, idx);
+  par::Executor ex;
+  Minibatch one(l, 33), plain(l, 33);
+  buf.gather_n_step(idx, {1, 0.9F, n_step_formations}, ex, one.view());
+  buf.gather(idx, ex, plain.view());
+  EXPECT_EQ(one.obs, plain.obs);
+  EXPECT_EQ(one.act, plain.act);
+  EXPECT_EQ(one.rew, plain.rew);
+  EXPECT_EQ(one.next_obs, plain.next_obs);
+  EXPECT_EQ(one.terminal, plain.terminal);
+  EXPECT_TRUE((one.discount.array() == 0.9F).all());
+  // Episode ends are flags beside terminal; gather's terminal column holds terminal alone.
+  EXPECT_EQ(buf.flags_column()[21 % 40], ReplayBuffer::episode_end_flag);
+  EXPECT_EQ(buf.flags_column()[30 % 40],
+            ReplayBuffer::terminal_flag | ReplayBuffer::episode_end_flag);
+}
+
+TEST(ReplayBuffer, NStepRejectsParametersOutsideTheirRanges) {
+  const ReplayLayout l{2, 3, 2, 40};
+  const ReplayBuffer buf = n_step_buffer(l);
+  std::vector<std::int64_t> idx(8, 3);
+  par::Executor ex;
+  Minibatch mb(l, 8);
+  const auto message = [&](const NStepReturn& n) {
+    try {
+      buf.gather_n_step(idx, n, ex, mb.view());
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(message({0, 0.9F, 4}), "replay: n-step 0 is outside the valid range 1..64");
+  EXPECT_EQ(message({65, 0.9F, 4}), "replay: n-step 65 is outside the valid range 1..64");
+  EXPECT_EQ(message({3, 0.9F, 41}), "replay: n-step stride 41 is outside the valid range 1..40");
+  EXPECT_NE(message({3, 1.5F, 4}).find("gamma"), std::string::npos);
+  EnvBatch b(l, 0, 4);
+  TransitionBatch v = b.view();
+  const std::vector<std::uint8_t> ends = {0, 2, 0, 0};
+  v.episode_end = ends;
+  ReplayBuffer other(l);
+  EXPECT_THROW(other.add_batch(v), std::invalid_argument);
+  const std::vector<std::uint8_t> short_ends = {0, 1};
+  v.episode_end = short_ends;
+  EXPECT_THROW(other.add_batch(v), std::invalid_argument);
+  EXPECT_EQ(other.size(), 0);
+}
+
 TEST(ReplayBuffer, GatherIntoColumnBlocksOfACriticInput) {
   const ReplayLayout l{2, 3, 2, 50};
   ReplayBuffer buf(l);
@@ -266,9 +387,10 @@ TEST(ReplayBuffer, GatherIntoColumnBlocksOfACriticInput) {
   std::vector<std::int64_t> idx(40);
   buf.sample_indices(9, 1, idx);
   // Critic input [o_1 o_2 a_1 a_2] gathered in place, plus separate targets.
-  Eigen::MatrixXf critic_in(40, 10), next_obs(40, 6), rew(40, 2), term(40, 1);
+  Eigen::MatrixXf critic_in(40, 10), next_obs(40, 6), rew(40, 2), term(40, 1), discount(40, 1);
   par::Executor ex;
-  buf.gather(idx, ex, {critic_in.leftCols(6), critic_in.rightCols(4), rew, next_obs, term});
+  buf.gather(idx, ex,
+             {critic_in.leftCols(6), critic_in.rightCols(4), rew, next_obs, term, discount});
   Minibatch mb(l, 40);
   buf.gather(idx, ex, mb.view());
   EXPECT_EQ(critic_in.leftCols(6), mb.obs);
@@ -351,7 +473,7 @@ void expect_same(const ReplayBuffer& a, const ReplayBuffer& b) {
     }
     ASSERT_EQ(std::memcmp(a.rew_column(ag), b.rew_column(ag), n * 4), 0);
   }
-  ASSERT_EQ(std::memcmp(a.terminal_column(), b.terminal_column(), n), 0);
+  ASSERT_EQ(std::memcmp(a.flags_column(), b.flags_column(), n), 0);
 }
 
 TEST(ReplayCheckpoint, RoundTripContinuesIdentically) {

@@ -3,6 +3,7 @@
 // clipped to the action box. MaddpgConfig::validate names key, value and range.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -102,6 +103,83 @@ TEST(Act, NoiseHasTheScheduledStdAndIsClippedAndKeyed) {
   EXPECT_TRUE(clipped_seen);
 }
 
+TEST(Act, PerFormationNoiseScalesEachFormationsStdByItsOwnFactor) {
+  MaddpgConfig c = act_config();
+  c.action_scale = 100.0F;  // no clipping: the noise itself is measured
+  c.noise_scale_min = 0.0F;
+  c.noise_scale_max = 2.0F;
+  MaddpgLearner learner = make_learner(c);
+  par::Executor ex({2, par::Backend::openmp});
+  const int formations = 200;
+  const std::vector<float> obs = random_obs(c, formations, 4);
+  const std::size_t n = static_cast<std::size_t>(c.num_agents * c.act_dim * formations);
+  std::vector<float> clean(n), noisy(n);
+  act(learner, ex, obs.data(), formations, 500, false, clean.data());
+  // The factors: fixed per formation (the same at every step), uniform over [0, 2].
+  double factor_sum = 0.0;
+  float factor_min = 2.0F, factor_max = 0.0F;
+  const int drawn = 4000;
+  for (int f = 0; f < drawn; ++f) {
+    const float factor = noise_scale(c, f);
+    ASSERT_GE(factor, 0.0F);
+    ASSERT_LE(factor, 2.0F);
+    factor_sum += static_cast<double>(factor);
+    factor_min = std::min(factor_min, factor);
+    factor_max = std::max(factor_max, factor);
+  }
+  EXPECT_NEAR(factor_sum / drawn, 1.0, 0.05);
+  EXPECT_LT(factor_min, 0.01F);
+  EXPECT_GT(factor_max, 1.99F);
+  // Over many steps the noise of formation f has std noise_std * factor_f.
+  const std::vector<int> probes = {0, 1, 2, 100, 199};
+  std::vector<double> sq(probes.size(), 0.0);
+  const int steps = 400;
+  for (int step = 0; step < steps; ++step) {
+    act(learner, ex, obs.data(), formations, 500 + step, true, noisy.data());
+    for (std::size_t p = 0; p < probes.size(); ++p) {
+      for (int a = 0; a < c.num_agents * c.act_dim; ++a) {
+        const auto k = static_cast<std::size_t>(a * formations + probes[p]);
+        const double d = static_cast<double>(noisy[k] - clean[k]);
+        sq[p] += d * d;
+      }
+    }
+  }
+  // The schedule's std changes over these steps; its mean square is averaged the same way.
+  double schedule_sq = 0.0;
+  for (int step = 0; step < steps; ++step) {
+    const double s = static_cast<double>(noise_std(c, 500 + step));
+    schedule_sq += s * s;
+  }
+  for (std::size_t p = 0; p < probes.size(); ++p) {
+    const double factor = static_cast<double>(noise_scale(c, probes[p]));
+    const double measured = std::sqrt(sq[p] / (steps * c.num_agents * c.act_dim));
+    EXPECT_NEAR(measured, factor * std::sqrt(schedule_sq / steps), 0.05 * factor + 1e-6)
+        << "formation " << probes[p];
+  }
+  // Equal bounds: one factor for every formation, exactly that value.
+  c.noise_scale_min = c.noise_scale_max = 0.5F;
+  EXPECT_EQ(noise_scale(c, 7), 0.5F);
+}
+
+TEST(Act, UnitNoiseScalesKeepTheScheduleBits) {
+  MaddpgConfig c = act_config();
+  MaddpgLearner plain = make_learner(c);
+  c.noise_scale_min = c.noise_scale_max = 1.0F;
+  MaddpgLearner unit = make_learner(c);
+  c.noise_scale_min = 0.999F;
+  MaddpgLearner spread = make_learner(c);
+  par::Executor ex({1, par::Backend::openmp});
+  const int formations = 500;
+  const std::vector<float> obs = random_obs(c, formations, 5);
+  const std::size_t n = static_cast<std::size_t>(c.num_agents * c.act_dim * formations);
+  std::vector<float> a(n), b(n), d(n);
+  act(plain, ex, obs.data(), formations, 10, true, a.data());
+  act(unit, ex, obs.data(), formations, 10, true, b.data());
+  act(spread, ex, obs.data(), formations, 10, true, d.data());
+  EXPECT_EQ(a, b);
+  EXPECT_NE(a, d);
+}
+
 TEST(Act, RejectsTooManyFormations) {
   const MaddpgConfig c = act_config();
   MaddpgLearner learner = make_learner(c);
@@ -124,6 +202,40 @@ TEST(Update, RejectsAMinibatchOfTheWrongSize) {
     EXPECT_NE(std::string(e.what()).find("batch_size 64"), std::string::npos) << e.what();
   }
   EXPECT_EQ(learner.update_count, 0);
+}
+
+// The per-row discount of n-step returns (MinibatchView::discount) replaces gamma in the target
+// y = r + discount (1 - terminal) Q'.
+TEST(Update, PerRowDiscountReplacesGamma) {
+  for (const PolicyKnowledge mode : {PolicyKnowledge::known, PolicyKnowledge::inferred}) {
+    MaddpgConfig c = act_config();
+    c.policy_knowledge = mode;
+    c.gamma = 0.9F;
+    par::Executor ex({2, par::Backend::openmp});
+    const testing::OwnedMinibatch mb = testing::random_minibatch(c, 3);
+    const auto weights_after = [&](const std::vector<float>* discount, bool all_terminal) {
+      MaddpgLearner learner = make_learner(c);
+      testing::OwnedMinibatch m = mb;
+      if (all_terminal) std::fill(m.terminal.begin(), m.terminal.end(), 1.0F);
+      MinibatchView v = m.view();
+      if (discount != nullptr) v.discount = discount->data();
+      for (int k = 0; k < 5; ++k) update(learner, ex, v);
+      std::vector<float> w;
+      for (const AgentNets& a : learner.agents) {
+        w.insert(w.end(), a.critic.params.begin(), a.critic.params.end());
+        w.insert(w.end(), a.actor.params.begin(), a.actor.params.end());
+      }
+      return w;
+    };
+    const auto rows = static_cast<std::size_t>(c.batch_size);
+    const std::vector<float> gamma(rows, 0.9F), zero(rows, 0.0F);
+    std::vector<float> mixed(rows, 0.9F);
+    for (std::size_t k = 0; k < rows; k += 3) mixed[k] = 0.729F;  // 3-step returns
+    const std::vector<float> plain = weights_after(nullptr, false);
+    EXPECT_EQ(weights_after(&gamma, false), plain);
+    EXPECT_EQ(weights_after(&zero, false), weights_after(nullptr, true));
+    EXPECT_NE(weights_after(&mixed, false), plain);
+  }
 }
 
 TEST(NoiseSchedule, DecaysLinearlyThenStays) {
@@ -236,6 +348,23 @@ TEST(MaddpgConfigValidate, NamesKeyValueAndRange) {
   c.algo = Algo::ddpg;
   c.policy_knowledge = PolicyKnowledge::inferred;
   EXPECT_THROW(c.validate(), std::invalid_argument);
+  c = MaddpgConfig{};
+  c.noise_scale_min = 0.6F;
+  c.noise_scale_max = 0.5F;
+  try {
+    c.validate();
+    FAIL() << "noise-scale-min above noise-scale-max accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("noise-scale-min: 0.6"), std::string::npos) << e.what();
+  }
+  c = MaddpgConfig{};
+  c.n_step = 0;
+  try {
+    c.validate();
+    FAIL() << "n-step 0 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "n-step: 0 is outside the valid range [1, 64]");
+  }
   c = MaddpgConfig{};
   c.lr_final_fraction = 1.5F;
   try {

@@ -62,7 +62,7 @@ struct Trainer {
     for (float& x : rew) x = lane.next_normal();
     std::vector<float> actions(static_cast<std::size_t>(na * config.act_dim * b));
     act(learner, executor, obs.data(), b, env_step, true, actions.data());
-    buffer.add_batch({obs, actions, rew, next, terminal, b});
+    buffer.add_batch({obs, actions, rew, next, terminal, b, {}});
     ++env_step;
     buffer.sample_indices(config.seed, static_cast<std::uint64_t>(learner.update_count), indices);
     buffer.gather(indices, executor, minibatch.view());

@@ -112,7 +112,7 @@ double train(Algo algo, PolicyKnowledge mode) {
     maddpg::act(learner, ex, obs.data(), b, step, true, act.data());
     env.apply(act.data(), rew.data());
     env.observe(next.data());
-    buffer.add_batch({obs, act, rew, next, terminal, b});
+    buffer.add_batch({obs, act, rew, next, terminal, b, {}});
     for (int k = 0; k < b; ++k) {
       if (++env.step[k] == kHorizon) env.reset(k, lane);
     }

@@ -121,6 +121,16 @@ inline std::vector<std::string> with_every_deploy_effect(std::vector<std::string
   return args;
 }
 
+// The learning-recipe options off by default: n-step returns and per-formation noise factors.
+inline std::vector<std::string> with_recipe_options(std::vector<std::string> args) {
+  // Episodes of 7 steps, so n-step returns stop at episode ends many times.
+  for (const char* a :
+       {"--n-step", "3", "--noise-scale-min", "0", "--noise-scale-max", "2", "--horizon", "7"}) {
+    args.emplace_back(a);
+  }
+  return args;
+}
+
 // A small, quick run: few formations, small minibatch and buffer.
 inline std::vector<std::string> tiny_run(const fs::path& out, int iterations, int threads = 1,
                                          const std::string& backend = "omp",

@@ -42,5 +42,24 @@ TEST(TrainerDeterminism, EveryDeployEffectOnThreadsAndBackendsGiveTheSameActor) 
   EXPECT_NE(sha(plain / "actor.bin"), expected);
 }
 
+// n-step returns follow each formation through the replay ring and per-formation noise
+// factors are keyed by formation: neither depends on threads or backend.
+TEST(TrainerDeterminism, RecipeOptionsOnThreadsAndBackendsGiveTheSameActor) {
+  const int iterations = 40;
+  const fs::path base = fresh_dir("det_recipe_1_omp");
+  ASSERT_EQ(run(with_recipe_options(tiny_run(base, iterations, 1, "omp"))).exit_code, 0);
+  const std::string expected = sha(base / "actor.bin");
+  for (const auto& [threads, backend] :
+       std::vector<std::pair<int, std::string>>{{2, "omp"}, {3, "tbb"}, {8, "omp"}}) {
+    const fs::path out = fresh_dir("det_recipe_" + std::to_string(threads) + "_" + backend);
+    const RunResult r = run(with_recipe_options(tiny_run(out, iterations, threads, backend)));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(sha(out / "actor.bin"), expected) << threads << " threads, " << backend;
+  }
+  const fs::path plain = fresh_dir("det_recipe_off");
+  ASSERT_EQ(run(tiny_run(plain, iterations, 1, "omp")).exit_code, 0);
+  EXPECT_NE(sha(plain / "actor.bin"), expected);
+}
+
 }  // namespace
 }  // namespace formation::trainer::testing

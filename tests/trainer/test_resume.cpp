@@ -82,6 +82,20 @@ TEST(TrainerResume, StopAndResumeWithEveryDeployEffectEqualsUninterrupted) {
             metrics_without_speed(split / "metrics.jsonl"));
 }
 
+// The replay's episode-end flags, saved with the buffer, keep a resumed run's n-step returns
+// those of the uninterrupted run.
+TEST(TrainerResume, StopAndResumeWithTheRecipeOptionsEqualsUninterrupted) {
+  const fs::path full = fresh_dir("resume_recipe_full");
+  const fs::path split = fresh_dir("resume_recipe_split");
+  ASSERT_EQ(run(with_recipe_options(tiny_run(full, 60))).exit_code, 0);
+  ASSERT_EQ(run(with_recipe_options(tiny_run(split, 30))).exit_code, 0);
+  const RunResult resumed = run({"train", "--resume", split.string(), "--iterations", "60"});
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_EQ(sha(full / "actor.bin"), sha(split / "actor.bin"));
+  EXPECT_EQ(metrics_without_speed(full / "metrics.jsonl"),
+            metrics_without_speed(split / "metrics.jsonl"));
+}
+
 // A stop between the checkpoint's and actor.bin's atomic writes leaves a finished run without
 // its (newest) actor.bin: resuming it to the same iteration exports it again, with the same bits.
 TEST(TrainerResume, ResumingAFinishedRunRestoresItsActor) {

@@ -1,6 +1,7 @@
 // MADDPG (known or inferred policies) and independent DDPG behind the loop's Learner interface.
-// The minibatches are drawn here: uniformly from the whole buffer, and in the inferred mode with
-// approx-window > 0 a second one from the newest transitions for the approximations.
+// The minibatches are drawn here: uniformly from the whole buffer (with n-step returns when
+// n-step > 1), and in the inferred mode with approx-window > 0 a second one from the newest
+// transitions for the approximations.
 #include "formation/envs/robot_model.h"
 #include "formation/lib/maddpg/maddpg.h"
 #include "formation/trainer/config.h"
@@ -20,6 +21,7 @@ class MaddpgLearnerAdapter final : public Learner {
   MaddpgLearnerAdapter(const TrainConfig& c, const replay::ReplayLayout& layout)
       : learner_(maddpg::make_learner(learner_config(c), c.run.kernel_isa)),
         seed_(c.run.seed),
+        n_step_{c.learner.n_step, c.learner.gamma, c.run.formations},
         export_weights_(c.run.export_actor),
         latest_(fits_latest_samples(c.learner)),
         minibatch_(layout, c.learner.batch_size),
@@ -37,14 +39,19 @@ class MaddpgLearnerAdapter final : public Learner {
                         std::int64_t update_index, const par::RankGroup* ranks) override {
     const auto counter = static_cast<std::uint64_t>(update_index);
     replay.sample_indices(seed_, counter, indices_);
-    replay.gather(indices_, executor, minibatch_.view());
+    const bool n_step = n_step_.steps > 1;
+    if (n_step) {
+      replay.gather_n_step(indices_, n_step_, executor, minibatch_.view());
+    } else {
+      replay.gather(indices_, executor, minibatch_.view());
+    }
     if (latest_) {
       replay.sample_recent_indices(seed_, counter, learner_.config.approx_window, approx_indices_);
       replay.gather(approx_indices_, executor, approx_samples_.view());
     }
-    const maddpg::MinibatchView view = latest_
-                                           ? maddpg::minibatch_view(minibatch_, approx_samples_)
-                                           : maddpg::minibatch_view(minibatch_);
+    maddpg::MinibatchView view = latest_ ? maddpg::minibatch_view(minibatch_, approx_samples_)
+                                         : maddpg::minibatch_view(minibatch_);
+    if (n_step) view.discount = minibatch_.discount.data();
     const maddpg::UpdateMetrics m = maddpg::update(learner_, executor, view, ranks);
     return {m.critic_loss, m.actor_loss, m.approx_loss, m.approx_distance};
   }
@@ -63,6 +70,9 @@ class MaddpgLearnerAdapter final : public Learner {
  private:
   maddpg::MaddpgLearner learner_;
   std::uint64_t seed_;
+  // Every iteration adds the B formations' transitions in one batch, so a formation's next
+  // transition is B slots on.
+  replay::NStepReturn n_step_;
   maddpg::ExportWeights export_weights_;
   bool latest_;
   replay::Minibatch minibatch_;

@@ -33,6 +33,7 @@ void train_iteration(TrainerState& s, const par::RankGroup* ranks) {
   transitions.rew = s.env->rewards();
   transitions.next_obs = s.env->next_observations();
   transitions.terminal = s.env->terminal();
+  transitions.episode_end = s.env->episode_end();
   transitions.size = B;
   s.replay.add_batch(transitions);
 

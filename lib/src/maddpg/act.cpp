@@ -26,6 +26,8 @@ void act(MaddpgLearner& learner, const par::Executor& executor, const float* obs
   const std::int64_t blocks = par::num_blocks_for(formations, block);
   const float scale = config.action_scale;
   const float std_dev = explore ? noise_std(config, env_step) : 0.0F;
+  // Equal bounds of 1 leave the schedule's std (and its bits) alone.
+  const bool per_formation = !(config.noise_scale_min == 1.0F && config.noise_scale_max == 1.0F);
   executor.for_each_block(n_agents * blocks, [&](std::int64_t task) {
     const auto agent = static_cast<int>(task / blocks);
     const std::int64_t row = (task % blocks) * block;
@@ -48,6 +50,8 @@ void act(MaddpgLearner& learner, const par::Executor& executor, const float* obs
     }
     for (std::int64_t k = 0; k < n; ++k) {
       const std::int64_t formation = row + k;
+      const float formation_std =
+          per_formation ? std_dev * noise_scale(config, formation) : std_dev;
       rng::Lane lane(config.seed, rng::Stream::exploration, static_cast<std::uint32_t>(formation),
                      static_cast<std::uint64_t>(env_step * n_agents + agent) << 8U);
       for (int c = 0; c < ad; c += 2) {
@@ -55,7 +59,7 @@ void act(MaddpgLearner& learner, const par::Executor& executor, const float* obs
         const std::uint32_t wb = lane.next_word();
         const std::array<float, 2> z = rng::normal_pair(wa, wb);
         for (int e = 0; e < 2 && c + e < ad; ++e) {
-          const float a = scale * out(k, c + e) + std_dev * z[static_cast<std::size_t>(e)];
+          const float a = scale * out(k, c + e) + formation_std * z[static_cast<std::size_t>(e)];
           agent_actions[(c + e) * formations + formation] = std::clamp(a, -scale, scale);
         }
       }

@@ -3,7 +3,9 @@
 #include "formation/lib/maddpg/config_schema.h"
 
 #include <sstream>
+
 #include <stdexcept>
+#include "formation/core/rng.h"
 
 namespace formation::maddpg {
 
@@ -39,6 +41,11 @@ void MaddpgConfig::validate() const {
     throw std::invalid_argument("approx-std-max: " + std::to_string(approx_std_max) +
                                 " is outside the valid range (approx-std-min, 1e+03]");
   }
+  if (!(noise_scale_min <= noise_scale_max)) {
+    throw std::invalid_argument("noise-scale-min: " + std::to_string(noise_scale_min) +
+                                " is outside the valid range [0, noise-scale-max = " +
+                                std::to_string(noise_scale_max) + "]");
+  }
   if (policy_knowledge == PolicyKnowledge::inferred && algo == Algo::ddpg) {
     throw std::invalid_argument(
         "policy-knowledge: inferred needs algo = maddpg (valid with ddpg: known; independent "
@@ -55,6 +62,13 @@ float noise_std(const MaddpgConfig& config, std::int64_t env_step) {
   return static_cast<float>(static_cast<double>(config.noise_std_initial) +
                             frac * (static_cast<double>(config.noise_std_final) -
                                     static_cast<double>(config.noise_std_initial)));
+}
+
+float noise_scale(const MaddpgConfig& config, std::int64_t formation) {
+  if (config.noise_scale_min == config.noise_scale_max) return config.noise_scale_max;
+  const std::uint32_t word = rng::philox_words(config.seed, rng::Stream::exploration_scale,
+                                               static_cast<std::uint32_t>(formation), 0)[0];
+  return rng::uniform(word, config.noise_scale_min, config.noise_scale_max);
 }
 
 float learning_rate_factor(const MaddpgConfig& config, std::int64_t update_count) {

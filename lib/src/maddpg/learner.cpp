@@ -192,7 +192,7 @@ MinibatchView minibatch_view(const replay::Minibatch& m) {
   v.reward = m.rew.data();
   v.next_obs = m.next_obs.data();
   v.terminal = m.terminal.data();
-  return v;
+  return v;  // discount: set by a caller that gathered n-step returns
 }
 
 MinibatchView minibatch_view(const replay::Minibatch& m, const replay::Minibatch& approx_samples) {

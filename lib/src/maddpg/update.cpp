@@ -266,9 +266,11 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
     nn::MatrixView<float> delta = nn::output_grad_rows(s.critic, 0, n);
     const float* r = mb.reward + static_cast<std::int64_t>(i) * ld + row;
     const float* terminal = mb.terminal + row;
+    const float* discount = mb.discount != nullptr ? mb.discount + row : nullptr;
     double loss = 0.0;
     for (std::int64_t k = 0; k < n; ++k) {
-      const float y = r[k] + gamma * (1.0F - terminal[k]) * q_next(k, 0);
+      const float factor = discount != nullptr ? discount[k] : gamma;
+      const float y = r[k] + factor * (1.0F - terminal[k]) * q_next(k, 0);
       const float diff = q(k, 0) - y;
       loss += static_cast<double>(diff * diff);
       delta(k, 0) = 2.0F * diff * inv_batch;

@@ -49,7 +49,9 @@ inline constexpr std::int64_t gather_block_size = 128;
 
 // The env's SoA layout for a batch of B transitions:
 //   obs[(agent*obs_dim + f)*B + k], act[(agent*act_dim + c)*B + k], rew[agent*B + k],
-//   next_obs like obs, terminal[k] in {0, 1}.
+//   next_obs like obs, terminal[k] in {0, 1}, episode_end[k] in {0, 1} (optional: empty means
+//   no episode ended; a transition after which its episode went on is where an n-step return
+//   may continue, gather_n_step).
 struct TransitionBatch {
   std::span<const float> obs;
   std::span<const float> act;
@@ -57,7 +59,19 @@ struct TransitionBatch {
   std::span<const float> next_obs;
   std::span<const std::uint8_t> terminal;
   std::int64_t size = 0;  // B
+  std::span<const std::uint8_t> episode_end;
 };
+
+// n-step returns (gather_n_step): the transitions of one formation follow each other `stride`
+// slots apart (the trainer adds the B formations of every iteration in one add_batch, so stride =
+// B). The return of the sample at slot s sums gamma^k r over the next m <= steps transitions of
+// its formation, stopping after a transition that ended its episode and at the newest one.
+struct NStepReturn {
+  int steps = 1;            // 1..max_n_step
+  float gamma = 0.95F;      // [0, 1]
+  std::int64_t stride = 1;  // 1..capacity
+};
+inline constexpr int max_n_step = 64;
 
 // Where gather() writes: batch x features, column-major (samples as rows). Bind column blocks
 // of larger matrices to gather straight into a critic's input.
@@ -67,14 +81,16 @@ struct MinibatchView {
   Eigen::Ref<Eigen::MatrixXf> rew;       // batch x num_agents
   Eigen::Ref<Eigen::MatrixXf> next_obs;  // batch x num_agents*obs_dim
   Eigen::Ref<Eigen::MatrixXf> terminal;  // batch x 1, 0.0f or 1.0f
+  // gather_n_step only: gamma^m of each sample's m-step return (batch x 1).
+  Eigen::Ref<Eigen::MatrixXf> discount;
 };
 
 // Owning minibatch storage, allocated once.
 struct Minibatch {
-  Eigen::MatrixXf obs, act, rew, next_obs, terminal;
+  Eigen::MatrixXf obs, act, rew, next_obs, terminal, discount;
   Minibatch() = default;
   Minibatch(const ReplayLayout& layout, std::int64_t batch);
-  MinibatchView view() { return {obs, act, rew, next_obs, terminal}; }
+  MinibatchView view() { return {obs, act, rew, next_obs, terminal, discount}; }
 };
 
 class ReplayBuffer {
@@ -102,20 +118,31 @@ class ReplayBuffer {
   // Stream::approx_minibatch, k / 4, update_counter)[k % 4]. The inferred mode's "latest samples"
   // (MaddpgConfig::approx_window). Throws std::logic_error when the buffer is empty and
   // std::invalid_argument for a negative window.
-  void sample_recent_indices(std::uint64_t seed, std::uint64_t update_counter,
-                             std::int64_t window, std::span<std::int64_t> out) const;
+  void sample_recent_indices(std::uint64_t seed, std::uint64_t update_counter, std::int64_t window,
+                             std::span<std::int64_t> out) const;
 
   // Copies the transitions at `indices` (each in [0, size())) into `out`, whose row count must
   // be indices.size() and column counts the layout's. Parallel over fixed blocks.
   void gather(std::span<const std::int64_t> indices, const par::Executor& executor,
               const MinibatchView& out) const;
 
+  // gather() with n-step returns (NStepReturn): row k holds o, a of slot s_k, the m-step return
+  // sum_{l<m} gamma^l r of its formation as `rew`, o' and terminal of the m-th transition and
+  // gamma^m as `discount`; the critic target is rew + discount (1 - terminal) Q'(o'). With
+  // steps = 1 it is gather() plus discount = gamma. Throws std::invalid_argument for a
+  // parameter outside its range (named).
+  void gather_n_step(std::span<const std::int64_t> indices, const NStepReturn& n_step,
+                     const par::Executor& executor, const MinibatchView& out) const;
+
   // Raw field columns (capacity floats each), for tests and inspection.
   const float* obs_column(int agent, int feature) const;
   const float* act_column(int agent, int component) const;
   const float* rew_column(int agent) const;
   const float* next_obs_column(int agent, int feature) const;
-  const std::uint8_t* terminal_column() const { return terminal_.data(); }
+  // Per slot: bit 0 terminal, bit 1 episode end (flag values below).
+  const std::uint8_t* flags_column() const { return flags_.data(); }
+  static constexpr std::uint8_t terminal_flag = 1;
+  static constexpr std::uint8_t episode_end_flag = 2;
 
   // Saves size, cursor, counters and the first size() slots as sections "<prefix>.meta" and
   // "<prefix>.NNNNNN" (chunks of about 8 MiB, at most 4096 of them). prefix: 1..20 characters.
@@ -155,11 +182,11 @@ class ReplayBuffer {
   std::int64_t size_ = 0;
   std::int64_t cursor_ = 0;
   std::uint64_t total_added_ = 0;
-  Storage<float> obs_;       // (num_agents*obs_dim) x capacity
-  Storage<float> act_;       // (num_agents*act_dim) x capacity
-  Storage<float> rew_;       // num_agents x capacity
-  Storage<float> next_obs_;  // like obs_
-  Storage<std::uint8_t> terminal_;
+  Storage<float> obs_;           // (num_agents*obs_dim) x capacity
+  Storage<float> act_;           // (num_agents*act_dim) x capacity
+  Storage<float> rew_;           // num_agents x capacity
+  Storage<float> next_obs_;      // like obs_
+  Storage<std::uint8_t> flags_;  // terminal_flag | episode_end_flag
 };
 
 }  // namespace formation::replay

@@ -27,6 +27,7 @@ enum class Stream : std::uint32_t {
   approx_minibatch = 7,  // replay sampling of the approximations' latest samples, index = block
   pose_noise = 8,     // env: noise on observed poses, index = formation (envs/deploy_effects.h)
   actuation = 9,      // env: per-episode actuation scale and latency, index = formation
+  exploration_scale = 11,  // per-formation factor of the exploration std, index = formation
   test = 100,         // tests and benchmarks
 };
 

@@ -40,6 +40,10 @@ struct MaddpgConfig {
   float lr_critic = 1e-2F;
   float lr_approx = 1e-2F;
   float gamma = 0.95F;
+  // Critic targets from n-step returns (replay::NStepReturn, gathered by the trainer): the sum
+  // of the next n rewards of the sample's formation, bootstrapped with gamma^n Q'. 1 = the
+  // paper's one-step target.
+  int n_step = 1;
   float tau = 0.01F;
   int batch_size = 1024;
   // Rows per gradient block: gradients are sums over blocks of this many samples, reduced in a
@@ -50,6 +54,12 @@ struct MaddpgConfig {
   float noise_std_initial = 0.3F;
   float noise_std_final = 0.05F;
   std::int64_t noise_decay_steps = 100000;
+  // Per-formation exploration: formation f's noise std is the schedule's times a factor drawn
+  // once per formation, uniform in [noise_scale_min, noise_scale_max] (rng stream
+  // exploration_scale): some formations explore widely while others act nearly on policy, the
+  // data a precise policy near its slot needs. Equal bounds of 1 are the schedule alone.
+  float noise_scale_min = 1.0F;
+  float noise_scale_max = 1.0F;
   // Learning-rate decay over updates (absolute update counts, like the noise schedule, so a run
   // of K iterations is a prefix of one of 2K): every learning rate is multiplied by 1 up to
   // update lr_decay_start, then by a factor falling linearly to lr_final_fraction at update
@@ -81,6 +91,9 @@ struct MaddpgConfig {
 
 // The exploration std at env step `env_step`.
 float noise_std(const MaddpgConfig& config, std::int64_t env_step);
+
+// Formation `formation`'s factor of the exploration std (noise_scale_min/max above).
+float noise_scale(const MaddpgConfig& config, std::int64_t formation);
 
 // The factor of every learning rate at update `update_count` (the decay above).
 float learning_rate_factor(const MaddpgConfig& config, std::int64_t update_count);

@@ -37,6 +37,7 @@ void for_each_param(C& c, Visit&& visit) {
   visit(S{"critic-lr", "Adam learning rate of the critics", "", 0, 1}, c.lr_critic);
   visit(S{"approx-lr", "Adam learning rate of the approximations", "", 0, 1}, c.lr_approx);
   visit(S{"gamma", "discount factor", "", 0, 1}, c.gamma);
+  visit(Int{"n-step", "critic targets from n-step returns (1 = one-step)", "", 1, 64}, c.n_step);
   visit(S{"tau", "Polyak factor of the targets", "", 0, 1}, c.tau);
   visit(Int{"batch-size", "minibatch size", "", 1, 1 << 20}, c.batch_size);
   visit(Int{"block-size", "minibatch rows per gradient block (part of the bits)", "", 1, 1 << 20},
@@ -50,6 +51,12 @@ void for_each_param(C& c, Visit&& visit) {
             "iterations of the linear noise decay (absolute, not scaled by --iterations)", "", 0,
             count_max},
         c.noise_decay_steps);
+  visit(S{"noise-scale-min",
+          "per-formation noise factor: lower bound of its uniform draw (<= noise-scale-max)", "", 0,
+          100},
+        c.noise_scale_min);
+  visit(S{"noise-scale-max", "per-formation noise factor: upper bound", "", 0, 100},
+        c.noise_scale_max);
   visit(
       Int{"lr-decay-start", "update count where the learning-rate decay starts", "", 0, count_max},
       c.lr_decay_start);

@@ -62,6 +62,9 @@ struct MinibatchView {
   const float* reward = nullptr;
   const float* next_obs = nullptr;
   const float* terminal = nullptr;
+  // Per row: the factor of Q' in the critic target y = reward + discount (1 - terminal) Q', i.e.
+  // gamma^m of an m-step return (replay::ReplayBuffer::gather_n_step). Null: gamma.
+  const float* discount = nullptr;
   // Inferred mode: the samples the approximations mu_hat_j^i are fitted to (observations and
   // actions, `batch` rows, leading dimension approx_ld). The MADDPG paper fits them to "the
   // latest samples of each agent j from the replay buffer"; the trainer gathers these from the

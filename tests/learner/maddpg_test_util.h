@@ -20,11 +20,18 @@ namespace formation::maddpg::testing {
 // One learner mode: the algorithm and how each agent knows the others' policies.
 using Mode = std::pair<Algo, PolicyKnowledge>;
 
-// The three modes the parameterised learner tests run (ddpg ignores the policy knowledge).
+// The five modes the parameterised learner tests run (ddpg ignores the policy knowledge).
 inline auto all_modes() {
-  return ::testing::Values(Mode{Algo::maddpg, PolicyKnowledge::known},
-                           Mode{Algo::maddpg, PolicyKnowledge::inferred},
-                           Mode{Algo::ddpg, PolicyKnowledge::known});
+  return ::testing::Values(
+      Mode{Algo::maddpg, PolicyKnowledge::known}, Mode{Algo::maddpg, PolicyKnowledge::inferred},
+      Mode{Algo::ddpg, PolicyKnowledge::known}, Mode{Algo::matd3, PolicyKnowledge::known},
+      Mode{Algo::matd3, PolicyKnowledge::inferred});
+}
+
+// The matd3 modes, for its own tests.
+inline auto matd3_modes() {
+  return ::testing::Values(Mode{Algo::matd3, PolicyKnowledge::known},
+                           Mode{Algo::matd3, PolicyKnowledge::inferred});
 }
 
 // Test-name suffix of a mode, e.g. "maddpg_inferred".
@@ -125,6 +132,7 @@ inline std::vector<float> all_weights(const MaddpgLearner& l) {
   for (const AgentNets& a : l.agents) {
     add(a.actor);
     add(a.critic);
+    add(a.twin_critic);  // matd3 only, else empty
     for (const TrainedNet& n : a.approx) add(n);
   }
   return out;

@@ -1,9 +1,12 @@
 // One MADDPG update against an independent naive double re-implementation: the critic loss
-// (eq. 11-12, eq. 13 in inferred mode, local critics for ddpg), the actor loss (eq. 10) through
+// (eq. 11-12, eq. 13 in inferred mode, local critics for ddpg; matd3: both critics on the target
+// of the smaller target critic, with smoothed next actions), the actor loss (eq. 10) through
 // the updated critic, the approximation loss, their gradients by finite differences in double,
-// the Adam step computed by hand, and Polyak targets.
+// the Adam step computed by hand, and Polyak targets (matd3: actor and targets only on a delay
+// update).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <vector>
@@ -39,7 +42,7 @@ MaddpgConfig tiny_config(Algo algo, PolicyKnowledge mode) {
   c.entropy_lambda = 0.01F;
   c.approx_std_min = 0.05F;
   c.approx_std_max = 1.5F;
-  c.seed = 3;
+  c.seed = 4;  // every network, twin critics too, with enough live ReLUs for the Adam check
   return c;
 }
 
@@ -69,9 +72,11 @@ void expect_gradient_near(std::span<const float> got, const std::vector<double>&
   }
 }
 
-// Adam's first step from zero moments: p - lr * g / (|g| + eps) (bias correction cancels).
+// Adam's first step from zero moments: p - lr * g / (|g| + eps) (bias correction cancels). With
+// `enough_compared`, a third of the parameters must have a gradient well away from zero.
 void expect_first_adam_step(const std::vector<double>& before, const std::vector<double>& grad,
-                            const std::vector<float>& after, double lr, const char* what) {
+                            const std::vector<float>& after, double lr, const char* what,
+                            bool enough_compared = true) {
   double largest = 0.0;
   for (double g : grad) largest = std::max(largest, std::abs(g));
   std::size_t compared = 0;
@@ -83,21 +88,26 @@ void expect_first_adam_step(const std::vector<double>& before, const std::vector
     ASSERT_NEAR(static_cast<double>(after[k]), want, 1e-6) << what << " parameter " << k;
     ++compared;
   }
-  EXPECT_GE(3 * compared, before.size()) << what << ": too few well-conditioned parameters";
+  if (enough_compared) {
+    EXPECT_GE(3 * compared, before.size()) << what << ": too few well-conditioned parameters ("
+                                           << compared << " of " << before.size() << ")";
+  }
 }
 
 struct Sample {
   std::vector<double> obs_all, act_all, next_obs_all;  // per agent blocks
 };
 
-class ReferenceUpdate : public ::testing::TestWithParam<testing::Mode> {};
-
-TEST_P(ReferenceUpdate, MatchesNaiveDoubleReimplementation) {
-  const auto [algo, mode] = GetParam();
-  const MaddpgConfig c = tiny_config(algo, mode);
+// The first update of a learner of config c against the reference. Fresh critics end in a +-3e-3
+// layer, so y is almost the reward alone; with rewards_zero y = gamma Q'(x', a') and a wrong next
+// action (say, without matd3's smoothing) changes the gradients beyond the tolerance.
+void expect_first_update_matches_reference(const MaddpgConfig& c, bool rewards_zero = false) {
+  const Algo algo = c.algo;
+  const PolicyKnowledge mode = c.policy_knowledge;
   MaddpgLearner learner = make_learner(c);
   const MaddpgLearner before = make_learner(c);  // the same seed: the same initial weights
-  const testing::OwnedMinibatch mb = testing::random_minibatch(c, 1);
+  testing::OwnedMinibatch mb = testing::random_minibatch(c, 1);
+  if (rewards_zero) std::fill(mb.reward.begin(), mb.reward.end(), 0.0F);
   par::Executor ex({2, par::Backend::openmp});
   const UpdateMetrics metrics = update(learner, ex, mb.view());
 
@@ -109,7 +119,10 @@ TEST_P(ReferenceUpdate, MatchesNaiveDoubleReimplementation) {
     return static_cast<double>(v[static_cast<std::size_t>(k)]);
   };
   const bool inferred = mode == PolicyKnowledge::inferred;
-  const bool central = algo == Algo::maddpg;
+  const bool central = algo != Algo::ddpg;
+  const bool twin = algo == Algo::matd3;
+  const bool actor_step = !twin || c.policy_delay == 1;  // the first update, update_count 0
+  const double clip = static_cast<double>(c.target_noise_clip) * scale;
   const auto obs = [&](const std::vector<float>& src, int j, int k) {
     std::vector<double> o(static_cast<std::size_t>(od));
     for (int f = 0; f < od; ++f) o[f] = src[static_cast<std::size_t>((j * od + f) * nbatch + k)];
@@ -196,11 +209,25 @@ TEST_P(ReferenceUpdate, MatchesNaiveDoubleReimplementation) {
           const TrainedNet& actor = before.agents[j].actor;
           a_next[j] = squash(naive_forward(actor.shape, to_double(actor.target), o_next[j]), ad);
         }
+        if (twin && c.target_noise_std > 0.0F) {
+          std::vector<float> noise(static_cast<std::size_t>(ad));
+          target_smoothing_noise(c, 0, j, k, noise);
+          for (int e = 0; e < ad; ++e) {
+            ASSERT_LE(std::abs(static_cast<double>(noise[e])), clip + 1e-7);
+            a_next[j][e] = std::clamp(a_next[j][e] + static_cast<double>(noise[e]), -scale, scale);
+          }
+        }
       }
-      const double q_next = naive_forward(old_nets.critic.shape, to_double(old_nets.critic.target),
-                                          critic_input(i, o_next, a_next))[0];
+      double q_next = naive_forward(old_nets.critic.shape, to_double(old_nets.critic.target),
+                                    critic_input(i, o_next, a_next))[0];
+      if (twin) {
+        q_next = std::min(q_next, naive_forward(old_nets.twin_critic.shape,
+                                                to_double(old_nets.twin_critic.target),
+                                                critic_input(i, o_next, a_next))[0]);
+      }
       y[k] = at(mb.reward, i * nbatch + k) + gamma * (1.0 - at(mb.terminal, k)) * q_next;
     }
+    // Both critics of matd3 fit the same y.
     const auto critic_loss = [&](const std::vector<double>& p) {
       double l = 0.0;
       for (int k = 0; k < nbatch; ++k) {
@@ -211,12 +238,34 @@ TEST_P(ReferenceUpdate, MatchesNaiveDoubleReimplementation) {
       }
       return l / nbatch;
     };
-    critic_loss_sum += critic_loss(to_double(old_nets.critic.params));
-    const std::vector<double> gc =
-        finite_difference(critic_loss, to_double(old_nets.critic.params));
-    expect_gradient_near(last_gradient(learner, i, NetRole::critic), gc, "critic");
-    expect_first_adam_step(to_double(old_nets.critic.params), gc, new_nets.critic.params,
-                           static_cast<double>(c.lr_critic), "critic params");
+    const auto expect_critic = [&](const TrainedNet& old_net, const TrainedNet& new_net,
+                                   NetRole role, const char* what) {
+      critic_loss_sum += critic_loss(to_double(old_net.params)) / (twin ? 2.0 : 1.0);
+      const std::vector<double> gc = finite_difference(critic_loss, to_double(old_net.params));
+      expect_gradient_near(last_gradient(learner, i, role), gc, what);
+      // Without rewards most of the critics' gradient is in the last layer.
+      expect_first_adam_step(to_double(old_net.params), gc, new_net.params,
+                             static_cast<double>(c.lr_critic), what, !rewards_zero);
+      // Polyak of the critic targets, for matd3 on the delay updates only.
+      for (std::size_t k = 0; k < new_net.target.size(); ++k) {
+        const double want = actor_step ? 0.9 * at(old_net.target, static_cast<int>(k)) +
+                                             0.1 * at(new_net.params, static_cast<int>(k))
+                                       : at(old_net.target, static_cast<int>(k));
+        ASSERT_NEAR(at(new_net.target, static_cast<int>(k)), want, 1e-7) << what << " target";
+      }
+    };
+    expect_critic(old_nets.critic, new_nets.critic, NetRole::critic, "critic");
+    if (twin) {
+      expect_critic(old_nets.twin_critic, new_nets.twin_critic, NetRole::twin_critic,
+                    "twin critic");
+    }
+    if (!actor_step) {
+      // Nothing of the actor moves.
+      EXPECT_EQ(new_nets.actor.params, old_nets.actor.params);
+      EXPECT_EQ(new_nets.actor.target, old_nets.actor.target);
+      EXPECT_EQ(new_nets.actor.adam.step, 0);
+      continue;
+    }
 
     // ---- actor, through the updated critic ----
     const std::vector<double> critic_now = to_double(new_nets.critic.params);
@@ -236,13 +285,7 @@ TEST_P(ReferenceUpdate, MatchesNaiveDoubleReimplementation) {
     expect_first_adam_step(to_double(old_nets.actor.params), ga, new_nets.actor.params,
                            static_cast<double>(c.lr_actor), "actor params");
 
-    // ---- Polyak ----
-    for (std::size_t k = 0; k < new_nets.critic.target.size(); ++k) {
-      ASSERT_NEAR(at(new_nets.critic.target, static_cast<int>(k)),
-                  0.9 * at(old_nets.critic.target, static_cast<int>(k)) +
-                      0.1 * at(new_nets.critic.params, static_cast<int>(k)),
-                  1e-7);
-    }
+    // ---- Polyak of the actor target ----
     for (std::size_t k = 0; k < new_nets.actor.target.size(); ++k) {
       ASSERT_NEAR(at(new_nets.actor.target, static_cast<int>(k)),
                   0.9 * at(old_nets.actor.target, static_cast<int>(k)) +
@@ -251,11 +294,38 @@ TEST_P(ReferenceUpdate, MatchesNaiveDoubleReimplementation) {
     }
   }
   EXPECT_NEAR(metrics.critic_loss, critic_loss_sum / na, 1e-5 * (1.0 + critic_loss_sum / na));
-  EXPECT_NEAR(metrics.actor_loss, actor_loss_sum / na, 1e-5 * (1.0 + std::abs(actor_loss_sum)));
+  if (actor_step) {
+    EXPECT_NEAR(metrics.actor_loss, actor_loss_sum / na, 1e-5 * (1.0 + std::abs(actor_loss_sum)));
+  } else {
+    EXPECT_EQ(metrics.actor_loss, 0.0);  // no actor step yet
+  }
   EXPECT_EQ(learner.update_count, 1);
 }
 
+class ReferenceUpdate : public ::testing::TestWithParam<testing::Mode> {};
+
+// matd3 with the default policy_delay 2: the first update steps the critics only.
+TEST_P(ReferenceUpdate, MatchesNaiveDoubleReimplementation) {
+  expect_first_update_matches_reference(tiny_config(GetParam().first, GetParam().second));
+}
+
+// matd3's first update with an actor step, on blocks of 4, 4, 2 and of 3, 3, 3, 1 rows: the
+// smoothing noise of a sample (and so the target) does not depend on the block it falls in.
+class Matd3ReferenceUpdate : public ::testing::TestWithParam<testing::Mode> {};
+
+TEST_P(Matd3ReferenceUpdate, WithAnActorStepMatchesForEveryBlockSize) {
+  for (int block : {4, 3, 10}) {
+    MaddpgConfig c = tiny_config(GetParam().first, GetParam().second);
+    c.policy_delay = 1;
+    c.block_size = block;
+    c.target_noise_std = 0.4F;  // clip 0.5 * 0.7: some draws are clipped
+    SCOPED_TRACE("block " + std::to_string(block));
+    expect_first_update_matches_reference(c, /*rewards_zero=*/true);
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Modes, ReferenceUpdate, testing::all_modes(), testing::mode_name);
+INSTANTIATE_TEST_SUITE_P(Modes, Matd3ReferenceUpdate, testing::matd3_modes(), testing::mode_name);
 
 }  // namespace
 }  // namespace formation::maddpg

@@ -1,4 +1,5 @@
-// MADDPG (known or inferred policies) and independent DDPG behind the loop's Learner interface.
+// MADDPG (known or inferred policies), MATD3 and independent DDPG behind the loop's Learner
+// interface.
 // The minibatches are drawn here: uniformly from the whole buffer, and in the inferred mode with
 // approx-window > 0 a second one from the newest transitions for the approximations.
 #include "formation/envs/robot_model.h"
@@ -9,10 +10,10 @@
 namespace formation::trainer {
 namespace {
 
-// The approximations fit their own latest samples (inferred maddpg, approx-window > 0).
+// The approximations fit their own latest samples (inferred maddpg or matd3, approx-window > 0).
 bool fits_latest_samples(const maddpg::MaddpgConfig& c) {
-  return c.policy_knowledge == maddpg::PolicyKnowledge::inferred &&
-         c.algo == maddpg::Algo::maddpg && c.approx_window > 0;
+  return c.policy_knowledge == maddpg::PolicyKnowledge::inferred && c.algo != maddpg::Algo::ddpg &&
+         c.approx_window > 0;
 }
 
 class MaddpgLearnerAdapter final : public Learner {
@@ -42,9 +43,8 @@ class MaddpgLearnerAdapter final : public Learner {
       replay.sample_recent_indices(seed_, counter, learner_.config.approx_window, approx_indices_);
       replay.gather(approx_indices_, executor, approx_samples_.view());
     }
-    const maddpg::MinibatchView view = latest_
-                                           ? maddpg::minibatch_view(minibatch_, approx_samples_)
-                                           : maddpg::minibatch_view(minibatch_);
+    const maddpg::MinibatchView view = latest_ ? maddpg::minibatch_view(minibatch_, approx_samples_)
+                                               : maddpg::minibatch_view(minibatch_);
     const maddpg::UpdateMetrics m = maddpg::update(learner_, executor, view, ranks);
     return {m.critic_loss, m.actor_loss, m.approx_loss, m.approx_distance};
   }

@@ -86,6 +86,8 @@ void expect_ints(SectionReader& in, const char* key, const std::vector<int>& sto
 }
 
 std::string agent_section(int i) { return "learner.agent." + std::to_string(i); }
+// matd3's twin critic of agent i, a section of its own: maddpg and ddpg files keep their bytes.
+std::string twin_critic_section(int i) { return "learner.twin_critic." + std::to_string(i); }
 
 }  // namespace
 
@@ -104,6 +106,10 @@ void save_learner(const MaddpgLearner& learner, CheckpointWriter& writer) {
         if (!approx.params.empty()) write_net(out, approx);
       }
     });
+    if (c.algo == Algo::matd3) {
+      writer.add_section(twin_critic_section(i),
+                         [&](SectionWriter& out) { write_net(out, nets.twin_critic); });
+    }
   }
 }
 
@@ -141,6 +147,19 @@ void load_learner(MaddpgLearner& learner, const CheckpointReader& reader) {
           read_net(in, nets.approx[j], "approx." + std::to_string(j));
       }
     });
+    // The meta's algo matched, so the twin sections are there exactly for matd3.
+    const std::string twin_section = twin_critic_section(i);
+    if (c.algo == Algo::matd3) {
+      if (!reader.has_section(twin_section)) {
+        reader.fail("no section " + twin_section, "the twin critics of a matd3 learner");
+      }
+      reader.read_section(
+          twin_section, [&](SectionReader& in) { read_net(in, nets.twin_critic, "twin_critic"); });
+    } else if (reader.has_section(twin_section)) {
+      reader.fail(
+          "section " + twin_section + " in a " + std::string(to_string(c.algo)) + " checkpoint",
+          "twin critics only with algo matd3");
+    }
   }
   learner.update_count = update_count;
 }

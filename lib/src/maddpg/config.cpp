@@ -41,9 +41,13 @@ void MaddpgConfig::validate() const {
   }
   if (policy_knowledge == PolicyKnowledge::inferred && algo == Algo::ddpg) {
     throw std::invalid_argument(
-        "policy-knowledge: inferred needs algo = maddpg (valid with ddpg: known; independent "
-        "ddpg critics never see the other agents)");
+        "policy-knowledge: inferred needs algo = maddpg or matd3 (valid with ddpg: known; "
+        "independent ddpg critics never see the other agents)");
   }
+}
+
+bool steps_actors(const MaddpgConfig& config, std::int64_t update_count) {
+  return config.algo != Algo::matd3 || (update_count + 1) % config.policy_delay == 0;
 }
 
 float noise_std(const MaddpgConfig& config, std::int64_t env_step) {

@@ -14,7 +14,7 @@ MaddpgLearner::MaddpgLearner(MaddpgLearner&&) noexcept = default;
 MaddpgLearner& MaddpgLearner::operator=(MaddpgLearner&&) noexcept = default;
 
 CriticLayout critic_layout(const MaddpgConfig& config) {
-  return {config.num_agents, config.obs_dim, config.act_dim, config.algo == Algo::maddpg};
+  return {config.num_agents, config.obs_dim, config.act_dim, config.algo != Algo::ddpg};
 }
 
 namespace {
@@ -50,12 +50,18 @@ MaddpgLearner make_learner(const MaddpgConfig& config, KernelIsa isa) {
                                          Activation::relu, Activation::linear);
   const MlpShape approx = nn::make_shape(config.obs_dim, config.approx_hidden, 2 * config.act_dim,
                                          Activation::relu, Activation::tanh);
-  // Network ids for Stream::net_init: agent i owns ids i*(N+2) .. i*(N+2)+N+1.
+  const bool twin = config.algo == Algo::matd3;
+  // Network ids for Stream::net_init: agent i owns ids i*(N+2) .. i*(N+2)+N+1, and its twin
+  // critic N*(N+2)+i, after all of those (so the other networks keep their maddpg ids).
   for (int i = 0; i < n_agents; ++i) {
     const auto base = static_cast<std::uint32_t>(i * (n_agents + 2));
     AgentNets nets;
     nets.actor = make_net(actor, config.seed, base);
     nets.critic = make_net(critic, config.seed, base + 1);
+    if (twin) {
+      nets.twin_critic =
+          make_net(critic, config.seed, static_cast<std::uint32_t>(n_agents * (n_agents + 2) + i));
+    }
     nets.approx.resize(static_cast<std::size_t>(n_agents));
     if (inferred) {
       for (int j = 0; j < n_agents; ++j) {
@@ -85,6 +91,10 @@ MaddpgLearner make_learner(const MaddpgConfig& config, KernelIsa isa) {
     w.critic_loss.assign(blocks, 0.0);
     w.actor_loss.assign(blocks, 0.0);
     w.distance.assign(blocks, 0.0);
+    if (twin) {
+      w.twin_critic_grad.assign(blocks * static_cast<std::size_t>(param_count(critic)), 0.0F);
+      w.twin_critic_loss.assign(blocks, 0.0);
+    }
     if (inferred) {
       w.target_approx_action.resize(static_cast<std::size_t>(n_agents));
       w.approx_grad.resize(static_cast<std::size_t>(n_agents));
@@ -124,6 +134,10 @@ BlockScratch make_block_scratch(const MaddpgConfig& config, const CriticLayout& 
   s.action_grad = nn::Matrix<float>::Zero(rows, config.act_dim);
   s.critic = nn::make_workspace<float>(critic, rows, true, isa);
   s.target_critic = nn::make_workspace<float>(critic, rows, false, isa);
+  if (config.algo == Algo::matd3) {
+    s.twin_target_critic = nn::make_workspace<float>(critic, rows, false, isa);
+  }
+  s.target_value.assign(static_cast<std::size_t>(rows), 0.0F);
   s.actor = nn::make_workspace<float>(actor, rows, true, isa);
   s.critic_of_actor = nn::make_workspace<float>(critic, rows, true, isa);
   s.target_actor = nn::make_workspace<float>(actor, rows, false, isa);
@@ -166,6 +180,13 @@ std::span<const float> last_gradient(const MaddpgLearner& learner, int agent, Ne
       return {w.actor_grad.data(), nets.actor.params.size()};
     case NetRole::critic:
       return {w.critic_grad.data(), nets.critic.params.size()};
+    case NetRole::twin_critic:
+      if (learner.config.algo != Algo::matd3) {
+        throw std::invalid_argument("last_gradient: agent " + std::to_string(agent) +
+                                    " has no twin critic (algo " +
+                                    std::string(to_string(learner.config.algo)) + ")");
+      }
+      return {w.twin_critic_grad.data(), nets.twin_critic.params.size()};
     case NetRole::approx:
       if (other < 0 || other >= learner.config.num_agents || other == agent ||
           learner.config.policy_knowledge != PolicyKnowledge::inferred) {

@@ -8,6 +8,12 @@
 //       a'_i and the target means of agent i's approximations (eq. 13) itself.
 //   actor (i, b): actor loss eq. 10 through critic i once critic i's optimizer step is done.
 //   approximation (i, j != i, b), inferred mode only: the fit step of mu_hat_j^i.
+// matd3 (MADDPG with TD3's changes) keeps this graph: critic (i, b) computes and backpropagates
+// both critics Q_i^1, Q_i^2 of agent i on block b, on one target y = r + gamma (1 - terminal)
+// min(Q_i^1', Q_i^2') whose next actions carry the smoothing noise (target_smoothing_noise), and
+// critic i's step is both critics' steps. On an update without an actor step (steps_actors) the
+// list has no actor tasks, and the critic steps leave the critic targets where they are (Polyak
+// with tau 0: 1 * target + 0 * param); the approximation fits run on every update.
 // The task that finishes a network's last block also runs the network's optimizer step: it sums
 // the block gradients in the fixed tree (par::tree_reduce_range: the same order of additions as
 // par::tree_reduce_rows), clips, takes the Adam step and Polyak-averages the target.
@@ -26,6 +32,8 @@
 // in its worker's BlockScratch (workspaces.h), rows 0 .. n of one block; only results read by
 // other tasks or summed over blocks live in the per-agent AgentWork arrays.
 
+#include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstring>
@@ -183,6 +191,25 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
   const bool local_critics = !layout.centralized;
   // Spread over ranks, the optimizer steps run between phases (below), not in the tasks.
   const bool spread = ranks != nullptr && ranks->size() > 1;
+  // matd3: twin critics, target-policy smoothing, and the actors (with the Polyak of the actor
+  // and critic targets, as TD3) only every policy_delay-th update. Always an actor step for
+  // maddpg and ddpg, whose bits this leaves as they were.
+  const bool twin = config.algo == Algo::matd3;
+  const bool smoothing = twin && config.target_noise_std > 0.0F;
+  const bool actor_step = steps_actors(config, learner.update_count);
+  const float critic_tau = actor_step ? config.tau : 0.0F;
+  const auto step_critics = [&](int i) {
+    const auto si = static_cast<std::size_t>(i);
+    AgentWork& w = work.agents[si];
+    const float lr = lr_factor * config.lr_critic;
+    w.critic_norm = reduce_and_step(learner.agents[si].critic, w.critic_grad.data(), nb, lr,
+                                    config.grad_clip, critic_tau);
+    if (twin) {
+      w.twin_critic_norm =
+          reduce_and_step(learner.agents[si].twin_critic, w.twin_critic_grad.data(), nb, lr,
+                          config.grad_clip, critic_tau);
+    }
+  };
 
   // a'_j = action_scale * target actor_j(o'_j) on block b, into agent j's target_action rows,
   // by the task that claims (j, b) (state 0 free -> 1 being computed -> 2 done). A claim may be
@@ -257,29 +284,61 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
       copy_cols(next_action.data() + row, batch, 0, s.critic_next_in.data(), cld,
                 layout.act_col(i, j), ad, 0, n);
     }
-    nn::mlp_forward<float>(critic.shape, critic.target.data(),
-                           nn::const_rows(s.critic_next_in, 0, n), s.target_critic, 0);
-    const nn::ConstMatrixView<float> x = nn::const_rows(s.critic_in, 0, n);
-    nn::mlp_forward<float>(critic.shape, critic.params.data(), x, s.critic, 0);
+    if (smoothing) {
+      // Every next action, known or inferred, the own one too: a'_j + clipped noise, clamped to
+      // the action box. The noise is keyed by (row, j), so every critic i sees the same.
+      std::array<float, 64> noise{};  // act_dim <= 64 (validate)
+      for (int j = 0; j < n_agents; ++j) {
+        const int col = layout.act_col(i, j);
+        for (std::int64_t k = 0; k < n; ++k) {
+          target_smoothing_noise(config, learner.update_count, j, row + k, noise);
+          for (int c = 0; c < ad; ++c) {
+            float& a = s.critic_next_in(k, col + c);
+            a = std::clamp(a + noise[static_cast<std::size_t>(c)], -scale, scale);
+          }
+        }
+      }
+    }
+    const nn::ConstMatrixView<float> next_in = nn::const_rows(s.critic_next_in, 0, n);
+    nn::mlp_forward<float>(critic.shape, critic.target.data(), next_in, s.target_critic, 0);
     const nn::ConstMatrixView<float> q_next = nn::output_rows(s.target_critic, 0, n);
-    const nn::ConstMatrixView<float> q = nn::output_rows(s.critic, 0, n);
-    nn::MatrixView<float> delta = nn::output_grad_rows(s.critic, 0, n);
     const float* r = mb.reward + static_cast<std::int64_t>(i) * ld + row;
     const float* terminal = mb.terminal + row;
-    double loss = 0.0;
-    for (std::int64_t k = 0; k < n; ++k) {
-      const float y = r[k] + gamma * (1.0F - terminal[k]) * q_next(k, 0);
-      const float diff = q(k, 0) - y;
-      loss += static_cast<double>(diff * diff);
-      delta(k, 0) = 2.0F * diff * inv_batch;
+    float* y = s.target_value.data();
+    if (twin) {
+      const TrainedNet& twin_critic = learner.agents[si].twin_critic;
+      nn::mlp_forward<float>(twin_critic.shape, twin_critic.target.data(), next_in,
+                             s.twin_target_critic, 0);
+      const nn::ConstMatrixView<float> twin_q_next = nn::output_rows(s.twin_target_critic, 0, n);
+      for (std::int64_t k = 0; k < n; ++k) {
+        y[k] = r[k] + gamma * (1.0F - terminal[k]) * std::min(q_next(k, 0), twin_q_next(k, 0));
+      }
+    } else {
+      for (std::int64_t k = 0; k < n; ++k)
+        y[k] = r[k] + gamma * (1.0F - terminal[k]) * q_next(k, 0);
     }
-    w.critic_loss[static_cast<std::size_t>(b)] = loss;
-    nn::mlp_backward<float>(
-        critic.shape, critic.params.data(), x, s.critic, 0, n,
-        w.critic_grad.data() + b * static_cast<std::int64_t>(critic.params.size()));
+    // Loss and block gradient of one critic against y (Q_i^1, then matd3's Q_i^2 in the same
+    // workspace).
+    const nn::ConstMatrixView<float> x = nn::const_rows(s.critic_in, 0, n);
+    const auto fit_critic = [&](const TrainedNet& net, std::vector<float>& grad,
+                                std::vector<double>& block_loss) {
+      nn::mlp_forward<float>(net.shape, net.params.data(), x, s.critic, 0);
+      const nn::ConstMatrixView<float> q = nn::output_rows(s.critic, 0, n);
+      nn::MatrixView<float> delta = nn::output_grad_rows(s.critic, 0, n);
+      double loss = 0.0;
+      for (std::int64_t k = 0; k < n; ++k) {
+        const float diff = q(k, 0) - y[k];
+        loss += static_cast<double>(diff * diff);
+        delta(k, 0) = 2.0F * diff * inv_batch;
+      }
+      block_loss[static_cast<std::size_t>(b)] = loss;
+      nn::mlp_backward<float>(net.shape, net.params.data(), x, s.critic, 0, n,
+                              grad.data() + b * static_cast<std::int64_t>(net.params.size()));
+    };
+    fit_critic(critic, w.critic_grad, w.critic_loss);
+    if (twin) fit_critic(learner.agents[si].twin_critic, w.twin_critic_grad, w.twin_critic_loss);
     if (!spread && finishes_network(i)) {
-      w.critic_norm = reduce_and_step(learner.agents[si].critic, w.critic_grad.data(), nb,
-                                      lr_factor * config.lr_critic, config.grad_clip, config.tau);
+      step_critics(i);
       critic_stepped(i).store(1, std::memory_order_release);
     }
   };
@@ -462,6 +521,12 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
       add_rows(w.critic_grad.data(),
                learner.agents[static_cast<std::size_t>(i)].critic.params.size() * sizeof(float));
       add_rows(w.critic_loss.data(), sizeof(double));
+      if (twin) {
+        add_rows(
+            w.twin_critic_grad.data(),
+            learner.agents[static_cast<std::size_t>(i)].twin_critic.params.size() * sizeof(float));
+        add_rows(w.twin_critic_loss.data(), sizeof(double));
+      }
     }
     for (const auto& [i, j] : work.approx_pairs) {
       AgentWork& w = work.agents[static_cast<std::size_t>(i)];
@@ -475,10 +540,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
     exchange();
     executor.for_each_block(n_agents + num_pairs, [&](std::int64_t net) {
       if (net < n_agents) {
-        const auto si = static_cast<std::size_t>(net);
-        work.agents[si].critic_norm =
-            reduce_and_step(learner.agents[si].critic, work.agents[si].critic_grad.data(), nb,
-                            lr_factor * config.lr_critic, config.grad_clip, config.tau);
+        step_critics(static_cast<int>(net));
         critic_stepped(static_cast<int>(net)).store(1, std::memory_order_release);
         return;
       }
@@ -489,7 +551,8 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
                       lr_factor * config.lr_approx, config.grad_clip, config.tau);
     });
 
-    // Phase 2: actors, through the stepped critics.
+    // Phase 2: actors, through the stepped critics (matd3: not on every update).
+    if (!actor_step) return;
     own_tasks(n_agents, [&](std::int64_t i, std::int64_t b, BlockScratch& s) {
       actor_task(static_cast<int>(i), b, s);
     });
@@ -509,22 +572,24 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
     });
   };
 
-  // The task list: critics, actors, approximations, each network's blocks consecutive (a
-  // network finishes early and its step overlaps with later tasks; the small approximation tasks
-  // last keep the region's tail short).
+  // The task list: critics, actors (none on an update without an actor step), approximations,
+  // each network's blocks consecutive (a network finishes early and its step overlaps with later
+  // tasks; the small approximation tasks last keep the region's tail short).
   const std::int64_t agent_tasks = n_agents * nb;
+  const std::int64_t actor_tasks = actor_step ? agent_tasks : 0;
+  const std::int64_t first_approx_task = agent_tasks + actor_tasks;
   // noexcept: a task that threw would leave the tasks waiting for it spinning (TBB cancels the
   // region, the waiters never see the flag); terminating names the exception instead.
   if (!spread) {
     executor.for_each_task_in_order(
-        2 * agent_tasks + num_pairs * nb, [&](std::int64_t task) noexcept {
+        first_approx_task + num_pairs * nb, [&](std::int64_t task) noexcept {
           BlockScratch& s = scratch();
           if (task < agent_tasks) {
             critic_task(static_cast<int>(task / nb), task % nb, s);
-          } else if (task < 2 * agent_tasks) {
+          } else if (task < first_approx_task) {
             actor_task(static_cast<int>((task - agent_tasks) / nb), (task - agent_tasks) % nb, s);
           } else {
-            approx_task((task - 2 * agent_tasks) / nb, (task - 2 * agent_tasks) % nb, s);
+            approx_task((task - first_approx_task) / nb, (task - first_approx_task) % nb, s);
           }
         });
   } else {
@@ -549,9 +614,15 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
     const auto si = static_cast<std::size_t>(i);
     const AgentWork& w = work.agents[si];
     AgentMetrics& am = learner.agent_metrics[si];
-    am.critic_loss = tree_sum(w.critic_loss) / static_cast<double>(batch);
+    if (twin) {
+      am.critic_loss = 0.5 * (tree_sum(w.critic_loss) + tree_sum(w.twin_critic_loss)) /
+                       static_cast<double>(batch);
+      am.critic_grad_norm = 0.5 * (w.critic_norm + w.twin_critic_norm);
+    } else {
+      am.critic_loss = tree_sum(w.critic_loss) / static_cast<double>(batch);
+      am.critic_grad_norm = w.critic_norm;
+    }
     am.actor_loss = tree_sum(w.actor_loss) / static_cast<double>(batch);
-    am.critic_grad_norm = w.critic_norm;
     am.actor_grad_norm = w.actor_norm;
     metrics.critic_loss += am.critic_loss / n_agents;
     metrics.actor_loss += am.actor_loss / n_agents;

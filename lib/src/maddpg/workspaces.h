@@ -12,7 +12,8 @@
 
 namespace formation::maddpg {
 
-// Column layout of agent i's critic input. maddpg: [o_1 .. o_N, a_1 .. a_N]; ddpg: [o_i, a_i].
+// Column layout of agent i's critic input. maddpg, matd3: [o_1 .. o_N, a_1 .. a_N]; ddpg:
+// [o_i, a_i].
 struct CriticLayout {
   int num_agents;
   int obs_dim;
@@ -48,6 +49,10 @@ struct AgentWork {
   std::vector<double> distance;  // per block: sum over j != i of ||mu_hat_i^j - mu_i||
   double critic_norm = 0.0;
   double actor_norm = 0.0;
+  // matd3: the twin critic's block gradients, per-block losses and norm (else empty, 0).
+  std::vector<float> twin_critic_grad;
+  std::vector<double> twin_critic_loss;
+  double twin_critic_norm = 0.0;
   // Inferred mode, indexed by the approximated agent j (entry i unused).
   std::vector<nn::Matrix<float>> target_approx_action;  // batch x act_dim: target means (eq. 13)
   std::vector<std::vector<float>> approx_grad;
@@ -72,6 +77,11 @@ struct BlockScratch {
   nn::MlpWorkspace<float> target_actor;     // forward only
   nn::MlpWorkspace<float> approx;           // inferred: with backward
   nn::MlpWorkspace<float> target_approx;    // inferred: forward only
+
+  // matd3: the twin target critic (forward only; the online twin reuses `critic` after Q_i^1's
+  // backward).
+  nn::MlpWorkspace<float> twin_target_critic;
+  std::vector<float> target_value;  // block: the critic target y of each row
 };
 
 BlockScratch make_block_scratch(const MaddpgConfig& config, const CriticLayout& layout,

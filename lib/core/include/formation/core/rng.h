@@ -27,6 +27,7 @@ enum class Stream : std::uint32_t {
   approx_minibatch = 7,  // replay sampling of the approximations' latest samples, index = block
   pose_noise = 8,     // env: noise on observed poses, index = formation (envs/deploy_effects.h)
   actuation = 9,      // env: per-episode actuation scale and latency, index = formation
+  target_smoothing = 10,  // matd3: target-policy smoothing noise, index = minibatch row
   test = 100,         // tests and benchmarks
 };
 

@@ -16,13 +16,14 @@ enum class PolicyKnowledge : std::uint8_t {
   inferred = 1,  // the paper's eq. 13: agent i's own Gaussian approximations mu_hat_j^i
 };
 // maddpg: centralized critics Q_i(o_1..o_N, a_1..a_N); ddpg: independent local critics Q_i(o_i,
-// a_i).
-enum class Algo : std::uint8_t { maddpg = 0, ddpg = 1 };
+// a_i); matd3: MADDPG with TD3's twin centralized critics, target-policy smoothing and delayed
+// actor updates (docs/learner.md, "MATD3"). Values are stored in checkpoints: never renumber.
+enum class Algo : std::uint8_t { maddpg = 0, ddpg = 1, matd3 = 2 };
 
 inline constexpr std::pair<std::string_view, PolicyKnowledge> policy_knowledge_names[] = {
     {"known", PolicyKnowledge::known}, {"inferred", PolicyKnowledge::inferred}};
-inline constexpr std::pair<std::string_view, Algo> algo_names[] = {{"maddpg", Algo::maddpg},
-                                                                   {"ddpg", Algo::ddpg}};
+inline constexpr std::pair<std::string_view, Algo> algo_names[] = {
+    {"maddpg", Algo::maddpg}, {"ddpg", Algo::ddpg}, {"matd3", Algo::matd3}};
 std::string_view to_string(PolicyKnowledge mode);
 std::string_view to_string(Algo algo);
 
@@ -71,6 +72,14 @@ struct MaddpgConfig {
   // network's std output), so no exp() is needed: libm's exp differs between CPUs.
   float approx_std_min = 1e-3F;
   float approx_std_max = 1.0F;
+  // matd3 only. Target-policy smoothing: every next action a'_j in the critics' target gets
+  // clip(eps, -c, c), eps ~ N(0, sigma^2), added and is clamped to the action box, with
+  // sigma = target_noise_std * action_scale (0 = no smoothing) and c = target_noise_clip *
+  // action_scale. The actors, and the Polyak averaging of every actor and critic target, step
+  // on every policy_delay-th update only (update_count + 1 a multiple of it).
+  float target_noise_std = 0.2F;
+  float target_noise_clip = 0.5F;
+  int policy_delay = 2;
   int max_act_batch = 1024;  // most formations act() is called with (workspaces are sized once)
   std::uint64_t seed = 1;
 
@@ -84,6 +93,10 @@ float noise_std(const MaddpgConfig& config, std::int64_t env_step);
 
 // The factor of every learning rate at update `update_count` (the decay above).
 float learning_rate_factor(const MaddpgConfig& config, std::int64_t update_count);
+
+// Whether the update with counter `update_count` steps the actors and moves the actor and critic
+// targets: always for maddpg and ddpg, every policy_delay-th update for matd3.
+bool steps_actors(const MaddpgConfig& config, std::int64_t update_count);
 
 // Which actor weights an export holds (export_actors in maddpg.h).
 enum class ExportWeights : std::uint8_t { online = 0, target = 1 };

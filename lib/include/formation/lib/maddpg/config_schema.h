@@ -21,7 +21,11 @@ void for_each_param(C& c, Visit&& visit) {
   using schema::open;
   using S = schema::Real;
   constexpr long long count_max = std::int64_t{1} << 48;
-  visit(schema::Choice<Algo>{"algo", "centralized MADDPG or independent DDPG", algo_names}, c.algo);
+  visit(schema::Choice<Algo>{"algo",
+                             "centralized MADDPG, MATD3 (MADDPG with TD3's twin critics, "
+                             "smoothing, delay) or independent DDPG",
+                             algo_names},
+        c.algo);
   visit(schema::Choice<PolicyKnowledge>{"policy-knowledge",
                                         "other agents' actions in the target: known actors or "
                                         "inferred",
@@ -70,6 +74,13 @@ void for_each_param(C& c, Visit&& visit) {
   visit(S{"approx-std-max", "upper squash bound of the approximations' std, > approx-std-min", "",
           0, 1e3, open, closed},
         c.approx_std_max);
+  visit(S{"target-noise-std", "matd3: target-policy smoothing std, times action_scale (0 = off)",
+          "", 0, 10},
+        c.target_noise_std);
+  visit(S{"target-noise-clip", "matd3: clip of the smoothing noise, times action_scale", "", 0, 10},
+        c.target_noise_clip);
+  visit(Int{"policy-delay", "matd3: updates per actor step and target Polyak", "", 1, 1000},
+        c.policy_delay);
 }
 
 }  // namespace formation::maddpg

@@ -1,9 +1,11 @@
 // The MADDPG learner (paper Algorithm 1, design.md §2) for N agents, in both policy-knowledge
-// modes, and the independent-DDPG baseline.
+// modes, the independent-DDPG baseline and MATD3 (MADDPG with TD3's twin critics, target-policy
+// smoothing and delayed actor updates).
 //
 // Per agent i: actor mu_i(o_i) (tanh head scaled to action_scale), critic Q_i (centralized on all
-// observations and actions, or local for ddpg), target copies of both, Adam states, and in
-// inferred mode Gaussian approximations mu_hat_j^i of every other agent j with target copies.
+// observations and actions, or local for ddpg; for matd3 a second, twin critic), target copies
+// of each, Adam states, and in inferred mode Gaussian approximations mu_hat_j^i of every other
+// agent j with target copies.
 //
 // Everything is allocated at construction (make_learner); act() and update() do no heap
 // allocation. Parallel work is cut into tasks (agent, minibatch block), (agent, other agent,
@@ -43,6 +45,8 @@ struct TrainedNet {
 struct AgentNets {
   TrainedNet actor;
   TrainedNet critic;
+  // matd3: the twin critic Q_i^2, the shape of `critic` (Q_i^1); empty params otherwise.
+  TrainedNet twin_critic;
   // Inferred mode: approx[j] is mu_hat_j^i, an MLP on o_j with a tanh output layer whose first
   // act_dim outputs t give the mean action_scale*t and the next act_dim give the std
   // approx_std_min + (approx_std_max - approx_std_min) * (t + 1) / 2. approx[i], and every
@@ -79,6 +83,9 @@ MinibatchView minibatch_view(const replay::Minibatch& minibatch,
                              const replay::Minibatch& approx_samples);
 
 // Means over the minibatch and agents of one update.
+// matd3: the critic figures are the means over both critics of an agent; on an update without an
+// actor step (policy_delay) the actor figures and approx_distance repeat those of the last update
+// with one.
 struct UpdateMetrics {
   double critic_loss = 0.0;       // mean (Q_i - y_i)^2
   double actor_loss = 0.0;        // mean -Q_i(x, a_-i, mu_i(o_i))
@@ -128,7 +135,9 @@ void act(MaddpgLearner& learner, const par::Executor& executor, const float* obs
          int num_formations, std::int64_t env_step, bool explore, float* actions);
 
 // One update of every agent from one minibatch (batch == config.batch_size): in inferred mode
-// the approximation step first, then critics (eq. 11-12 / 13), actors (eq. 10), Polyak targets.
+// the approximation step first, then critics (eq. 11-12 / 13), actors (eq. 10), Polyak targets
+// (matd3: the actors and the actor and critic targets only if steps_actors(config,
+// update_count)).
 // With a group of several ranks (every rank calls update with the same learner state and
 // minibatch), each rank computes the gradient blocks of its block range
 // (par::block_range_of_rank) and the ranks exchange them: the result on every rank has the bits
@@ -137,11 +146,22 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor,
                      const MinibatchView& minibatch, const par::RankGroup* ranks = nullptr);
 
 // Which of agent i's trained networks.
-enum class NetRole : std::uint8_t { actor = 0, critic = 1, approx = 2 };
+enum class NetRole : std::uint8_t { actor = 0, critic = 1, approx = 2, twin_critic = 3 };
 // The minibatch gradient of the last update (after clipping) of agent i's actor, critic or, in
 // inferred mode, approximation of agent `other`. For diagnostics and tests.
 std::span<const float> last_gradient(const MaddpgLearner& learner, int agent, NetRole role,
                                      int other = -1);
+
+// matd3's target-policy smoothing noise of agent j's next action a'_j in minibatch row `row` of
+// the update with counter `update_count`, written to noise[0 .. act_dim): clip(sigma z, -c, c)
+// with sigma = target_noise_std * action_scale, c = target_noise_clip * action_scale and z
+// standard normals keyed by (seed, Stream::target_smoothing, index = row, counter =
+// (update_count * num_agents + j) << 8), in pairs as act()'s noise. So the draw depends on
+// the sample and the agent, never on the block, thread or rank that asks; every critic i sees the
+// same noise on a'_j. update() adds it to every a'_j of its critic targets (also the
+// approximations' means in inferred mode) and clamps the sum to the action box.
+void target_smoothing_noise(const MaddpgConfig& config, std::int64_t update_count, int agent,
+                            std::int64_t row, std::span<float> noise);
 
 // Actor parameters as the robots use them: shape and flat params of agent i's actor (the tanh
 // head's output is multiplied by config.action_scale).
@@ -158,7 +178,8 @@ ActorExport export_actors(const MaddpgLearner& learner,
 
 // The learner's whole state (every net, target, Adam moments and step counts, approximations,
 // update_count) as sections "learner.meta" and "learner.agent.<i>" of a learner_state
-// checkpoint. The replay buffer is saved by replay::ReplayBuffer::save into the same writer.
+// checkpoint, for matd3 also "learner.twin_critic.<i>" (so a maddpg or ddpg file has no trace of
+// it). The replay buffer is saved by replay::ReplayBuffer::save into the same writer.
 void save_learner(const MaddpgLearner& learner, CheckpointWriter& writer);
 // Restores into a learner made from the same config (the stored config must match in every key
 // that shapes the state; CheckpointError names the key otherwise). Reads into the existing

@@ -1,12 +1,14 @@
 // The learner state saved (with the replay buffer) and reloaded continues with the same bits as
-// an uninterrupted run; mismatched configs are rejected with a message naming the key; the actor
-// export carries the actors.
+// an uninterrupted run; mismatched configs are rejected with a message naming the key; matd3's
+// twin critics are sections of their own, absent from maddpg and ddpg files; the actor export
+// carries the actors.
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <string>
 #include <vector>
 
+#include "../io/checkpoint_bytes.h"
 #include "formation/core/actor_export.h"
 #include "formation/core/checkpoint_file.h"
 #include "formation/lib/maddpg/maddpg.h"
@@ -16,8 +18,9 @@
 namespace formation::maddpg {
 namespace {
 
-MaddpgConfig small_config(PolicyKnowledge mode) {
+MaddpgConfig small_config(PolicyKnowledge mode, Algo algo = Algo::maddpg) {
   MaddpgConfig c;
+  c.algo = algo;
   c.num_agents = 2;
   c.obs_dim = 4;
   c.actor_hidden = {16, 16};
@@ -90,14 +93,16 @@ std::filesystem::path temp_path(const std::string& name) {
          ("formation_learner_" + name + "_" + std::to_string(::getpid()) + ".ckpt");
 }
 
-class Resume : public ::testing::TestWithParam<PolicyKnowledge> {};
+class Resume : public ::testing::TestWithParam<testing::Mode> {};
 
+// matd3 (policy delay 2) stops after an update with an actor step and resumes with one without.
 TEST_P(Resume, ReloadedLearnerContinuesWithTheSameBits) {
-  const MaddpgConfig c = small_config(GetParam());
+  const MaddpgConfig c = small_config(GetParam().second, GetParam().first);
   Trainer straight(c);
   for (int k = 0; k < 20; ++k) straight.iterate();
 
-  const std::filesystem::path path = temp_path(std::string(to_string(GetParam())));
+  const std::filesystem::path path = temp_path(std::string(to_string(GetParam().first)) + "_" +
+                                               std::string(to_string(GetParam().second)));
   {
     Trainer first(c);
     for (int k = 0; k < 10; ++k) first.iterate();
@@ -113,17 +118,62 @@ TEST_P(Resume, ReloadedLearnerContinuesWithTheSameBits) {
   EXPECT_TRUE(testing::same_bits(testing::all_weights(resumed.learner),
                                  testing::all_weights(straight.learner)));
   for (std::size_t i = 0; i < straight.learner.agents.size(); ++i) {
-    EXPECT_EQ(resumed.learner.agents[i].actor.adam.step, 20);
+    EXPECT_EQ(resumed.learner.agents[i].actor.adam.step, c.algo == Algo::matd3 ? 10 : 20);
     EXPECT_EQ(resumed.learner.agents[i].critic.adam.beta2_power,
               straight.learner.agents[i].critic.adam.beta2_power);
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Modes, Resume,
-                         ::testing::Values(PolicyKnowledge::known, PolicyKnowledge::inferred),
-                         [](const auto& param_info) {
-                           return std::string(to_string(param_info.param));
-                         });
+INSTANTIATE_TEST_SUITE_P(Modes, Resume, testing::all_modes(), testing::mode_name);
+
+std::vector<std::string> section_names_of(const MaddpgLearner& learner) {
+  CheckpointWriter writer(CheckpointKind::learner_state);
+  save_learner(learner, writer);
+  return CheckpointReader(writer.bytes(), "mem.ckpt", CheckpointKind::learner_state)
+      .section_names();
+}
+
+TEST(LearnerCheckpoint, TwinCriticSectionsOnlyForMatd3) {
+  const std::vector<std::string> plain = {"learner.meta", "learner.agent.0", "learner.agent.1"};
+  EXPECT_EQ(section_names_of(make_learner(small_config(PolicyKnowledge::known))), plain);
+  EXPECT_EQ(section_names_of(make_learner(small_config(PolicyKnowledge::known, Algo::ddpg))),
+            plain);
+  const std::vector<std::string> matd3 = {"learner.meta", "learner.agent.0",
+                                          "learner.twin_critic.0", "learner.agent.1",
+                                          "learner.twin_critic.1"};
+  EXPECT_EQ(section_names_of(make_learner(small_config(PolicyKnowledge::known, Algo::matd3))),
+            matd3);
+}
+
+TEST(LearnerCheckpoint, AMatd3FileWithoutATwinCriticIsRejectedNamingTheSection) {
+  const MaddpgConfig c = small_config(PolicyKnowledge::inferred, Algo::matd3);
+  const MaddpgLearner learner = make_learner(c);
+  CheckpointWriter writer(CheckpointKind::learner_state);
+  save_learner(learner, writer);
+  std::vector<std::byte> bytes = writer.bytes();
+  // Renamed in the table (and the header rehashed): the file is valid, the section is missing.
+  const std::size_t entry = test::entry_at(test::section_index(bytes, "learner.twin_critic.1"));
+  bytes[entry + 8] = static_cast<std::byte>('T');
+  test::rehash_header(bytes);
+  MaddpgLearner target = make_learner(c);
+  try {
+    load_learner(target, CheckpointReader(bytes, "twin.ckpt", CheckpointKind::learner_state));
+    FAIL() << "loaded a matd3 checkpoint without the twin critic of agent 1";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("learner.twin_critic.1"), std::string::npos) << e.what();
+  }
+  // A maddpg file is refused by a matd3 learner at the meta's algo.
+  MaddpgLearner maddpg = make_learner(small_config(PolicyKnowledge::inferred));
+  CheckpointWriter maddpg_writer(CheckpointKind::learner_state);
+  save_learner(maddpg, maddpg_writer);
+  try {
+    load_learner(target, CheckpointReader(maddpg_writer.bytes(), "maddpg.ckpt",
+                                          CheckpointKind::learner_state));
+    FAIL() << "loaded a maddpg checkpoint into a matd3 learner";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("algo"), std::string::npos) << e.what();
+  }
+}
 
 TEST(LearnerCheckpoint, WholeFileHelpersRoundTripLearnerAndReplay) {
   const MaddpgConfig c = small_config(PolicyKnowledge::inferred);

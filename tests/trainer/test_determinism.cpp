@@ -1,5 +1,5 @@
 // Same seed: the same actor.bin for 1, 2 and 8 threads and both backends; another seed: another.
-// The same with every deploy effect on.
+// The same with every deploy effect on, and with algo matd3.
 #include <gtest/gtest.h>
 
 #include "process_helpers.h"
@@ -22,6 +22,30 @@ TEST(TrainerDeterminism, ThreadsAndBackendsGiveTheSameActor) {
   const fs::path other = fresh_dir("det_seed2");
   ASSERT_EQ(run(tiny_run(other, iterations, 2, "omp", "2")).exit_code, 0);
   EXPECT_NE(sha(other / "actor.bin"), expected);
+}
+
+// matd3 (twin critics, smoothing noise, delayed actors) keeps the promise as well, and learns
+// something else than maddpg.
+TEST(TrainerDeterminism, Matd3ThreadsAndBackendsGiveTheSameActor) {
+  const int iterations = 30;
+  const auto matd3_run = [&](const fs::path& out, int threads, const std::string& backend) {
+    std::vector<std::string> args = tiny_run(out, iterations, threads, backend);
+    args.insert(args.end(), {"--algo", "matd3"});
+    return args;
+  };
+  const fs::path base = fresh_dir("det_matd3_1_omp");
+  ASSERT_EQ(run(matd3_run(base, 1, "omp")).exit_code, 0);
+  const std::string expected = sha(base / "actor.bin");
+  for (const auto& [threads, backend] :
+       std::vector<std::pair<int, std::string>>{{2, "omp"}, {8, "tbb"}}) {
+    const fs::path out = fresh_dir("det_matd3_" + std::to_string(threads) + "_" + backend);
+    const RunResult r = run(matd3_run(out, threads, backend));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(sha(out / "actor.bin"), expected) << threads << " threads, " << backend;
+  }
+  const fs::path maddpg = fresh_dir("det_matd3_maddpg");
+  ASSERT_EQ(run(tiny_run(maddpg, iterations, 1, "omp")).exit_code, 0);
+  EXPECT_NE(sha(maddpg / "actor.bin"), expected);
 }
 
 TEST(TrainerDeterminism, EveryDeployEffectOnThreadsAndBackendsGiveTheSameActor) {

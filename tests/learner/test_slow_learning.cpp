@@ -145,5 +145,12 @@ TEST(Learning, DdpgReachesTheGoals) {
   EXPECT_LT(d, kThreshold);
 }
 
+// Half the actor steps of the others (policy-delay 2) in the same 900 env steps.
+TEST(Learning, Matd3KnownReachesTheGoals) {
+  const double d = train(Algo::matd3, PolicyKnowledge::known);
+  RecordProperty("final_distance", std::to_string(d));
+  EXPECT_LT(d, kThreshold);
+}
+
 }  // namespace
 }  // namespace formation::maddpg

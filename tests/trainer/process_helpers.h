@@ -121,11 +121,12 @@ inline std::vector<std::string> with_every_deploy_effect(std::vector<std::string
   return args;
 }
 
-// The learning-recipe options off by default: n-step returns and per-formation noise factors.
+// The learning-recipe options off by default: MATD3, n-step returns and per-formation noise
+// factors.
 inline std::vector<std::string> with_recipe_options(std::vector<std::string> args) {
   // Episodes of 7 steps, so n-step returns stop at episode ends many times.
-  for (const char* a :
-       {"--n-step", "3", "--noise-scale-min", "0", "--noise-scale-max", "2", "--horizon", "7"}) {
+  for (const char* a : {"--algo", "matd3", "--n-step", "3", "--noise-scale-min", "0",
+                        "--noise-scale-max", "2", "--horizon", "7"}) {
     args.emplace_back(a);
   }
   return args;

@@ -1,4 +1,5 @@
-// MADDPG (known or inferred policies) and independent DDPG behind the loop's Learner interface.
+// MADDPG (known or inferred policies), MATD3 and independent DDPG behind the loop's Learner
+// interface.
 // The minibatches are drawn here: uniformly from the whole buffer (with n-step returns when
 // n-step > 1), and in the inferred mode with approx-window > 0 a second one from the newest
 // transitions for the approximations.
@@ -10,10 +11,10 @@
 namespace formation::trainer {
 namespace {
 
-// The approximations fit their own latest samples (inferred maddpg, approx-window > 0).
+// The approximations fit their own latest samples (inferred maddpg or matd3, approx-window > 0).
 bool fits_latest_samples(const maddpg::MaddpgConfig& c) {
-  return c.policy_knowledge == maddpg::PolicyKnowledge::inferred &&
-         c.algo == maddpg::Algo::maddpg && c.approx_window > 0;
+  return c.policy_knowledge == maddpg::PolicyKnowledge::inferred && c.algo != maddpg::Algo::ddpg &&
+         c.approx_window > 0;
 }
 
 class MaddpgLearnerAdapter final : public Learner {

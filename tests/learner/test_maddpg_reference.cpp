@@ -97,7 +97,16 @@ TEST_P(ReferenceUpdate, MatchesNaiveDoubleReimplementation) {
   const MaddpgConfig c = tiny_config(algo, mode);
   MaddpgLearner learner = make_learner(c);
   const MaddpgLearner before = make_learner(c);  // the same seed: the same initial weights
-  const testing::OwnedMinibatch mb = testing::random_minibatch(c, 1);
+  testing::OwnedMinibatch mb = testing::random_minibatch(c, 1);
+  // Some actions on the action box's bound, where act() clamps: the approximations' censored
+  // samples (approx_censored).
+  for (int j = 0; j < c.num_agents; ++j) {
+    for (int k = 0; k < c.batch_size; k += 3) {
+      const int e = (k / 3) % c.act_dim;
+      mb.act[static_cast<std::size_t>((j * c.act_dim + e) * c.batch_size + k)] =
+          (k / 3) % 2 == 0 ? c.action_scale : -c.action_scale;
+    }
+  }
   par::Executor ex({2, par::Backend::openmp});
   const UpdateMetrics metrics = update(learner, ex, mb.view());
 
@@ -169,6 +178,12 @@ TEST_P(ReferenceUpdate, MatchesNaiveDoubleReimplementation) {
             for (int e = 0; e < ad; ++e) {
               const double mean = scale * t[e];
               const double sigma = std_min + 0.5 * (std_max - std_min) * (t[ad + e] + 1.0);
+              if (std::abs(a[e]) >= scale) {
+                // -log P(beyond the bound): the normal tail from the bound's side.
+                const double z = (scale - (a[e] > 0 ? mean : -mean)) / sigma;
+                l += -std::log(0.5 * std::erfc(z / std::sqrt(2.0))) - lambda * std::log(sigma);
+                continue;
+              }
               const double u = (a[e] - mean) / sigma;
               l += 0.5 * u * u + (1.0 - lambda) * std::log(sigma);
             }

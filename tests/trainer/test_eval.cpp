@@ -62,6 +62,32 @@ TEST_F(TrainerEval, FiguresUnderStableKeys) {
   EXPECT_GT(figure(r.out, "learned", "mean_final_error"), 0.2);
 }
 
+// approx_distance: the inferred run's approximations against its actors on the held-out rollout,
+// from a full checkpoint; an actor.bin holds no approximations, so null.
+TEST_F(TrainerEval, ApproximationDistanceOfAFullCheckpoint) {
+  fs::path checkpoint;
+  for (const auto& e : fs::directory_iterator(run_dir_ / "checkpoints")) checkpoint = e.path();
+  ASSERT_FALSE(checkpoint.empty());
+  const RunResult full =
+      run({"eval", "--checkpoint", checkpoint.string(), "--episodes", "10", "--json"});
+  ASSERT_EQ(full.exit_code, 0) << full.err;
+  const auto at = full.out.find("\"approx_distance\":");
+  ASSERT_NE(at, std::string::npos) << full.out;
+  const std::string value = full.out.substr(at + 18, 4);
+  ASSERT_NE(value, "null") << full.out;
+  const double distance = std::atof(full.out.c_str() + at + 18);
+  EXPECT_TRUE(std::isfinite(distance)) << full.out;
+  // The untrained approximations' means are near 0, the actors' actions are not.
+  EXPECT_GT(distance, 0.0) << full.out;
+  const RunResult again = run({"eval", "--checkpoint", checkpoint.string(), "--episodes", "10",
+                               "--json", "--threads", "2"});
+  EXPECT_EQ(again.out, full.out);
+  const RunResult actor = run(
+      {"eval", "--checkpoint", (run_dir_ / "actor.bin").string(), "--episodes", "10", "--json"});
+  ASSERT_EQ(actor.exit_code, 0) << actor.err;
+  EXPECT_NE(actor.out.find("\"approx_distance\":null"), std::string::npos) << actor.out;
+}
+
 TEST_F(TrainerEval, DeterministicAndSeeded) {
   const std::string ckpt = (run_dir_ / "actor.bin").string();
   const RunResult a = run({"eval", "--checkpoint", ckpt, "--episodes", "10", "--json"});

@@ -127,7 +127,7 @@ TEST_F(JsonKeys, EvalJson) {
         run({"eval", "--checkpoint", actor, "--episodes", "5", "--json", "--controller", primary});
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_EQ(count_lines(r.out), 1) << r.out;
-    Keys expected = {"checkpoint", "episodes", "seed", "iteration", "primary"};
+    Keys expected = {"checkpoint", "episodes", "seed", "iteration", "primary", "approx_distance"};
     // The chosen controller first, then the comparison.
     const Keys controllers = primary == "learned"
                                  ? Keys{"learned", "analytic", "analytic_avoidance"}

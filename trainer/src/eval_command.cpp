@@ -1,6 +1,5 @@
 #include <cstdio>
 
-#include "json_fields.h"
 #include "formation/core/checkpoint_file.h"
 #include "formation/envs/formation_params_schema.h"
 #include "formation/trainer/commands.h"
@@ -8,33 +7,40 @@
 #include "formation/trainer/evaluation.h"
 #include "formation/trainer/full_checkpoint.h"
 #include "formation/trainer/trainer_state.h"
+#include "json_fields.h"
 #include "json_text.h"
 
 namespace formation::trainer {
 
-// actor.bin, or the actors of a full checkpoint (rebuilt from its stored config and learner).
-ActorExport load_actors(const std::filesystem::path& path) {
+// actor.bin, or the actors (and approximations) of a full checkpoint, rebuilt from its stored
+// config and learner.
+LoadedPolicies load_policies(const std::filesystem::path& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
     throw UsageError(path.string() + ": cannot read (valid: an actor.bin or a checkpoint file)");
   }
   try {
     const CheckpointKind kind = peek_checkpoint_kind(path);
-    if (kind == CheckpointKind::actor_export) return load_actor_export(path);
+    if (kind == CheckpointKind::actor_export) return {load_actor_export(path), std::nullopt};
     const CheckpointMeta meta = read_checkpoint_meta(path);
     TrainConfig config = config_from_toml_text(meta.config_toml, path.string());
     config.run.threads = 1;
     config.run.replay_capacity = config.run.replay_capacity;  // must match the stored buffer
     TrainerState state(config);
     load_full_checkpoint(path, state);
-    return make_actor_export(state);
+    LoadedPolicies loaded{make_actor_export(state), state.learner->export_approximations()};
+    if (loaded.approximations->empty()) loaded.approximations.reset();
+    return loaded;
   } catch (const CheckpointError& e) {
     throw UsageError(e.what());
   }
 }
 
+ActorExport load_actors(const std::filesystem::path& path) { return load_policies(path).actors; }
+
 int eval_command(const EvalRequest& request) {
-  const ActorExport actors = load_actors(request.checkpoint);
+  const LoadedPolicies loaded = load_policies(request.checkpoint);
+  const ActorExport& actors = loaded.actors;
   envs::FormationParams params;
   try {
     params = envs::params_from_texts(actors.env_params, request.checkpoint.string());
@@ -73,10 +79,14 @@ int eval_command(const EvalRequest& request) {
   const bool learned_first = request.controller == ControllerChoice::learned;
   std::vector<ControllerFigures> figures;
   // The chosen controller writes the trajectories; the others are the comparison.
+  // The learned rollout also measures the approximations on its observations.
+  ApproximationCheck check;
+  if (loaded.approximations) check.approximations = &*loaded.approximations;
+  ApproximationCheck* const checked = loaded.approximations ? &check : nullptr;
   if (learned_first) {
     figures.push_back(evaluate_controller(executor, params, &actors, EvalController::learned,
-                                          request.episodes, request.seed, {},
-                                          csv ? &sink : nullptr));
+                                          request.episodes, request.seed, {}, csv ? &sink : nullptr,
+                                          checked));
   }
   figures.push_back(evaluate_controller(executor, params, &actors, EvalController::analytic,
                                         request.episodes, request.seed, {},
@@ -86,7 +96,7 @@ int eval_command(const EvalRequest& request) {
                                         request.seed));
   if (!learned_first) {
     figures.push_back(evaluate_controller(executor, params, &actors, EvalController::learned,
-                                          request.episodes, request.seed));
+                                          request.episodes, request.seed, {}, nullptr, checked));
   }
   if (csv != nullptr) std::fclose(csv);
 
@@ -97,6 +107,11 @@ int eval_command(const EvalRequest& request) {
     j["seed"] = request.seed;
     j["iteration"] = actors.iteration;
     j["primary"] = learned_first ? "learned" : "analytic";
+    if (checked != nullptr) {
+      j["approx_distance"] = check.mean_distance();
+    } else {
+      j["approx_distance"] = nullptr;
+    }
     for (const ControllerFigures& f : figures) j[f.controller] = f;
     std::printf("%s\n", json_text(j).c_str());
   } else {
@@ -104,6 +119,10 @@ int eval_command(const EvalRequest& request) {
                 request.checkpoint.c_str(), static_cast<unsigned long long>(actors.iteration),
                 request.episodes, static_cast<unsigned long long>(request.seed));
     for (const ControllerFigures& f : figures) std::printf("%s\n", figures_text(f).c_str());
+    if (checked != nullptr) {
+      std::printf("policy approximations: mean distance %.4f m/s to the actors they model\n",
+                  check.mean_distance());
+    }
   }
   return 0;
 }

@@ -78,7 +78,8 @@ ControllerFigures evaluate_controller(const par::Executor& executor,
                                       const ActorExport* actors, EvalController controller,
                                       int episodes, std::uint64_t seed,
                                       const envs::AnalyticControllerParams& analytic_in,
-                                      TrajectorySink* trajectories) {
+                                      TrajectorySink* trajectories,
+                                      ApproximationCheck* approximations) {
   // One step longer than the episode, so the batch does not auto-reset before the last state
   // has been read; the dynamics do not depend on the horizon.
   envs::FormationParams params = params_in;
@@ -106,6 +107,16 @@ ControllerFigures evaluate_controller(const par::Executor& executor,
       nets.emplace_back(actors->shapes[static_cast<std::size_t>(i)],
                         actors->params[static_cast<std::size_t>(i)], B);
       scales.push_back(actors->action_scale[static_cast<std::size_t>(i)]);
+    }
+  }
+  std::vector<MlpInference> approx_nets;
+  if (controller == EvalController::learned && approximations != nullptr) {
+    for (const PolicyApproximation& a : *approximations->approximations) {
+      if (a.other < 0 || a.other >= N || a.shape.input_size() != O || a.shape.output_size() < 2) {
+        throw std::invalid_argument("evaluate: a policy approximation of agent " +
+                                    std::to_string(a.other) + " does not fit the environment");
+      }
+      approx_nets.emplace_back(a.shape, a.params, B);
     }
   }
   envs::AnalyticControllerParams analytic = analytic_in;
@@ -136,6 +147,23 @@ ControllerFigures evaluate_controller(const par::Executor& executor,
             actions[static_cast<std::size_t>((i * 2 + c) * B + k)] =
                 scales[static_cast<std::size_t>(i)] * out(k, c);
           }
+        }
+      }
+      for (std::size_t p = 0; p < approx_nets.size(); ++p) {
+        const PolicyApproximation& a = (*approximations->approximations)[p];
+        const Eigen::Map<const Eigen::MatrixXf> x(
+            obs + static_cast<std::ptrdiff_t>(a.other) * O * B, B, O);
+        const auto mean = approx_nets[p].forward(x);
+        for (int k = 0; k < B; ++k) {
+          double sq = 0;
+          for (int c = 0; c < 2; ++c) {
+            const double diff =
+                static_cast<double>(a.action_scale * mean(k, c)) -
+                static_cast<double>(actions[static_cast<std::size_t>((a.other * 2 + c) * B + k)]);
+            sq += diff * diff;
+          }
+          approximations->sum_distance += std::sqrt(sq);
+          approximations->count += 1;
         }
       }
     } else {

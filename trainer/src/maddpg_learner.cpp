@@ -60,6 +60,23 @@ class MaddpgLearnerAdapter final : public Learner {
     return maddpg::export_actors(learner_, export_weights_);
   }
 
+  std::vector<PolicyApproximation> export_approximations() const override {
+    std::vector<PolicyApproximation> out;
+    const maddpg::MaddpgConfig& c = learner_.config;
+    if (c.policy_knowledge != maddpg::PolicyKnowledge::inferred || c.algo != maddpg::Algo::maddpg)
+      return out;
+    const bool target = export_weights_ == maddpg::ExportWeights::target;
+    for (int i = 0; i < c.num_agents; ++i) {
+      for (int j = 0; j < c.num_agents; ++j) {
+        if (j == i) continue;
+        const maddpg::TrainedNet& net =
+            learner_.agents[static_cast<std::size_t>(i)].approx[static_cast<std::size_t>(j)];
+        out.push_back({i, j, net.shape, target ? net.target : net.params, c.action_scale});
+      }
+    }
+    return out;
+  }
+
  private:
   maddpg::MaddpgLearner learner_;
   std::uint64_t seed_;

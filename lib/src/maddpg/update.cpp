@@ -35,6 +35,7 @@
 
 #include "formation/core/fastmath.h"
 #include "formation/lib/maddpg/maddpg.h"
+#include "gaussian_tail.h"
 #include "workspaces.h"
 
 namespace formation::maddpg {
@@ -179,6 +180,8 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
   const float std_min = config.approx_std_min;
   const float std_half_range = 0.5F * (config.approx_std_max - config.approx_std_min);
   const float lambda = config.entropy_lambda;
+  const bool censored = config.approx_censored;
+  const double half_log_2pi = 0.5 * std::log(2.0 * 3.14159265358979323846);
   const float gamma = config.gamma;
   const bool local_critics = !layout.centralized;
   // Spread over ranks, the optimizer steps run between phases (below), not in the tasks.
@@ -351,6 +354,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
   };
 
   // ---- approximation (i, j, b): one fit step of mu_hat_j^i, -log N(a_j | mean, std) - lambda H
+  // (with approx_censored, -log P(beyond the bound) for an action on the action box's bound)
   const auto approx_task = [&](std::int64_t p, std::int64_t b, BlockScratch& s) {
     const auto [i, j] = work.approx_pairs[static_cast<std::size_t>(p)];
     const auto [row, n] = block_rows(b);
@@ -375,8 +379,19 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
         const float mean = scale * tm;
         const float sigma = std_min + std_half_range * (ts + 1.0F);
         const float inv_sigma = 1.0F / sigma;
-        const float u = (a[k] - mean) * inv_sigma;
         const float log_sigma = fastmath::log(sigma);
+        const float side = a[k] >= scale ? 1.0F : (a[k] <= -scale ? -1.0F : 0.0F);
+        if (censored && side != 0.0F) {
+          // -log Q(z), z = (scale - side mean) / sigma >= 0: the mass beyond the bound.
+          const float z = (scale - side * mean) * inv_sigma;
+          const GaussianTail tail = gaussian_tail(z);
+          // Minus the 1/2 log 2 pi the metric below adds back for every sample.
+          loss += static_cast<double>(tail.neg_log - lambda * log_sigma) - half_log_2pi;
+          delta(k, c) = -(side * tail.slope * inv_sigma) * inv_batch * scale;
+          delta(k, ad + c) = (-tail.slope * z - lambda) * inv_sigma * inv_batch * std_half_range;
+          continue;
+        }
+        const float u = (a[k] - mean) * inv_sigma;
         loss += static_cast<double>(0.5F * u * u + (1.0F - lambda) * log_sigma);
         delta(k, c) = -(u * inv_sigma) * inv_batch * scale;
         delta(k, ad + c) = (1.0F - u * u - lambda) * inv_sigma * inv_batch * std_half_range;

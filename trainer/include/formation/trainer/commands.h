@@ -10,6 +10,7 @@
 #include "formation/core/actor_export.h"
 #include "formation/par/rank_group.h"
 #include "formation/trainer/config.h"
+#include "formation/trainer/learner.h"
 
 namespace formation::trainer {
 
@@ -53,6 +54,14 @@ int eval_command(const EvalRequest& request);
 // actor.bin, or the actors of a full checkpoint. Throws UsageError naming the file when it is
 // missing, truncated, corrupted or of another kind.
 ActorExport load_actors(const std::filesystem::path& path);
+
+// The same, with the learner's policy approximations when the file is a full checkpoint of an
+// inferred-policies run (nullopt: an actor.bin, or a learner without them).
+struct LoadedPolicies {
+  ActorExport actors;
+  std::optional<std::vector<PolicyApproximation>> approximations;
+};
+LoadedPolicies load_policies(const std::filesystem::path& path);
 
 int inspect_command(const std::filesystem::path& file, bool json);
 

@@ -13,6 +13,7 @@
 #include "formation/envs/analytic_controller.h"
 #include "formation/envs/formation_params.h"
 #include "formation/par/parallel.h"
+#include "formation/trainer/learner.h"
 
 namespace formation::trainer {
 
@@ -41,12 +42,24 @@ struct TrajectorySink {
   int episodes = 1;
 };
 
+// The learner's policy approximations (agent i's model of agent j) measured on the learned
+// controller's rollout: at every step (0..T-1) and episode, ||action_scale * mean of
+// mu_hat_j^i(o_j) - a_j||, a_j the evaluated actor j's action, summed over the pairs (i, j).
+struct ApproximationCheck {
+  const std::vector<PolicyApproximation>* approximations = nullptr;
+  double sum_distance = 0;
+  std::int64_t count = 0;
+  double mean_distance() const { return count > 0 ? sum_distance / static_cast<double>(count) : 0; }
+};
+
+// `approximations` is filled by the learned controller only.
 ControllerFigures evaluate_controller(const par::Executor& executor,
                                       const envs::FormationParams& params,
                                       const ActorExport* actors, EvalController controller,
                                       int episodes, std::uint64_t seed,
                                       const envs::AnalyticControllerParams& analytic = {},
-                                      TrajectorySink* trajectories = nullptr);
+                                      TrajectorySink* trajectories = nullptr,
+                                      ApproximationCheck* approximations = nullptr);
 
 std::string figures_text(const ControllerFigures& f);
 

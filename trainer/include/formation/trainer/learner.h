@@ -7,9 +7,11 @@
 #include <cstdint>
 #include <memory>
 #include <span>
+#include <vector>
 
 #include "formation/core/actor_export.h"
 #include "formation/core/checkpoint_file.h"
+#include "formation/core/mlp_shape.h"
 #include "formation/lib/replay.h"
 #include "formation/par/parallel.h"
 #include "formation/par/rank_group.h"
@@ -24,6 +26,16 @@ struct LearnerMetrics {
   double actor_loss = 0.0;
   double approx_loss = 0.0;      // inferred policies: the approximations' loss
   double approx_distance = 0.0;  // inferred policies: distance to the policies they model
+};
+
+// Agent `agent`'s model of agent `other`'s policy (inferred policies): an MLP on o_other whose
+// first two outputs times action_scale are the modelled mean action.
+struct PolicyApproximation {
+  int agent = 0;
+  int other = 0;
+  MlpShape shape;
+  std::vector<float> params;
+  float action_scale = 1.0F;
 };
 
 class Learner {
@@ -50,6 +62,10 @@ class Learner {
 
   // The trained actors (shapes, weights, action scales); the env adds its part (describe()).
   virtual ActorExport export_actors() const = 0;
+
+  // The learner's models of the other agents' policies, with the weights export_actors() takes
+  // (online or target); none for a learner that does not model them.
+  virtual std::vector<PolicyApproximation> export_approximations() const { return {}; }
 };
 
 // The learner of a run: MADDPG (known or inferred policies) or independent DDPG

@@ -71,6 +71,11 @@ struct MaddpgConfig {
   // network's std output), so no exp() is needed: libm's exp differs between CPUs.
   float approx_std_min = 1e-3F;
   float approx_std_max = 1.0F;
+  // Inferred mode: a stored action on the action box's bound (act() clamps the noisy action
+  // there) enters the fit as a censored sample, log P(a_j beyond the bound | mean, std), not as
+  // a Gaussian density at the bound: a policy at the bound then gets the bound as its mean
+  // instead of a mean pulled inside by the clamped half of its noise.
+  bool approx_censored = true;
   int max_act_batch = 1024;  // most formations act() is called with (workspaces are sized once)
   std::uint64_t seed = 1;
 

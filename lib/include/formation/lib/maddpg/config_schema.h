@@ -70,6 +70,9 @@ void for_each_param(C& c, Visit&& visit) {
   visit(S{"approx-std-max", "upper squash bound of the approximations' std, > approx-std-min", "",
           0, 1e3, open, closed},
         c.approx_std_max);
+  visit(schema::Flag{"approx-censored",
+                     "inferred mode: actions clamped to the action box are censored samples"},
+        c.approx_censored);
 }
 
 }  // namespace formation::maddpg

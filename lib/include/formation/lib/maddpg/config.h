@@ -90,6 +90,11 @@ struct MaddpgConfig {
   float target_noise_std = 0.2F;
   float target_noise_clip = 0.5F;
   int policy_delay = 2;
+  // Inferred mode: a stored action on the action box's bound (act() clamps the noisy action
+  // there) enters the fit as a censored sample, log P(a_j beyond the bound | mean, std), not as
+  // a Gaussian density at the bound: a policy at the bound then gets the bound as its mean
+  // instead of a mean pulled inside by the clamped half of its noise.
+  bool approx_censored = true;
   int max_act_batch = 1024;  // most formations act() is called with (workspaces are sized once)
   std::uint64_t seed = 1;
 

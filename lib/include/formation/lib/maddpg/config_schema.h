@@ -88,6 +88,9 @@ void for_each_param(C& c, Visit&& visit) {
         c.target_noise_clip);
   visit(Int{"policy-delay", "matd3: updates per actor step and target Polyak", "", 1, 1000},
         c.policy_delay);
+  visit(schema::Flag{"approx-censored",
+                     "inferred mode: actions clamped to the action box are censored samples"},
+        c.approx_censored);
 }
 
 }  // namespace formation::maddpg

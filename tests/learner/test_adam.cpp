@@ -1,10 +1,18 @@
-// Adam, gradient clipping and Polyak averaging against steps computed by hand.
+// Adam, gradient clipping and Polyak averaging against steps computed by hand, and the fused
+// optimizer step of every kernel path against the separate steps.
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <string>
 #include <vector>
 
+#include "formation/core/optimizer_kernels.h"
+#include "formation/core/rng.h"
 #include "formation/lib/nn/adam.h"
+#include "formation/par/parallel.h"
 
 namespace formation::nn {
 namespace {
@@ -58,6 +66,84 @@ TEST(Polyak, MovesTheTargetByTau) {
   polyak_update(target.data(), source.data(), 2, 0.25F);
   EXPECT_FLOAT_EQ(target[0], 1.5F);
   EXPECT_FLOAT_EQ(target[1], -0.25F);
+}
+
+std::vector<float> normals(std::size_t n, std::uint32_t index, float scale) {
+  rng::Lane lane(11, rng::Stream::test, index);
+  std::vector<float> v(n);
+  for (float& x : v) x = scale * lane.next_normal();
+  return v;
+}
+
+::testing::AssertionResult same_bits(const std::vector<float>& want, const std::vector<float>& got,
+                                     std::size_t n, const std::string& what) {
+  for (std::size_t k = 0; k < n; ++k) {
+    if (std::bit_cast<std::uint32_t>(want[k]) != std::bit_cast<std::uint32_t>(got[k])) {
+      return ::testing::AssertionFailure() << what << ": element " << k << " is " << got[k]
+                                           << ", the separate steps give " << want[k];
+    }
+  }
+  return ::testing::AssertionSuccess();
+}
+
+// maddpg::update's optimizer step of one network (the block gradients' tree sum and norm on a
+// kernel path, then scaled_adam_polyak_step on it) against par::tree_reduce_range,
+// clip_grad_norm, adam_step and polyak_update in turn, three steps in a row: the same bits on
+// every path, with clipping off, on and not reached.
+TEST(ScaledAdamPolyakStep, EveryPathIsTheTreeSumClipAdamAndPolyakInTurn) {
+  constexpr KernelIsa paths[] = {KernelIsa::baseline, KernelIsa::avx2, KernelIsa::avx512};
+  AdamConfig config;
+  config.lr = 3e-3F;
+  constexpr float tau = 0.05F;
+  std::uint32_t seed = 0;
+  for (const KernelIsa isa : paths) {
+    if (!kernel_isa_available(isa)) {
+      std::printf("skipped %s: not available on this CPU or build\n", to_string(isa));
+      continue;
+    }
+    for (const std::int64_t n : {1, 15, 17, 1000}) {
+      for (const std::int64_t blocks : {1, 2, 3, 8}) {
+        for (const double clip : {0.0, 0.05, 1e6}) {
+          const auto size = static_cast<std::size_t>(n);
+          std::vector<float> want_params = normals(size, seed++, 1.0F);
+          std::vector<float> want_target = normals(size, seed++, 1.0F);
+          AdamState want_state = make_adam_state(n);
+          std::vector<float> got_params = want_params;
+          std::vector<float> got_target = want_target;
+          AdamState got_state = want_state;
+          const std::string what = std::string(to_string(isa)) + " n " + std::to_string(n) +
+                                   " blocks " + std::to_string(blocks) + " clip " +
+                                   std::to_string(clip);
+          for (int step = 0; step < 3; ++step) {
+            const std::vector<float> rows =
+                normals(size * static_cast<std::size_t>(blocks), seed++, 0.1F);
+            std::vector<float> want_grad = rows;
+            par::tree_reduce_range(want_grad.data(), n, n, 0, blocks);
+            const double want_norm = clip_grad_norm(want_grad.data(), n, clip);
+            adam_step(config, want_state, want_params.data(), want_grad.data(), n);
+            polyak_update(want_target.data(), want_params.data(), n, tau);
+
+            std::vector<float> got_grad = rows;
+            const double got_norm = std::sqrt(
+                optimizer_kernels(isa).sum_rows_and_squares(got_grad.data(), n, n, blocks));
+            scaled_adam_polyak_step(config, got_state, got_params.data(), got_grad.data(), n,
+                                    clip_scale(got_norm, clip), got_target.data(), tau, isa);
+
+            const std::string at = what + " step " + std::to_string(step);
+            EXPECT_EQ(std::bit_cast<std::uint64_t>(want_norm),
+                      std::bit_cast<std::uint64_t>(got_norm))
+                << at << ": norm " << got_norm << ", the separate steps give " << want_norm;
+            EXPECT_TRUE(same_bits(want_grad, got_grad, size, at + ": clipped gradient"));
+            EXPECT_TRUE(same_bits(want_params, got_params, size, at + ": params"));
+            EXPECT_TRUE(same_bits(want_target, got_target, size, at + ": target"));
+            EXPECT_TRUE(same_bits(want_state.m, got_state.m, size, at + ": m"));
+            EXPECT_TRUE(same_bits(want_state.v, got_state.v, size, at + ": v"));
+            EXPECT_EQ(want_state.step, got_state.step);
+          }
+        }
+      }
+    }
+  }
 }
 
 }  // namespace

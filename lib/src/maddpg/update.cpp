@@ -34,6 +34,7 @@
 #include <thread>
 
 #include "formation/core/fastmath.h"
+#include "formation/core/optimizer_kernels.h"
 #include "formation/lib/maddpg/maddpg.h"
 #include "workspaces.h"
 
@@ -71,37 +72,21 @@ double tree_sum(const std::vector<double>& v) {
       [&](std::int64_t b) { return v[static_cast<std::size_t>(b)]; });
 }
 
-// The minibatch gradient (tree sum of the block rows into row 0), clip, Adam, then Polyak of the
-// target: one task per network, so the whole optimizer step costs no extra parallel region. The
-// tree's last addition is fused with the norm's sum of squares (index order, as
-// nn::clip_grad_norm), and clipping, Adam and Polyak are one pass: the bits of
-// par::tree_reduce_range, nn::clip_grad_norm, nn::adam_step and nn::polyak_update in turn.
+// The minibatch gradient (the block gradients summed into row 0 in par::tree_reduce_range's
+// tree), its norm, clip, Adam, then Polyak of the target: one task per network, so the whole
+// optimizer step costs no extra parallel region. Two passes on kernel path `isa` (the learner's,
+// core/optimizer_kernels.h): the block sum with the norm's sum of squares, then clipping, Adam and
+// Polyak; the same bits on every path.
 double reduce_and_step(TrainedNet& net, float* block_grads, std::int64_t num_blocks, float lr,
-                       float clip, float tau) {
+                       float clip, float tau, KernelIsa isa) {
   const auto n = static_cast<std::int64_t>(net.params.size());
-  double sum = 0.0;
-  if (num_blocks == 1) {
-    for (std::int64_t k = 0; k < n; ++k) {
-      const auto g = static_cast<double>(block_grads[k]);
-      sum += g * g;
-    }
-  } else {
-    const std::int64_t mid = num_blocks / 2;
-    par::tree_reduce_range(block_grads, n, n, 0, mid);
-    par::tree_reduce_range(block_grads, n, n, mid, num_blocks);
-    const float* right = block_grads + mid * n;
-    for (std::int64_t k = 0; k < n; ++k) {
-      const float g = block_grads[k] + right[k];
-      block_grads[k] = g;
-      sum += static_cast<double>(g) * static_cast<double>(g);
-    }
-  }
-  const double norm = std::sqrt(sum);
+  const double norm =
+      std::sqrt(optimizer_kernels(isa).sum_rows_and_squares(block_grads, n, n, num_blocks));
   nn::AdamConfig adam;
   adam.lr = lr;
   nn::scaled_adam_polyak_step(adam, net.adam, net.params.data(), block_grads, n,
                               nn::clip_scale(norm, static_cast<double>(clip)), net.target.data(),
-                              tau);
+                              tau, isa);
   return norm;
 }
 
@@ -278,8 +263,9 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
         critic.shape, critic.params.data(), x, s.critic, 0, n,
         w.critic_grad.data() + b * static_cast<std::int64_t>(critic.params.size()));
     if (!spread && finishes_network(i)) {
-      w.critic_norm = reduce_and_step(learner.agents[si].critic, w.critic_grad.data(), nb,
-                                      lr_factor * config.lr_critic, config.grad_clip, config.tau);
+      w.critic_norm =
+          reduce_and_step(learner.agents[si].critic, w.critic_grad.data(), nb,
+                          lr_factor * config.lr_critic, config.grad_clip, config.tau, work.isa);
       critic_stepped(i).store(1, std::memory_order_release);
     }
   };
@@ -345,8 +331,9 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
         actor.shape, actor.params.data(), x, s.actor, 0, n,
         w.actor_grad.data() + b * static_cast<std::int64_t>(actor.params.size()));
     if (!spread && finishes_network(n_agents + i)) {
-      w.actor_norm = reduce_and_step(learner.agents[si].actor, w.actor_grad.data(), nb,
-                                     lr_factor * config.lr_actor, config.grad_clip, config.tau);
+      w.actor_norm =
+          reduce_and_step(learner.agents[si].actor, w.actor_grad.data(), nb,
+                          lr_factor * config.lr_actor, config.grad_clip, config.tau, work.isa);
     }
   };
 
@@ -391,7 +378,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
       // (i, j) this update: only then may the Polyak move the target.
       wait_for(critic_stepped(i), 1);
       reduce_and_step(learner.agents[si].approx[sj], w.approx_grad[sj].data(), nb,
-                      lr_factor * config.lr_approx, config.grad_clip, config.tau);
+                      lr_factor * config.lr_approx, config.grad_clip, config.tau, work.isa);
     }
   };
 
@@ -478,7 +465,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
         const auto si = static_cast<std::size_t>(net);
         work.agents[si].critic_norm =
             reduce_and_step(learner.agents[si].critic, work.agents[si].critic_grad.data(), nb,
-                            lr_factor * config.lr_critic, config.grad_clip, config.tau);
+                            lr_factor * config.lr_critic, config.grad_clip, config.tau, work.isa);
         critic_stepped(static_cast<int>(net)).store(1, std::memory_order_release);
         return;
       }
@@ -486,7 +473,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
       const auto si = static_cast<std::size_t>(i);
       const auto sj = static_cast<std::size_t>(j);
       reduce_and_step(learner.agents[si].approx[sj], work.agents[si].approx_grad[sj].data(), nb,
-                      lr_factor * config.lr_approx, config.grad_clip, config.tau);
+                      lr_factor * config.lr_approx, config.grad_clip, config.tau, work.isa);
     });
 
     // Phase 2: actors, through the stepped critics.
@@ -505,7 +492,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
       const auto si = static_cast<std::size_t>(i);
       work.agents[si].actor_norm =
           reduce_and_step(learner.agents[si].actor, work.agents[si].actor_grad.data(), nb,
-                          lr_factor * config.lr_actor, config.grad_clip, config.tau);
+                          lr_factor * config.lr_actor, config.grad_clip, config.tau, work.isa);
     });
   };
 

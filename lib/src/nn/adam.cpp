@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "formation/core/optimizer_kernels.h"
+
 namespace formation::nn {
 
 AdamState make_adam_state(std::int64_t num_params) {
@@ -49,28 +51,21 @@ void adam_step(const AdamConfig& config, AdamState& state, float* params, const 
 }
 
 void scaled_adam_polyak_step(const AdamConfig& config, AdamState& state, float* params, float* grad,
-                             std::int64_t n, float grad_scale, float* target, float tau) {
+                             std::int64_t n, float grad_scale, float* target, float tau,
+                             KernelIsa isa) {
   const auto [step_size, inv_sqrt_correction2] = advance_step(config, state);
-  const float b1 = config.beta1;
-  const float b2 = config.beta2;
-  const float one_minus_b1 = 1.0F - b1;
-  const float one_minus_b2 = 1.0F - b2;
-  const float eps = config.eps;
-  const float keep = 1.0F - tau;
-  float* m = state.m.data();
-  float* v = state.v.data();
-  for (std::int64_t k = 0; k < n; ++k) {
-    const float g = grad[k] * grad_scale;
-    grad[k] = g;
-    const float mk = b1 * m[k] + one_minus_b1 * g;
-    const float vk = b2 * v[k] + one_minus_b2 * (g * g);
-    m[k] = mk;
-    v[k] = vk;
-    const float denom = std::sqrt(vk) * inv_sqrt_correction2 + eps;
-    const float p = params[k] - step_size * (mk / denom);
-    params[k] = p;
-    target[k] = keep * target[k] + tau * p;
-  }
+  AdamPolyakStep step{};
+  step.grad_scale = grad_scale;
+  step.beta1 = config.beta1;
+  step.beta2 = config.beta2;
+  step.one_minus_beta1 = 1.0F - config.beta1;
+  step.one_minus_beta2 = 1.0F - config.beta2;
+  step.step_size = step_size;
+  step.inv_sqrt_correction2 = inv_sqrt_correction2;
+  step.eps = config.eps;
+  step.tau = tau;
+  step.keep = 1.0F - tau;
+  optimizer_kernels(isa).adam_polyak(n, params, grad, state.m.data(), state.v.data(), target, step);
 }
 
 float clip_scale(double norm, double max_norm) {
@@ -78,12 +73,9 @@ float clip_scale(double norm, double max_norm) {
 }
 
 double clip_grad_norm(float* grad, std::int64_t n, double max_norm) {
-  double sum = 0.0;
-  for (std::int64_t k = 0; k < n; ++k) {
-    const auto g = static_cast<double>(grad[k]);
-    sum += g * g;
-  }
-  const double norm = std::sqrt(sum);
+  // One row: the sum leaves grad as it is.
+  const double norm =
+      std::sqrt(optimizer_kernels(KernelIsa::baseline).sum_rows_and_squares(grad, n, n, 1));
   if (max_norm > 0.0 && norm > max_norm) {
     const float scale = clip_scale(norm, max_norm);
     for (std::int64_t k = 0; k < n; ++k) grad[k] *= scale;

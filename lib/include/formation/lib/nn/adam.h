@@ -1,10 +1,13 @@
 // Optimizer pieces over one flat parameter vector: Adam with bias correction, global
-// gradient-norm clipping and Polyak averaging. Each is one sequential loop in a fixed order, so
-// it has the same bits on any thread count (parallelism is over networks, not inside one).
+// gradient-norm clipping and Polyak averaging. Each has one fixed order of operations per element
+// (and the norm's sum of squares the fixed order of core/optimizer_kernels.h), so it has the same
+// bits on any thread count and kernel path (parallelism is over networks, not inside one).
 #pragma once
 
 #include <cstdint>
 #include <vector>
+
+#include "formation/core/kernel_isa.h"
 
 namespace formation::nn {
 
@@ -33,8 +36,9 @@ AdamState make_adam_state(std::int64_t num_params);
 void adam_step(const AdamConfig& config, AdamState& state, float* params, const float* grad,
                std::int64_t n);
 
-// Scales grad so its Euclidean norm is at most max_norm (no-op if max_norm <= 0). The norm is a
-// sequential double sum in index order. Returns the norm before clipping.
+// Scales grad so its Euclidean norm is at most max_norm (no-op if max_norm <= 0). The norm is the
+// square root of the double sum of squares of OptimizerKernels::sum_rows_and_squares (16 partial
+// sums by index mod 16, core/optimizer_kernels.h). Returns the norm before clipping.
 double clip_grad_norm(float* grad, std::int64_t n, double max_norm);
 
 // The factor clip_grad_norm scales by for a gradient of Euclidean norm `norm`: 1 if max_norm <= 0
@@ -42,9 +46,11 @@ double clip_grad_norm(float* grad, std::int64_t n, double max_norm);
 float clip_scale(double norm, double max_norm);
 
 // clip_grad_norm's scaling by grad_scale (in place), adam_step and polyak_update(target, params)
-// fused into one pass over the parameters, with the same bits as the three calls in turn.
+// fused into one pass over the parameters on kernel path `isa` (OptimizerKernels::adam_polyak),
+// with the same bits as the three calls in turn on every path.
 void scaled_adam_polyak_step(const AdamConfig& config, AdamState& state, float* params, float* grad,
-                             std::int64_t n, float grad_scale, float* target, float tau);
+                             std::int64_t n, float grad_scale, float* target, float tau,
+                             KernelIsa isa);
 
 // target = (1 - tau) target + tau source, element by element.
 void polyak_update(float* target, const float* source, std::int64_t n, float tau);

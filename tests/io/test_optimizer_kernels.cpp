@@ -2,8 +2,8 @@
 // runs against the definition written as plain scalar loops, bit for bit: the block sum in the
 // bisection tree, the sum of squares in 16 partial sums by index mod 16 combined in their tree,
 // and the Adam + Polyak step element by element. Sizes hit every tail (1, 15, 17 elements, past
-// a 512-float chunk, not a multiple of 4, 8 or 16); the data carry -0, exact zeros and values whose
-// sums overflow to inf (inf - inf is NaN).
+// the kernel's chunks of 256, not a multiple of 4, 8 or 16); the data carry -0, exact zeros and
+// values whose sums overflow to inf (inf - inf is NaN).
 #include "formation/core/optimizer_kernels.h"
 
 #include <gtest/gtest.h>
@@ -22,7 +22,7 @@ namespace formation {
 namespace {
 
 constexpr KernelIsa kPaths[] = {KernelIsa::baseline, KernelIsa::avx2, KernelIsa::avx512};
-constexpr std::int64_t kSizes[] = {1, 15, 16, 17, 100, 511, 512, 513, 1000, 1043};
+constexpr std::int64_t kSizes[] = {1, 15, 16, 17, 100, 255, 256, 257, 1000, 1043};
 
 std::vector<float> values(std::size_t n, std::uint32_t index) {
   rng::Lane lane(5, rng::Stream::test, index);
@@ -95,7 +95,7 @@ TEST(OptimizerKernels, BlockSumAndSumOfSquaresAreTheDefinition) {
     const OptimizerKernels& kernels = optimizer_kernels(isa);
     EXPECT_EQ(kernels.isa, isa);
     for (const std::int64_t n : kSizes) {
-      for (const std::int64_t num_rows : {1, 2, 3, 5, 8}) {
+      for (const std::int64_t num_rows : {1, 2, 3, 5, 8, 13}) {
         for (const std::int64_t pad : {0, 3}) {
           const std::int64_t stride = n + pad;
           const std::vector<float> rows = values(static_cast<std::size_t>(num_rows * stride), seed);
@@ -114,10 +114,9 @@ TEST(OptimizerKernels, BlockSumAndSumOfSquaresAreTheDefinition) {
           EXPECT_TRUE(same_value(want_squares, squares))
               << what << ": sum of squares " << squares << ", the definition gives "
               << want_squares;
-          if (pad > 0) {
-            // Row 0's padding is not a row element: left as it was.
-            EXPECT_TRUE(same_bits(rows.data() + n, got.data() + n, pad, what + ": padding"));
-          }
+          // Row 0's padding and the other rows are only read.
+          EXPECT_TRUE(same_bits(rows.data() + n, got.data() + n,
+                                static_cast<std::int64_t>(rows.size()) - n, what + ": other rows"));
         }
       }
     }

@@ -62,33 +62,42 @@ inline vf sqrt(vf x) {
 
 // ---- block sum and sum of squares -----------------------------------------------------------
 
-// left[i] = left[i] + right[i], i < len.
-inline void add_into(float* left, const float* right, std::int64_t len) {
+// out[i] = left[i] + right[i], i < len; left may be out.
+inline void add(const float* left, const float* right, float* out, std::int64_t len) {
   std::int64_t i = 0;
-  for (; i + W <= len; i += W) store(left + i, load(left + i) + load(right + i));
-  for (; i < len; ++i) left[i] = left[i] + right[i];
+  for (; i + W <= len; i += W) store(out + i, load(left + i) + load(right + i));
+  for (; i < len; ++i) out[i] = left[i] + right[i];
 }
 
-// Row `begin` (len floats) = the tree value of rows [begin, end).
-void tree_sum(float* rows, std::int64_t stride, std::int64_t begin, std::int64_t end,
-              std::int64_t len) {
-  if (end - begin <= 1) return;
+// The chunk of elements the tree runs over at a time, and the most levels below the root it has
+// (num_rows < 2^32): one scratch chunk per level.
+constexpr std::int64_t chunk = 256;
+constexpr int max_depth = 32;
+
+// Where the tree value of rows [begin, end) of a chunk of len elements is: a row itself (a single
+// row: no copy, no write) or `out`. The left subtree computes into `out` as well and the right
+// one into scratch[depth] (the level below uses the next chunk of scratch), so only the root's
+// `out`, row 0, is a row that is written: the other rows are read once, and the partial sums
+// stay in the same few L1 lines.
+const float* tree_value(const float* rows, std::int64_t stride, std::int64_t begin,
+                        std::int64_t end, std::int64_t len, float* out, float* scratch) {
+  if (end - begin == 1) return rows + begin * stride;
   const std::int64_t mid = begin + (end - begin) / 2;
-  tree_sum(rows, stride, begin, mid, len);
-  tree_sum(rows, stride, mid, end, len);
-  add_into(rows + begin * stride, rows + mid * stride, len);
+  const float* left = tree_value(rows, stride, begin, mid, len, out, scratch + chunk);
+  const float* right = tree_value(rows, stride, mid, end, len, scratch, scratch + chunk);
+  add(left, right, out, len);
+  return out;
 }
 
 inline double sum_rows_and_squares_body(float* rows, std::int64_t n, std::int64_t stride,
                                         std::int64_t num_rows) {
-  // The tree runs over chunks of the elements that stay in L1 across its passes (num_rows
-  // pieces of 2 KiB); a chunk is a multiple of 16, so element k is in partial k mod 16.
-  constexpr std::int64_t chunk = 512;
+  // A chunk is a multiple of 16, so element k is in partial sum k mod 16.
+  static_assert(chunk % 16 == 0);
+  alignas(64) float scratch[max_depth * chunk];
   vd16 squares{};  // +0
   for (std::int64_t k0 = 0; k0 < n; k0 += chunk) {
     const std::int64_t len = std::min(chunk, n - k0);
-    tree_sum(rows + k0, stride, 0, num_rows, len);
-    const float* g = rows + k0;
+    const float* g = tree_value(rows + k0, stride, 0, num_rows, len, rows + k0, scratch);
     std::int64_t i = 0;
     for (; i + 16 <= len; i += 16) {
       vf16 x;

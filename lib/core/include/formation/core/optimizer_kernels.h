@@ -44,9 +44,9 @@ struct AdamPolyakStep {
 struct OptimizerKernels {
   KernelIsa isa;  // the resolved path: baseline, avx2 or avx512
 
-  // Row 0 of `rows` (num_rows >= 1 rows of n floats, row b at rows + b stride, stride >= n) =
-  // the block sum of the rows; the other rows are clobbered. Returns the sum of squares of the
-  // result (n = 0: +0).
+  // Row 0 of `rows` (1 <= num_rows < 2^32 rows of n floats, row b at rows + b stride, stride >=
+  // n) = the block sum of the rows; the other rows are only read. Returns the sum of squares of
+  // the result (n = 0: +0).
   double (*sum_rows_and_squares)(float* rows, std::int64_t n, std::int64_t stride,
                                  std::int64_t num_rows);
 

@@ -182,10 +182,13 @@ TEST(MlpKernels, InputGradientIsTheDefinition) {
     if (!kernel_isa_available(isa)) continue;
     const MlpKernels& k = mlp_kernels(isa);
     for (const Shape& s : kShapes) {
-      // Every column, then a few from the middle (the critic's action columns of an actor update).
-      const int first_of[] = {0, s.in / 3};
-      const int cols_of[] = {s.in, std::min(2, s.in - s.in / 3)};
-      for (int pick = 0; pick < 2; ++pick) {
+      // Every column, then a few from the middle (the critic's action columns of an actor update):
+      // 1 to 8 columns, which the kernels compute with rows in the vector lanes when they fill
+      // at most half a vector (a linear layer below), in full vectors of rows and a row tail.
+      const int first_of[] = {0, s.in / 3, s.in / 3, s.in / 4, 0};
+      const int cols_of[] = {s.in, std::min(2, s.in - s.in / 3), 1, std::min(5, s.in - s.in / 4),
+                             std::min(8, s.in)};
+      for (int pick = 0; pick < 5; ++pick) {
         const int first = first_of[pick];
         const int cols = cols_of[pick];
         for (Activation act : {Activation::linear, Activation::relu, Activation::tanh}) {

@@ -432,9 +432,9 @@ inline void input_grad_rows(std::int64_t n, int outs, const float* d, std::int64
   });
 }
 
-inline void input_grad_body(std::int64_t n, int in, int out, const float* d, std::int64_t ld_d,
-                            const float* w, int first, int cols, const float* y, std::int64_t ld_y,
-                            Activation act, float* e, std::int64_t ld_e) {
+inline void input_grad_panels(std::int64_t n, int in, int out, const float* d, std::int64_t ld_d,
+                              const float* w, int first, int cols, const float* y,
+                              std::int64_t ld_y, Activation act, float* e, std::int64_t ld_e) {
   constexpr int p = igrad_c * W;  // inputs per panel
   constexpr int chunk = 128;      // output columns per panel copy
   alignas(64) float wp[chunk * p];
@@ -466,6 +466,62 @@ inline void input_grad_body(std::int64_t n, int in, int out, const float* d, std
   const std::int64_t padded = row_major_ld(cols);
   for (std::int64_t k = 0; k < n; ++k) {
     for (std::int64_t c = written; c < padded; ++c) e[k * ld_e + c] = 0.0F;
+  }
+}
+
+// A few input columns (C <= W / 2, linear: the critic's action columns in an actor update): the
+// vectors run across W rows instead of the inputs, whose vectors would be mostly idle lanes. Each
+// W x W tile of d (W rows x W outputs) is transposed in registers, so that vector j holds output
+// o0 + j of the W rows; every element still sums its products over the outputs in index order from
+// +0. n is a multiple of W; d's padding past `out` is loaded but never used.
+template <int C>
+inline void input_grad_rows_in_lanes(std::int64_t n, int in, int out, const float* d,
+                                     std::int64_t ld_d, const float* w, int first, float* e,
+                                     std::int64_t ld_e) {
+  const std::int64_t padded = row_major_ld(C);
+  for (std::int64_t k0 = 0; k0 < n; k0 += W) {
+    vf acc[C];
+#pragma GCC unroll 16
+    for (int c = 0; c < C; ++c) acc[c] = splat(0.0F);
+    for (int o0 = 0; o0 < out; o0 += W) {
+      vf t[W];
+#pragma GCC unroll 16
+      for (int r = 0; r < W; ++r) t[r] = load(d + (k0 + r) * ld_d + o0);
+      transpose_tile(t);
+      const auto add_output = [&](int j) {
+        const float* wo = w + static_cast<std::int64_t>(o0 + j) * in + first;
+#pragma GCC unroll 16
+        for (int c = 0; c < C; ++c) acc[c] = acc[c] + t[j] * splat(wo[c]);
+      };
+      if (o0 + W <= out) {
+#pragma GCC unroll 16
+        for (int j = 0; j < W; ++j) add_output(j);
+      } else {
+        for (int j = 0; j < out - o0; ++j) add_output(j);
+      }
+    }
+    for (int r = 0; r < W; ++r) {
+      float* to = e + (k0 + r) * ld_e;
+#pragma GCC unroll 16
+      for (int c = 0; c < C; ++c) to[c] = acc[c][r];
+      for (std::int64_t c = C; c < padded; ++c) to[c] = 0.0F;
+    }
+  }
+}
+
+inline void input_grad_body(std::int64_t n, int in, int out, const float* d, std::int64_t ld_d,
+                            const float* w, int first, int cols, const float* y, std::int64_t ld_y,
+                            Activation act, float* e, std::int64_t ld_e) {
+  std::int64_t done = 0;
+  if (act == Activation::linear && cols > 0 && cols <= W / 2) {
+    done = n / W * W;
+    with_count<W / 2>(cols, [&]<int C>() {
+      input_grad_rows_in_lanes<C>(done, in, out, d, ld_d, w, first, e, ld_e);
+    });
+  }
+  if (done < n) {
+    input_grad_panels(n - done, in, out, d + done * ld_d, ld_d, w, first, cols, y, ld_y, act,
+                      e + done * ld_e, ld_e);
   }
 }
 

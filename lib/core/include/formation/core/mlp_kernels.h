@@ -10,7 +10,8 @@
 //   act'(((0 + d[k,0] w[i,0]) + d[k,1] w[i,1]) + ... + d[k,out-1] w[i,out-1])
 // every product rounded, then every sum, in that order (no fused multiply-add: the kernels are
 // built with -mno-fma -ffp-contract=off). The vectors run across output elements (rows k in the
-// forward, inputs i in the gradients), never along a sum, so a vector lane, a scalar tail, a
+// forward, inputs i in the gradients, rows k in an input gradient of at most half a vector of
+// columns below a linear layer), never along a sum, so a vector lane, a scalar tail, a
 // 1-row call and row k of a 1024-row call compute each element the same way. Activations: relu
 // y = z > 0 ? z : +0, tanh fastmath::tanh, linear y = z; their derivatives from the layer's
 // output y: relu e = y > 0 ? s : +0, tanh e = s (1 - y y), linear e = s.

@@ -31,6 +31,10 @@ maddpg::MaddpgConfig TrainConfig::default_learner() {
   l.noise_std_initial = 0.5F;
   l.noise_std_final = 0.05F;
   l.noise_decay_steps = 10000;
+  // 5-step returns: the tuning sweeps' most precise setting (docs/trainer.md, round 5). The
+  // one-step target leans on Q' near the slot, where the critic resolves the differences
+  // between nearby actions least; n steps of real reward carry them.
+  l.n_step = 5;
   return l;
 }
 

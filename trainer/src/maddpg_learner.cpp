@@ -57,6 +57,10 @@ class MaddpgLearnerAdapter final : public Learner {
     return {m.critic_loss, m.actor_loss, m.approx_loss, m.approx_distance};
   }
 
+  bool steps_actors(std::int64_t update_index) const override {
+    return maddpg::steps_actors(learner_.config, update_index);
+  }
+
   double exploration_std(std::int64_t iteration) const override {
     return static_cast<double>(maddpg::noise_std(learner_.config, iteration));
   }

@@ -58,13 +58,16 @@ void train_iteration(TrainerState& s, const par::RankGroup* ranks) {
                     s.replay.size() >= s.config.learner.batch_size;
   if (!warm) return;
   for (int u = 0; u < s.config.run.updates_per_iteration; ++u) {
+    const bool actors_stepped = s.learner->steps_actors(s.counters.updates);
     const LearnerMetrics m = s.learner->update(s.executor, s.replay, s.counters.updates, ranks);
     s.counters.updates += 1;
     s.window.updates += 1;
     s.window.sum_critic_loss += m.critic_loss;
-    s.window.sum_actor_loss += m.actor_loss;
     s.window.sum_approx_loss += m.approx_loss;
-    s.window.sum_approx_distance += m.approx_distance;
+    if (actors_stepped) {
+      s.window.sum_actor_loss += m.actor_loss;
+      s.window.sum_approx_distance += m.approx_distance;
+    }
   }
 }
 
@@ -77,15 +80,22 @@ MetricsLine close_window(TrainerState& s, double steps_per_second) {
   m.interval_episodes = w.episodes;
   const double ne = w.episodes > 0 ? static_cast<double>(w.episodes) : 0.0;
   const double nu = w.updates > 0 ? static_cast<double>(w.updates) : 0.0;
+  // The window's updates that stepped the actors, from the update indices (the window holds
+  // the last w.updates of them).
+  std::int64_t actor_updates = 0;
+  for (std::int64_t u = s.counters.updates - w.updates; u < s.counters.updates; ++u) {
+    actor_updates += s.learner->steps_actors(u) ? 1 : 0;
+  }
+  const double na = static_cast<double>(actor_updates);
   m.episode_reward = ne > 0 ? w.sum_return / ne : std::nan("");
   m.formation_error = ne > 0 ? w.sum_final_error / ne : std::nan("");
   m.collision_fraction = ne > 0 ? static_cast<double>(w.collided_episodes) / ne : std::nan("");
   m.collisions_per_episode =
       ne > 0 ? static_cast<double>(w.collision_pair_steps) / ne : std::nan("");
   m.critic_loss = nu > 0 ? w.sum_critic_loss / nu : std::nan("");
-  m.actor_loss = nu > 0 ? w.sum_actor_loss / nu : std::nan("");
+  m.actor_loss = na > 0 ? w.sum_actor_loss / na : std::nan("");
   m.approx_loss = nu > 0 ? w.sum_approx_loss / nu : std::nan("");
-  m.approx_distance = nu > 0 ? w.sum_approx_distance / nu : std::nan("");
+  m.approx_distance = na > 0 ? w.sum_approx_distance / na : std::nan("");
   m.noise_std = s.learner->exploration_std(s.counters.iteration);
   m.steps_per_second = steps_per_second;
   s.window = MetricWindow{};

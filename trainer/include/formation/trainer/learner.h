@@ -54,6 +54,11 @@ class Learner {
   virtual LearnerMetrics update(const par::Executor& executor, const replay::ReplayBuffer& replay,
                                 std::int64_t update_index, const par::RankGroup* ranks) = 0;
 
+  // Whether update `update_index` steps the actors (matd3's delayed actor steps): only those
+  // updates' actor_loss and approx_distance enter the metrics. A pure function of the index, so
+  // a resumed run's metric windows are the uninterrupted run's.
+  virtual bool steps_actors(std::int64_t update_index) const = 0;
+
   // The exploration noise std at `iteration` (for the metrics).
   virtual double exploration_std(std::int64_t iteration) const = 0;
 

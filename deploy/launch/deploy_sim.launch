@@ -16,6 +16,8 @@
   <arg name="noise_xy" default="0.0"/>
   <arg name="noise_theta" default="0.0"/>
   <arg name="latency" default="0.0"/>
+  <!-- seed of the fleet's counter-based pose noise -->
+  <arg name="noise_seed" default="1"/>
   <arg name="drop_robot" default="0"/>
   <arg name="drop_after" default="1000000"/>
   <arg name="output" default="log"/>
@@ -27,6 +29,7 @@
     <param name="noise_xy" value="$(arg noise_xy)"/>
     <param name="noise_theta" value="$(arg noise_theta)"/>
     <param name="latency" value="$(arg latency)"/>
+    <param name="seed" value="$(arg noise_seed)"/>
     <param name="drop_robot" value="$(arg drop_robot)"/>
     <param name="drop_after" value="$(arg drop_after)"/>
   </node>

@@ -33,9 +33,6 @@ if(FORMATION_DEPLOY_ROS)
                          ENVIRONMENT "${ros_env}")
   endforeach()
   set_tests_properties(deploy_ros_end_to_end deploy_ros_watchdog PROPERTIES LABELS "deploy;ros;slow")
+  # Five episodes of about 30 s each (restart, 25 s recording, checks).
+  set_tests_properties(deploy_ros_end_to_end PROPERTIES TIMEOUT 420)
 endif()
-# Writes the imitation actor (tests/data/README.md); run by hand, not by ctest.
-add_executable(deploy_make_imitation_actor make_imitation_actor.cpp)
-formation_defaults(deploy_make_imitation_actor)
-target_link_libraries(deploy_make_imitation_actor PRIVATE formation::deploy formation::envs
-                                                          formation::core)

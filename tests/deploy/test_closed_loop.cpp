@@ -100,8 +100,8 @@ void expect_formation(const char* actor) {
               r.reached_s, r.final_error, r.min_distance);
 }
 
-// The imitation actor the ROS end-to-end test uses.
-TEST(ClosedLoop, ImitationActorReachesTheFormation) {
+// The trained actor the ROS end-to-end test uses.
+TEST(ClosedLoop, ShippedActorReachesTheFormation) {
   expect_formation(FORMATION_TEST_DATA "/actor.bin");
 }
 

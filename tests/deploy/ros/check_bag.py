@@ -5,9 +5,11 @@
       every Twist on /robotK/RosAria/cmd_vel: finite, only linear.x and angular.z non-zero,
       |v| <= V, |w| <= W, consecutive |dv| <= A*T and |dw| <= B*T (the gate's per-tick ramp).
   check_bag.py formation BAG --offsets "x,y;..." --hand-offset D --reference x,y,theta
-               --max-error E --within S --min-distance R
-      from the first pose: mean hand-point formation error <= E by S seconds (and at the end),
-      no two axle centres closer than R at any common pose stamp.
+               --max-error E --within S --min-distance R [--final-window W]
+      from the first pose: mean hand-point formation error <= E by S seconds and at the end
+      (the mean over the last W seconds; W = 0: the last pose set), no two axle centres closer
+      than R at any common pose stamp. Prints "summary: final F m, reached T s, min distance D m"
+      before the checks, so a failed run still reports its figures.
   check_bag.py watchdog BAG --robot K --timeout T0 --period T --margin M
       after robot K's last pose: a zero command within T0 + T + M, and only zeros after it;
       non-zero commands before the pose stopped (it was moving).
@@ -125,6 +127,11 @@ def check_formation(bag, a):
                 dist = math.hypot(d[i][0] - d[j][0], d[i][1] - d[j][1])
                 if dist < min_d:
                     min_d, min_at = dist, (s - t0, i, j)
+    t_end = errors[-1][0]
+    tail = [e for t, e in errors if t >= t_end - a.final_window]
+    final = sum(tail) / len(tail)
+    print("summary: final %.3f m, reached %s s, min distance %.3f m"
+          % (final, "never" if reached is None else "%.1f" % reached, min_d))
     print("ok: %d pose sets over %.1f s; start error %.3f m" % (len(stamps), stamps[-1] - t0, errors[0][1]))
     for t_mark in (5, 10, 15, 20, 25, 30, 35, 40):
         near = [e for t, e in errors if abs(t - t_mark) < 0.06]
@@ -133,11 +140,11 @@ def check_formation(bag, a):
     if reached is None or reached > a.within:
         fail("mean formation error never <= %.3f m within %.1f s (minimum %.3f m)"
              % (a.max_error, a.within, min(e for _, e in errors)))
-    final = errors[-1][1]
     if final > a.max_error:
-        fail("mean formation error %.3f m at the end of the run (> %.3f m)" % (final, a.max_error))
-    print("ok: mean formation error <= %.3f m after %.1f s (limit %.1f s); %.3f m at the end"
-          % (a.max_error, reached, a.within, final))
+        fail("mean formation error %.3f m at the end of the run (last %.1f s; > %.3f m)"
+             % (final, a.final_window, a.max_error))
+    print("ok: mean formation error <= %.3f m after %.1f s (limit %.1f s); %.3f m at the end "
+          "(last %.1f s)" % (a.max_error, reached, a.within, final, a.final_window))
     if min_d < a.min_distance:
         fail("robots %d and %d came %.3f m close at %.1f s (< %.2f m)" % (min_at[1], min_at[2], min_d, min_at[0], a.min_distance))
     print("ok: minimum axle distance %.3f m (robots %d, %d at %.1f s) >= %.2f m"
@@ -222,6 +229,7 @@ def main():
     p.add_argument("--max-error", type=float, default=0.15)
     p.add_argument("--within", type=float, default=40.0)
     p.add_argument("--min-distance", type=float, default=0.4)
+    p.add_argument("--final-window", type=float, default=0.0)
     p.add_argument("--robot", type=int, default=1)
     p.add_argument("--peer", type=int, default=1)
     p.add_argument("--timeout", type=float, default=0.5)

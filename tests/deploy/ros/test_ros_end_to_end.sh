@@ -5,7 +5,7 @@
 # 50 ms pose latency. One episode per seeded random start whose straight paths to the slots cross
 # (crossing_starts.py SEED); the fleet and the nodes are restarted for each. A rosbag of every
 # pose and command is recorded per episode and checked afterwards: mean formation error <= the
-# bar within 40 s of the first pose and at the end (the mean over the last 5 s), no two axle
+# bar within 20 s of the first pose and at the end (the mean over the last 5 s), no two axle
 # centres closer than 0.4 m, every command within the gate's limits. Every episode runs; the
 # test fails if any of them fails, after a summary line per start.
 source "$(dirname "$0")/ros_test_lib.sh"
@@ -13,8 +13,10 @@ ros_env_setup
 trap ros_cleanup EXIT
 ros_start_master 30
 
-# The bar on the mean hand-point formation error (m); docs/deploy.md gives the measured figures.
-MAX_ERROR=0.15
+# The bar on the mean hand-point formation error (m) and the time by which it must hold (s):
+# issue 13's robot-ready bar; docs/deploy.md gives the measured figures.
+MAX_ERROR=0.05
+WITHIN=20
 ACTOR=${ACTOR:-$TEST_DATA/actor.bin}
 SEEDS=${SEEDS:-1 2 3 4 5}
 DURATION=${DURATION:-25}
@@ -47,7 +49,7 @@ episode() {
   [ "$rc" = 0 ] || return 1
   /usr/bin/python3 "$CHECK_BAG" commands "$bag" --v-max $V_MAX --omega-max $OMEGA_MAX \
     --accel-max $ACCEL_MAX --alpha-max $ALPHA_MAX --period 0.1 | grep -v '^ok: robot' || return 1
-  /usr/bin/python3 "$CHECK_BAG" formation "$bag" --max-error $MAX_ERROR --within 40 \
+  /usr/bin/python3 "$CHECK_BAG" formation "$bag" --max-error $MAX_ERROR --within $WITHIN \
     --final-window 5 --min-distance 0.4 --offsets "1.5,1.5;-1.5,1.5;1.5,-1.5;-1.5,-1.5" \
     --hand-offset 0.6 --reference 0,0,0
 }

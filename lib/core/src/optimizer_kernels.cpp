@@ -24,16 +24,11 @@ constexpr OptimizerKernels avx512_kernels = FORMATION_OPTIMIZER_TABLE(avx512);
 }  // namespace
 
 const OptimizerKernels& optimizer_kernels(KernelIsa isa) {
-  switch (resolve_kernel_isa(isa)) {
 #if FORMATION_X86_KERNELS
-    case KernelIsa::avx2:
-      return avx2_kernels;
-    case KernelIsa::avx512:
-      return avx512_kernels;
+  return kernel_table(isa, baseline_kernels, &avx2_kernels, &avx512_kernels);
+#else
+  return kernel_table<OptimizerKernels>(isa, baseline_kernels, nullptr, nullptr);
 #endif
-    default:
-      return baseline_kernels;
-  }
 }
 
 }  // namespace formation

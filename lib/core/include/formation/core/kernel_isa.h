@@ -34,4 +34,19 @@ KernelIsa best_kernel_isa();
 // automatic, baseline, avx2)".
 KernelIsa resolve_kernel_isa(KernelIsa isa);
 
+// The table of `isa`'s resolved path among a kernel family's tables, one per compiled path
+// (avx2 and avx512 null in a build without them): the one run-time pick of every family.
+template <class Table>
+const Table& kernel_table(KernelIsa isa, const Table& baseline, const Table* avx2,
+                          const Table* avx512) {
+  switch (resolve_kernel_isa(isa)) {
+    case KernelIsa::avx2:
+      return avx2 != nullptr ? *avx2 : baseline;
+    case KernelIsa::avx512:
+      return avx512 != nullptr ? *avx512 : baseline;
+    default:
+      return baseline;
+  }
+}
+
 }  // namespace formation

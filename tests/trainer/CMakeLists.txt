@@ -19,6 +19,13 @@ foreach(name cli resume determinism eval sweep json_keys kernel_isa)
   add_dependencies(trainer_test_${name} formation)
 endforeach()
 set_property(TEST trainer_test_resume APPEND PROPERTY LABELS slow)
+# The divergence guard: forced through a checkpoint the test patches (tests/io/checkpoint_bytes.h).
+formation_test(trainer_test_divergence SOURCES test_divergence.cpp LIBS formation::trainer
+               LABELS trainer TIMEOUT 300)
+target_include_directories(trainer_test_divergence PRIVATE ${XXHASH_INCLUDE_DIR})
+set_property(TEST trainer_test_divergence APPEND PROPERTY ENVIRONMENT
+             "FORMATION_BIN=$<TARGET_FILE:formation>")
+add_dependencies(trainer_test_divergence formation)
 
 # formation sweep and train under a real mpirun (Debian's Open MPI), when the build has MPI.
 if(FORMATION_WITH_MPI)

@@ -1,4 +1,5 @@
 #include <cstdio>
+#include <stdexcept>
 
 #include "formation/core/checkpoint_file.h"
 #include "formation/envs/formation_params_schema.h"
@@ -30,6 +31,13 @@ LoadedPolicies load_policies(const std::filesystem::path& path) {
     load_full_checkpoint(path, state);
     LoadedPolicies loaded{make_actor_export(state), state.learner->export_approximations()};
     if (loaded.approximations->empty()) loaded.approximations.reset();
+    // The checks load_actor_export makes of actor.bin (finite weights among them), so a
+    // checkpoint of a diverged learner is refused like its actor.bin would be.
+    try {
+      validate(loaded.actors);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(path.string() + ": " + e.what());
+    }
     return loaded;
   } catch (const CheckpointError& e) {
     throw UsageError(e.what());

@@ -54,7 +54,11 @@ class MaddpgLearnerAdapter final : public Learner {
                                          : maddpg::minibatch_view(minibatch_);
     if (n_step) view.discount = minibatch_.discount.data();
     const maddpg::UpdateMetrics m = maddpg::update(learner_, executor, view, ranks);
-    return {m.critic_loss, m.actor_loss, m.approx_loss, m.approx_distance};
+    LearnerMetrics out{m.critic_loss, m.actor_loss, m.approx_loss, m.approx_distance, {}};
+    if (!m.non_finite_network.empty()) {
+      out.non_finite = "non-finite " + m.non_finite_quantity + " in " + m.non_finite_network;
+    }
+    return out;
   }
 
   bool steps_actors(std::int64_t update_index) const override {

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -217,7 +218,25 @@ int train_command(const TrainRequest& request) {
   int stop_signal = 0;
 
   while (state.counters.iteration < config.run.iterations) {
-    train_iteration(state, ranks);
+    const std::string diverged = train_iteration(state, ranks);
+    if (!diverged.empty()) {
+      // Every rank got the same bits, so all stop here together (the CLI prints once). The run
+      // directory is left as the last checkpoint wrote it: no checkpoint or actor.bin of the
+      // diverged state, and metrics.jsonl cut back to that checkpoint, as --resume would.
+      std::string kept = "no checkpoint was written before it";
+      if (last_checkpoint >= 0) {
+        kept = "the last good checkpoint " + paths.checkpoint(last_checkpoint).string() +
+               " is kept";
+      }
+      if (metrics) {
+        metrics.reset();
+        write_file_atomically(paths.metrics(),
+                              metrics_lines_through(paths.metrics(), std::max<std::int64_t>(
+                                                                         last_checkpoint, 0)));
+      }
+      throw AgreedFailure("training diverged at iteration " +
+                          std::to_string(state.counters.iteration) + ": " + diverged + "; " + kept);
+    }
     interval_steps += config.run.formations;
     const std::int64_t it = state.counters.iteration;
     if (it % config.run.log_every == 0) {

@@ -19,7 +19,7 @@ TrainerState::TrainerState(const TrainConfig& c)
       observations_before(static_cast<std::size_t>(env->num_instances()) *
                           static_cast<std::size_t>(env->num_agents() * env->observation_dim())) {}
 
-void train_iteration(TrainerState& s, const par::RankGroup* ranks) {
+std::string train_iteration(TrainerState& s, const par::RankGroup* ranks) {
   const int B = s.env->num_instances();
   const auto obs = s.env->observations();
   std::copy(obs.begin(), obs.end(), s.observations_before.begin());
@@ -56,10 +56,11 @@ void train_iteration(TrainerState& s, const par::RankGroup* ranks) {
 
   const bool warm = s.counters.iteration > s.config.run.warmup_iterations &&
                     s.replay.size() >= s.config.learner.batch_size;
-  if (!warm) return;
+  if (!warm) return {};
   for (int u = 0; u < s.config.run.updates_per_iteration; ++u) {
     const bool actors_stepped = s.learner->steps_actors(s.counters.updates);
     const LearnerMetrics m = s.learner->update(s.executor, s.replay, s.counters.updates, ranks);
+    if (!m.non_finite.empty()) return m.non_finite;
     s.counters.updates += 1;
     s.window.updates += 1;
     s.window.sum_critic_loss += m.critic_loss;
@@ -69,6 +70,7 @@ void train_iteration(TrainerState& s, const par::RankGroup* ranks) {
       s.window.sum_approx_distance += m.approx_distance;
     }
   }
+  return {};
 }
 
 MetricsLine close_window(TrainerState& s, double steps_per_second) {

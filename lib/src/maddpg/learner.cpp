@@ -99,6 +99,7 @@ MaddpgLearner make_learner(const MaddpgConfig& config, KernelIsa isa) {
       w.target_approx_action.resize(static_cast<std::size_t>(n_agents));
       w.approx_grad.resize(static_cast<std::size_t>(n_agents));
       w.approx_loss.resize(static_cast<std::size_t>(n_agents));
+      w.approx_step.resize(static_cast<std::size_t>(n_agents));
       for (int j = 0; j < n_agents; ++j) {
         if (j == i) continue;
         const auto sj = static_cast<std::size_t>(j);

@@ -86,8 +86,24 @@ double tree_sum(const std::vector<double>& v) {
 // optimizer step costs no extra parallel region. Two passes on kernel path `isa` (the learner's,
 // core/optimizer_kernels.h): the block sum with the norm's sum of squares, then clipping, Adam and
 // Polyak; the same bits on every path.
-double reduce_and_step(TrainedNet& net, float* block_grads, std::int64_t num_blocks, float lr,
-                       float clip, float tau, KernelIsa isa) {
+// Whether every value is finite: the largest magnitude's bits below the exponent's all-ones
+// pattern (inf, NaN). Integer max over the bits, which vectorizes: a pass over the just-updated
+// parameters (still in cache) that costs little next to the gradient.
+bool all_finite(const float* v, std::int64_t n) {
+  std::uint32_t largest = 0;
+  for (std::int64_t k = 0; k < n; ++k) {
+    std::uint32_t bits = 0;
+    std::memcpy(&bits, v + k, sizeof bits);
+    largest = std::max(largest, bits & 0x7FFFFFFFU);
+  }
+  return largest < 0x7F800000U;
+}
+
+// The network's gradient norm and whether its updated parameters are finite (the Adam step of a
+// finite gradient can still overflow). The target is a convex combination of finite parameters
+// and its own finite values, so it needs no check of its own.
+StepOutcome reduce_and_step(TrainedNet& net, float* block_grads, std::int64_t num_blocks, float lr,
+                            float clip, float tau, KernelIsa isa) {
   const auto n = static_cast<std::int64_t>(net.params.size());
   const double norm =
       std::sqrt(optimizer_kernels(isa).sum_rows_and_squares(block_grads, n, n, num_blocks));
@@ -96,7 +112,40 @@ double reduce_and_step(TrainedNet& net, float* block_grads, std::int64_t num_blo
   nn::scaled_adam_polyak_step(adam, net.adam, net.params.data(), block_grads, n,
                               nn::clip_scale(norm, static_cast<double>(clip)), net.target.data(),
                               tau, isa);
-  return norm;
+  return {norm, all_finite(net.params.data(), n)};
+}
+
+// The first network of the update, in the order critic i, twin_critic i, actor i (when the
+// actors stepped) for each agent i, then the approximations i->j, whose loss sum, gradient norm
+// or updated weights are not finite (a NaN or inf anywhere in a sum or a norm makes it
+// non-finite), into metrics. Runs after the parallel region: the tasks only record.
+void find_non_finite(const MaddpgLearner& learner, bool actor_step, UpdateMetrics& metrics) {
+  const Workspaces& work = *learner.work;
+  // The network's name is built only for the one reported (no string work on a healthy update).
+  const auto check = [&](const char* role, int i, int j, const std::vector<double>& block_losses,
+                         const StepOutcome& step) {
+    if (!metrics.non_finite_network.empty()) return;
+    const char* quantity = !std::isfinite(tree_sum(block_losses)) ? "loss"
+                           : !std::isfinite(step.grad_norm)      ? "gradient"
+                           : !step.weights_finite                ? "weights"
+                                                                 : nullptr;
+    if (quantity == nullptr) return;
+    metrics.non_finite_network =
+        std::string(role) + " " + std::to_string(i) + (j >= 0 ? "->" + std::to_string(j) : "");
+    metrics.non_finite_quantity = quantity;
+  };
+  const bool twin = learner.config.algo == Algo::matd3;
+  for (int i = 0; i < learner.config.num_agents; ++i) {
+    const AgentWork& w = work.agents[static_cast<std::size_t>(i)];
+    check("critic", i, -1, w.critic_loss, w.critic_step);
+    if (twin) check("twin_critic", i, -1, w.twin_critic_loss, w.twin_critic_step);
+    if (actor_step) check("actor", i, -1, w.actor_loss, w.actor_step);
+  }
+  for (const auto& [i, j] : work.approx_pairs) {
+    const AgentWork& w = work.agents[static_cast<std::size_t>(i)];
+    check("approx", i, j, w.approx_loss[static_cast<std::size_t>(j)],
+          w.approx_step[static_cast<std::size_t>(j)]);
+  }
 }
 
 }  // namespace
@@ -190,10 +239,10 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
     const auto si = static_cast<std::size_t>(i);
     AgentWork& w = work.agents[si];
     const float lr = lr_factor * config.lr_critic;
-    w.critic_norm = reduce_and_step(learner.agents[si].critic, w.critic_grad.data(), nb, lr,
+    w.critic_step = reduce_and_step(learner.agents[si].critic, w.critic_grad.data(), nb, lr,
                                     config.grad_clip, critic_tau, work.isa);
     if (twin) {
-      w.twin_critic_norm =
+      w.twin_critic_step =
           reduce_and_step(learner.agents[si].twin_critic, w.twin_critic_grad.data(), nb, lr,
                           config.grad_clip, critic_tau, work.isa);
     }
@@ -396,7 +445,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
         actor.shape, actor.params.data(), x, s.actor, 0, n,
         w.actor_grad.data() + b * static_cast<std::int64_t>(actor.params.size()));
     if (!spread && finishes_network(n_agents + i)) {
-      w.actor_norm =
+      w.actor_step =
           reduce_and_step(learner.agents[si].actor, w.actor_grad.data(), nb,
                           lr_factor * config.lr_actor, config.grad_clip, config.tau, work.isa);
     }
@@ -454,7 +503,8 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
       // Critic i's step comes after every critic (i, b) task, so after every target mean of
       // (i, j) this update: only then may the Polyak move the target.
       wait_for(critic_stepped(i), 1);
-      reduce_and_step(learner.agents[si].approx[sj], w.approx_grad[sj].data(), nb,
+      w.approx_step[sj] =
+          reduce_and_step(learner.agents[si].approx[sj], w.approx_grad[sj].data(), nb,
                       lr_factor * config.lr_approx, config.grad_clip, config.tau, work.isa);
     }
   };
@@ -552,7 +602,8 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
       const auto [i, j] = work.approx_pairs[static_cast<std::size_t>(net - n_agents)];
       const auto si = static_cast<std::size_t>(i);
       const auto sj = static_cast<std::size_t>(j);
-      reduce_and_step(learner.agents[si].approx[sj], work.agents[si].approx_grad[sj].data(), nb,
+      work.agents[si].approx_step[sj] =
+          reduce_and_step(learner.agents[si].approx[sj], work.agents[si].approx_grad[sj].data(), nb,
                       lr_factor * config.lr_approx, config.grad_clip, config.tau, work.isa);
     });
 
@@ -571,7 +622,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
     exchange();
     executor.for_each_block(n_agents, [&](std::int64_t i) {
       const auto si = static_cast<std::size_t>(i);
-      work.agents[si].actor_norm =
+      work.agents[si].actor_step =
           reduce_and_step(learner.agents[si].actor, work.agents[si].actor_grad.data(), nb,
                           lr_factor * config.lr_actor, config.grad_clip, config.tau, work.isa);
     });
@@ -622,13 +673,13 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
     if (twin) {
       am.critic_loss = 0.5 * (tree_sum(w.critic_loss) + tree_sum(w.twin_critic_loss)) /
                        static_cast<double>(batch);
-      am.critic_grad_norm = 0.5 * (w.critic_norm + w.twin_critic_norm);
+      am.critic_grad_norm = 0.5 * (w.critic_step.grad_norm + w.twin_critic_step.grad_norm);
     } else {
       am.critic_loss = tree_sum(w.critic_loss) / static_cast<double>(batch);
-      am.critic_grad_norm = w.critic_norm;
+      am.critic_grad_norm = w.critic_step.grad_norm;
     }
     am.actor_loss = tree_sum(w.actor_loss) / static_cast<double>(batch);
-    am.actor_grad_norm = w.actor_norm;
+    am.actor_grad_norm = w.actor_step.grad_norm;
     metrics.critic_loss += am.critic_loss / n_agents;
     metrics.actor_loss += am.actor_loss / n_agents;
     metrics.critic_grad_norm += am.critic_grad_norm / n_agents;
@@ -639,6 +690,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
     metrics.approx_loss = approx_loss;
     metrics.approx_distance = distance / static_cast<double>(batch * num_pairs);
   }
+  find_non_finite(learner, actor_step, metrics);
   learner.update_count += 1;
   return metrics;
 }

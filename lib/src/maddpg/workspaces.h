@@ -39,6 +39,13 @@ CriticLayout critic_layout(const MaddpgConfig& config);
 
 // Per-agent arrays that outlive one task: results a later phase reads, block gradients, per-block
 // sums. Sized for the whole minibatch.
+// What a network's optimizer step reports: the gradient norm (before clipping) and whether the
+// updated parameters are finite.
+struct StepOutcome {
+  double grad_norm = 0.0;
+  bool weights_finite = true;
+};
+
 struct AgentWork {
   nn::Matrix<float> target_action;  // batch x act_dim: action_scale * target actor_i(o'_i)
   nn::MlpWorkspace<float> act;      // act(): max_act_batch rows, forward only
@@ -47,16 +54,17 @@ struct AgentWork {
   std::vector<double> critic_loss;  // per block
   std::vector<double> actor_loss;
   std::vector<double> distance;  // per block: sum over j != i of ||mu_hat_i^j - mu_i||
-  double critic_norm = 0.0;
-  double actor_norm = 0.0;
+  StepOutcome critic_step;
+  StepOutcome actor_step;
   // matd3: the twin critic's block gradients, per-block losses and norm (else empty, 0).
   std::vector<float> twin_critic_grad;
   std::vector<double> twin_critic_loss;
-  double twin_critic_norm = 0.0;
+  StepOutcome twin_critic_step;
   // Inferred mode, indexed by the approximated agent j (entry i unused).
   std::vector<nn::Matrix<float>> target_approx_action;  // batch x act_dim: target means (eq. 13)
   std::vector<std::vector<float>> approx_grad;
   std::vector<std::vector<double>> approx_loss;  // per block
+  std::vector<StepOutcome> approx_step;
 };
 
 // Everything one (agent, block) task computes and consumes within itself: network activations and

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <memory>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "formation/core/actor_export.h"
@@ -26,6 +27,9 @@ struct LearnerMetrics {
   double actor_loss = 0.0;
   double approx_loss = 0.0;      // inferred policies: the approximations' loss
   double approx_distance = 0.0;  // inferred policies: distance to the policies they model
+  // A diverged update: "non-finite <loss|gradient|weights> in <network>" naming the first such
+  // network (e.g. "critic 2"); empty when every loss, gradient and weight is finite.
+  std::string non_finite;
 };
 
 // Agent `agent`'s model of agent `other`'s policy (inferred policies): an MLP on o_other whose

@@ -57,8 +57,11 @@ struct TrainerState {
 
 // One iteration: act, step, store, U updates (after the warm-up), count finished episodes.
 // With ranks (several), every rank calls it on the same state and the updates' gradient blocks
-// are spread over them: the state stays identical on every rank.
-void train_iteration(TrainerState& state, const par::RankGroup* ranks = nullptr);
+// are spread over them: the state stays identical on every rank. Returns "" or, when an update
+// diverged, what is not finite and where (LearnerMetrics::non_finite): the iteration stops
+// after that update, its figures stay out of the metric window, and the state is not to be
+// saved (every rank returns the same).
+std::string train_iteration(TrainerState& state, const par::RankGroup* ranks = nullptr);
 
 // The metrics line of the window so far (then the window restarts).
 MetricsLine close_window(TrainerState& state, double steps_per_second);

@@ -96,6 +96,12 @@ struct UpdateMetrics {
   double approx_distance = 0.0;   // inferred: mean ||mean of mu_hat_j^i(o_j) - mu_j(o_j)||
   double critic_grad_norm = 0.0;  // mean over agents, before clipping
   double actor_grad_norm = 0.0;
+  // A diverged update: the first network (critic i, twin_critic i, actor i for each agent i,
+  // then the approximations i->j) whose loss, gradient norm or updated weights are not finite,
+  // e.g. "critic 2", "twin_critic 0", "actor 1", "approx 1->3", and which of the three ("loss",
+  // "gradient", "weights"). Both empty when everything is finite.
+  std::string non_finite_network;
+  std::string non_finite_quantity;
 };
 
 // Per-agent figures of the last update (learner.agent_metrics, sized at construction).
@@ -104,6 +110,12 @@ struct AgentMetrics {
   double actor_loss = 0.0;
   double critic_grad_norm = 0.0;
   double actor_grad_norm = 0.0;
+  // A diverged update: the first network (critic i, twin_critic i, actor i for each agent i,
+  // then the approximations i->j) whose loss, gradient norm or updated weights are not finite,
+  // e.g. "critic 2", "twin_critic 0", "actor 1", "approx 1->3", and which of the three ("loss",
+  // "gradient", "weights"). Both empty when everything is finite.
+  std::string non_finite_network;
+  std::string non_finite_quantity;
 };
 
 struct Workspaces;  // preallocated buffers of act() and update(), defined in lib/src/maddpg

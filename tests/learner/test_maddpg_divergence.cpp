@@ -49,9 +49,8 @@ TEST_P(Divergence, HealthyUpdatesReportNothing) {
 // A NaN output bias (the last parameter, mlp_shape.h) makes every output NaN, whatever the
 // activations do with a NaN (a ReLU may squash one in a hidden layer; then the weights report).
 TEST_P(Divergence, NaNCriticWeightIsTheCriticsLoss) {
-  const Reported r = update_after(GetParam(), [](MaddpgLearner& l) {
-    l.agents[1].critic.params.back() = nan_value;
-  });
+  const Reported r = update_after(
+      GetParam(), [](MaddpgLearner& l) { l.agents[1].critic.params.back() = nan_value; });
   EXPECT_EQ(r.network, "critic 1");
   EXPECT_EQ(r.quantity, "loss");
 }
@@ -82,20 +81,18 @@ TEST_P(Divergence, NaNActorWeightIsTheActor) {
 INSTANTIATE_TEST_SUITE_P(Modes, Divergence, testing::all_modes(), testing::mode_name);
 
 TEST(DivergenceMatd3, NaNTwinCriticWeightIsTheTwinCritic) {
-  const Reported r =
-      update_after({Algo::matd3, PolicyKnowledge::known}, [](MaddpgLearner& l) {
-        l.agents[2].twin_critic.params.back() = nan_value;
-      });
+  const Reported r = update_after({Algo::matd3, PolicyKnowledge::known}, [](MaddpgLearner& l) {
+    l.agents[2].twin_critic.params.back() = nan_value;
+  });
   EXPECT_EQ(r.network, "twin_critic 2");
   EXPECT_EQ(r.quantity, "loss");
 }
 
 TEST(DivergenceInferred, NaNApproximationWeightIsThePair) {
   // Agent 1's model of agent 2; the critics read its target, untouched here.
-  const Reported r =
-      update_after({Algo::maddpg, PolicyKnowledge::inferred}, [](MaddpgLearner& l) {
-        l.agents[1].approx[2].params.back() = nan_value;
-      });
+  const Reported r = update_after({Algo::maddpg, PolicyKnowledge::inferred}, [](MaddpgLearner& l) {
+    l.agents[1].approx[2].params.back() = nan_value;
+  });
   EXPECT_EQ(r.network, "approx 1->2");
   EXPECT_EQ(r.quantity, "loss");
 }

@@ -10,7 +10,6 @@
 // checksums fixed as checkpoint_file.h lays them out.
 #include <gtest/gtest.h>
 
-#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <limits>
@@ -127,8 +126,8 @@ TEST(TrainerDivergence, EvalRefusesANonFiniteActor) {
   EXPECT_NE(r.err.find("robot 1"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("finite"), std::string::npos) << r.err;
   // The untouched file evaluates.
-  EXPECT_EQ(run({"eval", "--checkpoint", (dir / "actor.bin").string(), "--episodes", "2"}).exit_code,
-            0);
+  EXPECT_EQ(
+      run({"eval", "--checkpoint", (dir / "actor.bin").string(), "--episodes", "2"}).exit_code, 0);
 }
 
 TEST(TrainerDivergence, EvalRefusesACheckpointWithANonFiniteActor) {

@@ -225,14 +225,14 @@ int train_command(const TrainRequest& request) {
       // diverged state, and metrics.jsonl cut back to that checkpoint, as --resume would.
       std::string kept = "no checkpoint was written before it";
       if (last_checkpoint >= 0) {
-        kept = "the last good checkpoint " + paths.checkpoint(last_checkpoint).string() +
-               " is kept";
+        kept =
+            "the last good checkpoint " + paths.checkpoint(last_checkpoint).string() + " is kept";
       }
       if (metrics) {
         metrics.reset();
-        write_file_atomically(paths.metrics(),
-                              metrics_lines_through(paths.metrics(), std::max<std::int64_t>(
-                                                                         last_checkpoint, 0)));
+        write_file_atomically(
+            paths.metrics(),
+            metrics_lines_through(paths.metrics(), std::max<std::int64_t>(last_checkpoint, 0)));
       }
       throw AgreedFailure("training diverged at iteration " +
                           std::to_string(state.counters.iteration) + ": " + diverged + "; " + kept);

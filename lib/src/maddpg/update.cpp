@@ -126,9 +126,9 @@ void find_non_finite(const MaddpgLearner& learner, bool actor_step, UpdateMetric
                          const StepOutcome& step) {
     if (!metrics.non_finite_network.empty()) return;
     const char* quantity = !std::isfinite(tree_sum(block_losses)) ? "loss"
-                           : !std::isfinite(step.grad_norm)      ? "gradient"
-                           : !step.weights_finite                ? "weights"
-                                                                 : nullptr;
+                           : !std::isfinite(step.grad_norm)       ? "gradient"
+                           : !step.weights_finite                 ? "weights"
+                                                                  : nullptr;
     if (quantity == nullptr) return;
     metrics.non_finite_network =
         std::string(role) + " " + std::to_string(i) + (j >= 0 ? "->" + std::to_string(j) : "");
@@ -505,7 +505,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
       wait_for(critic_stepped(i), 1);
       w.approx_step[sj] =
           reduce_and_step(learner.agents[si].approx[sj], w.approx_grad[sj].data(), nb,
-                      lr_factor * config.lr_approx, config.grad_clip, config.tau, work.isa);
+                          lr_factor * config.lr_approx, config.grad_clip, config.tau, work.isa);
     }
   };
 
@@ -604,7 +604,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
       const auto sj = static_cast<std::size_t>(j);
       work.agents[si].approx_step[sj] =
           reduce_and_step(learner.agents[si].approx[sj], work.agents[si].approx_grad[sj].data(), nb,
-                      lr_factor * config.lr_approx, config.grad_clip, config.tau, work.isa);
+                          lr_factor * config.lr_approx, config.grad_clip, config.tau, work.isa);
     });
 
     // Phase 2: actors, through the stepped critics (matd3: not on every update).

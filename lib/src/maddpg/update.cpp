@@ -361,19 +361,21 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
     // Loss and block gradient of one critic against y (Q_i^1, then matd3's Q_i^2 in the same
     // workspace).
     const nn::ConstMatrixView<float> x = nn::const_rows(s.critic_in, 0, n);
+    // A copy of the block's row count: Clang 14 cannot capture a structured binding.
+    const std::int64_t rows = n;
     const auto fit_critic = [&](const TrainedNet& net, std::vector<float>& grad,
                                 std::vector<double>& block_loss) {
       nn::mlp_forward<float>(net.shape, net.params.data(), x, s.critic, 0);
-      const nn::ConstMatrixView<float> q = nn::output_rows(s.critic, 0, n);
-      nn::MatrixView<float> delta = nn::output_grad_rows(s.critic, 0, n);
+      const nn::ConstMatrixView<float> q = nn::output_rows(s.critic, 0, rows);
+      nn::MatrixView<float> delta = nn::output_grad_rows(s.critic, 0, rows);
       double loss = 0.0;
-      for (std::int64_t k = 0; k < n; ++k) {
+      for (std::int64_t k = 0; k < rows; ++k) {
         const float diff = q(k, 0) - y[k];
         loss += static_cast<double>(diff * diff);
         delta(k, 0) = 2.0F * diff * inv_batch;
       }
       block_loss[static_cast<std::size_t>(b)] = loss;
-      nn::mlp_backward<float>(net.shape, net.params.data(), x, s.critic, 0, n,
+      nn::mlp_backward<float>(net.shape, net.params.data(), x, s.critic, 0, rows,
                               grad.data() + b * static_cast<std::int64_t>(net.params.size()));
     };
     fit_critic(critic, w.critic_grad, w.critic_loss);

@@ -8,6 +8,7 @@ option(FORMATION_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(FORMATION_WARNINGS_AS_ERRORS "Turn compiler warnings into errors (CI)" OFF)
 set(FORMATION_BUILD_ROS_NODE "AUTO" CACHE STRING "Build the ROS 1 deploy node: ON, OFF or AUTO")
 set(FORMATION_BUILD_MPI "AUTO" CACHE STRING "Spread formation sweep over MPI ranks: ON, OFF or AUTO")
+set(FORMATION_BUILD_PYTHON "AUTO" CACHE STRING "Build the Python module (pybind11): ON, OFF or AUTO")
 # Bit-equality is promised per build; the instruction set is a build option recorded in every
 # binary and checkpoint. The default is the x86-64 baseline (SSE2) so that every machine of a
 # heterogeneous cluster computes the same bits.
@@ -49,6 +50,8 @@ if(FORMATION_BUILD_TESTS)
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
 endif()
+# After enable_testing(): the module's pytest suite is a ctest test (label python).
+add_subdirectory(python)
 if(FORMATION_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)

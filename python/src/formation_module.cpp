@@ -239,10 +239,9 @@ PYBIND11_MODULE(_formation, m) {
           [](py::object self, const py::array_t<float, py::array::forcecast>& actions) {
             Env& e = self.cast<Env&>();
             set_actions(e, actions);
-            {
-              py::gil_scoped_release release;
-              e.batch.step(e.executor, e.actions);
-            }
+            // The GIL stays held: a second Python thread stepping the same env would race on
+            // its buffers, and the step's own threads (the executor's) need no Python.
+            e.batch.step(e.executor, e.actions);
             return py::make_tuple(observation_view(e, e.batch.observations().data(), self),
                                   reward_view(e, self), episode_end_view(e, self));
           },

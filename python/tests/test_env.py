@@ -53,6 +53,11 @@ def test_outputs_are_read_only_views_of_the_env():
     # The rewards live in one buffer: the first array object now shows the second step's.
     assert np.shares_memory(rew, rew2) and np.shares_memory(end, end2)
     assert np.array_equal(rew, rew2) and not np.array_equal(rew, before)
+    # An observation array stays valid through one more step (the batch rotates three buffers).
+    obs, _, _ = env.step(fixed_actions(2))
+    kept = obs.copy()
+    later, _, _ = env.step(fixed_actions(3))
+    assert np.array_equal(obs, kept) and not np.shares_memory(obs, later)
     # A view keeps the env alive.
     del env
     assert np.all(np.isfinite(rew))

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs every Debian package formation needs. Idempotent: when all are present it only checks
 # (dpkg-query, well under a second) and touches neither apt's lists nor the network.
-#   tools/setup.sh            everything (build, tests, ROS 1 deploy, MPI, Slurm, plots, Clang)
+#   tools/setup.sh            everything (build, tests, ROS 1 deploy, MPI, Slurm, plots, Clang,
+#                             the Python module)
 #   FORMATION_SETUP_MINIMAL=1 tools/setup.sh   only what the library and trainer need to build
 set -euo pipefail
 
@@ -16,10 +17,11 @@ ros=(libroscpp-dev libstd-msgs-dev libgeometry-msgs-dev libnav-msgs-dev
 mpi=(openmpi-bin libopenmpi-dev)
 slurm=(slurm-wlm munge)  # the Slurm test of formation sweep (tools/slurm-sweep.sbatch)
 clang=(clang)  # the second compiler: tests/clang builds with it and compares the trained weights
+python=(pybind11-dev python3-pybind11 python3-pytest)  # the Python module (python/, docs/python.md)
 
 wanted=("${core[@]}")
 if [ "${FORMATION_SETUP_MINIMAL:-0}" != 1 ]; then
-  wanted+=("${ros[@]}" "${mpi[@]}" "${slurm[@]}" "${clang[@]}")
+  wanted+=("${ros[@]}" "${mpi[@]}" "${slurm[@]}" "${clang[@]}" "${python[@]}")
 fi
 
 missing=()

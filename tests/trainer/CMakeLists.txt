@@ -50,3 +50,23 @@ if(FORMATION_WITH_MPI)
 else()
   message(STATUS "trainer_test_sweep_mpi, trainer_test_train_mpi: not built (no MPI; tools/setup.sh installs it)")
 endif()
+
+# Injected I/O faults: an LD_PRELOAD shim (io_fault_shim.c) fails write, fsync or rename on chosen
+# files during a real run. Interposing libc calls is a Linux + glibc arrangement; elsewhere the
+# test is not built. A sanitizer runtime must load first, so the asan build leaves it out too.
+include(CheckSymbolExists)
+check_symbol_exists(gnu_get_libc_version "gnu/libc-version.h" FORMATION_HAVE_GLIBC)
+if(CMAKE_SYSTEM_NAME STREQUAL "Linux" AND FORMATION_HAVE_GLIBC
+   AND NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+  enable_language(C)
+  add_library(trainer_io_fault_shim MODULE io_fault_shim.c)
+  target_link_libraries(trainer_io_fault_shim PRIVATE ${CMAKE_DL_LIBS})
+  formation_test(trainer_test_io_faults SOURCES test_io_faults.cpp LIBS formation::trainer
+                 LABELS trainer TIMEOUT 300)
+  set_property(TEST trainer_test_io_faults APPEND PROPERTY ENVIRONMENT
+               "FORMATION_BIN=$<TARGET_FILE:formation>"
+               "FORMATION_IO_FAULT_SHIM=$<TARGET_FILE:trainer_io_fault_shim>")
+  add_dependencies(trainer_test_io_faults formation trainer_io_fault_shim)
+else()
+  message(STATUS "trainer_test_io_faults: not built (needs Linux + glibc, no sanitizer)")
+endif()

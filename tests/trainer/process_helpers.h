@@ -13,6 +13,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "formation/core/sha256.h"
@@ -40,11 +41,15 @@ inline std::string read_text(const fs::path& p) {
   return s.str();
 }
 
+// NAME=value settings added to a child's environment.
+using ExtraEnv = std::vector<std::pair<std::string, std::string>>;
+
 // Starts `bin args...` with stdout/stderr going to files; returns the child's pid.
 inline pid_t spawn_program(const std::string& bin, const std::vector<std::string>& args,
-                           const fs::path& out, const fs::path& err) {
+                           const fs::path& out, const fs::path& err, const ExtraEnv& env = {}) {
   const pid_t pid = ::fork();
   if (pid == 0) {
+    for (const auto& [name, value] : env) ::setenv(name.c_str(), value.c_str(), 1);
     const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     const int e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     ::dup2(o, 1);
@@ -72,14 +77,15 @@ inline int wait_exit(pid_t pid) {
   return -1;
 }
 
-inline RunResult run_program(const std::string& bin, const std::vector<std::string>& args) {
+inline RunResult run_program(const std::string& bin, const std::vector<std::string>& args,
+                             const ExtraEnv& env = {}) {
   static int counter = 0;
   const fs::path dir = fs::temp_directory_path();
   const std::string tag = std::to_string(::getpid()) + "_" + std::to_string(counter++);
   const fs::path out = dir / ("formation_test_out_" + tag);
   const fs::path err = dir / ("formation_test_err_" + tag);
   RunResult r;
-  r.exit_code = wait_exit(spawn_program(bin, args, out, err));
+  r.exit_code = wait_exit(spawn_program(bin, args, out, err, env));
   r.out = read_text(out);
   r.err = read_text(err);
   fs::remove(out);
@@ -87,8 +93,8 @@ inline RunResult run_program(const std::string& bin, const std::vector<std::stri
   return r;
 }
 
-inline RunResult run(const std::vector<std::string>& args) {
-  return run_program(formation_bin(), args);
+inline RunResult run(const std::vector<std::string>& args, const ExtraEnv& env = {}) {
+  return run_program(formation_bin(), args, env);
 }
 
 // A fresh, empty directory under the temp dir.

@@ -1,11 +1,15 @@
 #include "formation/trainer/metrics.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <cerrno>
 #include <cstring>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
+#include "formation/core/atomic_file.h"
 #include "formation/trainer/errors.h"
 #include "json_fields.h"
 #include "json_text.h"
@@ -59,22 +63,32 @@ std::string metrics_lines_through(const std::filesystem::path& path, std::int64_
   return kept;
 }
 
-MetricsWriter::MetricsWriter(const std::filesystem::path& path) {
-  file_ = std::fopen(path.c_str(), "ab");
-  if (file_ == nullptr) {
+MetricsWriter::MetricsWriter(const std::filesystem::path& path) : path_(path) {
+  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd_ < 0) {
     throw std::runtime_error(path.string() + ": cannot open for appending (" +
                              std::strerror(errno) + ")");
   }
 }
 
 MetricsWriter::~MetricsWriter() {
-  if (file_ != nullptr) std::fclose(file_);
+  if (fd_ >= 0) ::close(fd_);
 }
 
 void MetricsWriter::append(const MetricsLine& line) {
   const std::string text = to_json(line) + "\n";
-  std::fwrite(text.data(), 1, text.size(), file_);
-  std::fflush(file_);
+  const char* p = text.data();
+  std::size_t left = text.size();
+  while (left > 0) {
+    const ssize_t w = ::write(fd_, p, left);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      throw FileWriteError(path_.string() +
+                           ": cannot write: write failed: " + std::strerror(errno));
+    }
+    p += w;
+    left -= static_cast<std::size_t>(w);
+  }
 }
 
 }  // namespace formation::trainer

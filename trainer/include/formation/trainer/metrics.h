@@ -36,7 +36,9 @@ std::string to_json(const MetricsLine& line);  // one line, without the newline
 // "<path>:<line>: ...".
 std::string metrics_lines_through(const std::filesystem::path& path, std::int64_t last_iteration);
 
-// Appends lines and flushes each one (a kill loses at most a torn last line; resume drops it).
+// Appends lines, each written straight to the file (a kill loses at most a torn last line;
+// resume drops it). A failed write throws FileWriteError naming the file: a full disk stops the
+// run rather than leave a metrics file with holes.
 class MetricsWriter {
  public:
   explicit MetricsWriter(const std::filesystem::path& path);
@@ -46,7 +48,8 @@ class MetricsWriter {
   void append(const MetricsLine& line);
 
  private:
-  std::FILE* file_ = nullptr;
+  std::filesystem::path path_;
+  int fd_ = -1;
 };
 
 }  // namespace formation::trainer

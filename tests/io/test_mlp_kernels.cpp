@@ -17,6 +17,7 @@
 
 #include "formation/core/fastmath.h"
 #include "formation/core/rng.h"
+#include "kernel_test_values.h"
 
 namespace formation {
 namespace {
@@ -24,21 +25,7 @@ namespace {
 constexpr KernelIsa kPaths[] = {KernelIsa::baseline, KernelIsa::avx2, KernelIsa::avx512};
 
 std::vector<float> values(std::size_t n, std::uint32_t index) {
-  rng::Lane lane(3, rng::Stream::test, index);
-  std::vector<float> v(n);
-  for (float& x : v) {
-    const float u = lane.next_uniform01();
-    if (u < 0.03F) {
-      x = -0.0F;
-    } else if (u < 0.06F) {
-      x = 0.0F;
-    } else if (u < 0.065F) {
-      x = lane.next_uniform01() < 0.5F ? 3e38F : -3e38F;
-    } else {
-      x = lane.next_normal();
-    }
-  }
-  return v;
+  return testing::edge_case_values(n, 3, index);
 }
 
 // Same bits, with every NaN taken as equal (a NaN's payload is not part of the promise).

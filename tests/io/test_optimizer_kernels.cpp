@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "formation/core/rng.h"
+#include "kernel_test_values.h"
 
 namespace formation {
 namespace {
@@ -25,21 +26,7 @@ constexpr KernelIsa kPaths[] = {KernelIsa::baseline, KernelIsa::avx2, KernelIsa:
 constexpr std::int64_t kSizes[] = {1, 15, 16, 17, 100, 255, 256, 257, 1000, 1043};
 
 std::vector<float> values(std::size_t n, std::uint32_t index) {
-  rng::Lane lane(5, rng::Stream::test, index);
-  std::vector<float> v(n);
-  for (float& x : v) {
-    const float u = lane.next_uniform01();
-    if (u < 0.03F) {
-      x = -0.0F;
-    } else if (u < 0.06F) {
-      x = 0.0F;
-    } else if (u < 0.065F) {
-      x = lane.next_uniform01() < 0.5F ? 3e38F : -3e38F;
-    } else {
-      x = lane.next_normal();
-    }
-  }
-  return v;
+  return testing::edge_case_values(n, 5, index);
 }
 
 bool same_value(float want, float got) {

@@ -1,11 +1,14 @@
 // formation train under a real mpirun (Debian's Open MPI, loopback only): each update's gradient
 // blocks are spread over the ranks, and the run directory is the one process writes, byte for
 // byte (actor.bin, checkpoints, metrics apart from their wall-clock rate); a run stopped with 2
-// ranks and resumed with 3 equals an uninterrupted one; a bad run directory is one error line.
+// ranks and resumed with 3 equals an uninterrupted one; a SIGKILLed rank ends the job, named, and
+// the run resumes with another rank count; a bad run directory is one error line.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
+#include <map>
 #include <regex>
 #include <sstream>
 #include <thread>
@@ -42,6 +45,46 @@ int count_lines_starting_with(const std::string& text, const std::string& prefix
   int n = 0;
   for (std::string line; std::getline(in, line);) n += line.rfind(prefix, 0) == 0 ? 1 : 0;
   return n;
+}
+
+// The value of `name` in the environment process `pid` was started with; empty when it has none
+// (yet: a child just forked by mpirun has not exec'd formation).
+std::string environment_of(pid_t pid, const std::string& name) {
+  std::istringstream env(read_text("/proc/" + std::to_string(pid) + "/environ"));
+  for (std::string entry; std::getline(env, entry, '\0');) {
+    if (entry.rfind(name + "=", 0) == 0) return entry.substr(name.size() + 1);
+  }
+  return {};
+}
+
+// The `count` ranks mpirun `launcher` started, by rank (its children are not in rank order);
+// waits up to ~10 s for each to have its OMPI_COMM_WORLD_RANK. Fewer when they do not.
+std::map<int, pid_t> ranks_of(pid_t launcher, std::size_t count) {
+  std::map<int, pid_t> ranks;
+  for (int attempt = 0; attempt < 2000 && ranks.size() < count; ++attempt) {
+    ranks.clear();
+    for (pid_t child : child_processes(launcher, count)) {
+      const std::string rank = environment_of(child, "OMPI_COMM_WORLD_RANK");
+      if (!rank.empty()) ranks[std::stoi(rank)] = child;
+    }
+    if (ranks.size() < count) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return ranks;
+}
+
+// The processes, other than this test, whose command line names `run` (a rank left behind).
+std::vector<pid_t> processes_naming(const fs::path& run) {
+  std::vector<pid_t> pids;
+  for (const auto& entry : fs::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    const pid_t pid = std::stoi(name);
+    if (pid == ::getpid()) continue;
+    std::string cmdline = read_text(entry.path() / "cmdline");
+    std::replace(cmdline.begin(), cmdline.end(), '\0', ' ');
+    if (cmdline.find(run.string()) != std::string::npos) pids.push_back(pid);
+  }
+  return pids;
 }
 
 TEST(TrainMpi, TwoAndThreeRanksWriteTheRunOfOneProcess) {
@@ -101,6 +144,49 @@ TEST(TrainMpi, StoppedWithTwoRanksAndResumedWithThreeEqualsUninterrupted) {
   ASSERT_EQ(resumed.exit_code, 0) << resumed.out << resumed.err;
   EXPECT_EQ(sha(cut / "actor.bin"), sha(whole / "actor.bin"));
   EXPECT_EQ(metrics_without_rate(cut), metrics_without_rate(whole));
+}
+
+TEST(TrainMpi, AKilledRankEndsTheJobNamingItAndTheRunResumesWithOtherRankCounts) {
+  use_local_mpi();
+  const int iterations = 3000;
+  const fs::path whole = fresh_dir("train_mpi_kill_whole");
+  ASSERT_EQ(run(four_block_run(whole, iterations)).exit_code, 0);
+  const fs::path cut = fresh_dir("train_mpi_kill_cut");
+  const fs::path out = cut.string() + ".out";
+  const fs::path err = cut.string() + ".err";
+  const pid_t launcher =
+      spawn_program(mpiexec(), under_mpirun(2, four_block_run(cut, iterations)), out, err);
+  const std::map<int, pid_t> ranks = ranks_of(launcher, 2);
+  ASSERT_EQ(ranks.size(), 2u);
+  for (int i = 0; i < 4000 && list_checkpoints(RunPaths{cut}).empty(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_FALSE(list_checkpoints(RunPaths{cut}).empty());
+  // No signal handler runs: rank 0 is left waiting for rank 1 in a collective, and only mpirun
+  // can end it.
+  const auto killed_at = std::chrono::steady_clock::now();
+  ASSERT_EQ(::kill(ranks.at(1), SIGKILL), 0);
+  const int code = wait_exit(launcher);
+  const auto took = std::chrono::steady_clock::now() - killed_at;
+  EXPECT_LT(took, std::chrono::seconds(10))
+      << std::chrono::duration_cast<std::chrono::milliseconds>(took).count() << " ms";
+  EXPECT_NE(code, 0);
+  const std::string said = read_text(out) + read_text(err);
+  EXPECT_NE(said.find("rank 1"), std::string::npos) << said;
+  EXPECT_EQ(processes_naming(cut), std::vector<pid_t>{}) << said;
+  const auto kept = list_checkpoints(RunPaths{cut});
+  ASSERT_FALSE(kept.empty());
+  EXPECT_LT(kept.back().iteration, iterations) << "the run finished before the kill";
+
+  const fs::path copy = fresh_dir("train_mpi_kill_copy");
+  fs::copy(cut, copy, fs::copy_options::recursive);
+  const RunResult alone = run({"train", "--resume", cut.string()});
+  ASSERT_EQ(alone.exit_code, 0) << alone.out << alone.err;
+  EXPECT_EQ(sha(cut / "actor.bin"), sha(whole / "actor.bin")) << "resumed by one process";
+  const RunResult three =
+      run_program(mpiexec(), under_mpirun(3, {"train", "--resume", copy.string()}));
+  ASSERT_EQ(three.exit_code, 0) << three.out << three.err;
+  EXPECT_EQ(sha(copy / "actor.bin"), sha(whole / "actor.bin")) << "resumed by 3 ranks";
 }
 
 TEST(TrainMpi, ABadRunDirectoryIsOneErrorLineFromRankZero) {

@@ -81,11 +81,6 @@ double tree_sum(const std::vector<double>& v) {
       [&](std::int64_t b) { return v[static_cast<std::size_t>(b)]; });
 }
 
-// The minibatch gradient (the block gradients summed into row 0 in par::tree_reduce_range's
-// tree), its norm, clip, Adam, then Polyak of the target: one task per network, so the whole
-// optimizer step costs no extra parallel region. Two passes on kernel path `isa` (the learner's,
-// core/optimizer_kernels.h): the block sum with the norm's sum of squares, then clipping, Adam and
-// Polyak; the same bits on every path.
 // Whether every value is finite: the largest magnitude's bits below the exponent's all-ones
 // pattern (inf, NaN). Integer max over the bits, which vectorizes: a pass over the just-updated
 // parameters (still in cache) that costs little next to the gradient.
@@ -99,7 +94,12 @@ bool all_finite(const float* v, std::int64_t n) {
   return largest < 0x7F800000U;
 }
 
-// The network's gradient norm and whether its updated parameters are finite (the Adam step of a
+// The minibatch gradient (the block gradients summed into row 0 in par::tree_reduce_range's
+// tree), its norm, clip, Adam, then Polyak of the target: one task per network, so the whole
+// optimizer step costs no extra parallel region. Two passes on kernel path `isa` (the learner's,
+// core/optimizer_kernels.h): the block sum with the norm's sum of squares, then clipping, Adam and
+// Polyak; the same bits on every path.
+// Returns the gradient norm and whether the updated parameters are finite (the Adam step of a
 // finite gradient can still overflow). The target is a convex combination of finite parameters
 // and its own finite values, so it needs no check of its own.
 StepOutcome reduce_and_step(TrainedNet& net, float* block_grads, std::int64_t num_blocks, float lr,

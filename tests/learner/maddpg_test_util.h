@@ -54,6 +54,9 @@ inline MaddpgConfig three_agent_config(Algo algo, PolicyKnowledge mode, int bloc
   c.policy_knowledge = mode;
   c.max_act_batch = 100;
   c.seed = 21;
+  // The matd3 modes also run the actors' smoothness term, so every test of threads, backends,
+  // ranks and instruction sets covers its pass.
+  if (algo == Algo::matd3) c.smoothness_weight = 0.3F;
   return c;
 }
 

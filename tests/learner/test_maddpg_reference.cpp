@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <vector>
@@ -284,18 +285,33 @@ void expect_first_update_matches_reference(const MaddpgConfig& c, bool rewards_z
 
     // ---- actor, through the updated critic ----
     const std::vector<double> critic_now = to_double(new_nets.critic.params);
-    const auto actor_loss = [&](const std::vector<double>& p) {
+    // The smoothness term (smoothness_weight > 0) is in the gradient, not in the metric.
+    const auto actor_loss = [&](const std::vector<double>& p, bool with_smoothness) {
       double l = 0.0;
       for (int k = 0; k < nbatch; ++k) {
         std::vector<std::vector<double>> o, a;
         stored_sample(k, o, a);
         a[i] = squash(naive_forward(old_nets.actor.shape, p, o[i]), ad);
         l -= naive_forward(old_nets.critic.shape, critic_now, critic_input(i, o, a))[0];
+        if (with_smoothness && c.smoothness_weight > 0.0F) {
+          std::vector<float> eps(static_cast<std::size_t>(od));
+          smoothness_noise(c, 0, i, k, eps);
+          std::vector<double> perturbed = o[i];
+          for (int f = 0; f < od; ++f) perturbed[f] += static_cast<double>(eps[f]);
+          const std::vector<double> a_perturbed =
+              squash(naive_forward(old_nets.actor.shape, p, perturbed), ad);
+          for (int e = 0; e < ad; ++e) {
+            const double d = a[i][e] - a_perturbed[e];
+            l += static_cast<double>(c.smoothness_weight) * d * d;
+          }
+        }
       }
       return l / nbatch;
     };
-    actor_loss_sum += actor_loss(to_double(old_nets.actor.params));
-    const std::vector<double> ga = finite_difference(actor_loss, to_double(old_nets.actor.params));
+    actor_loss_sum += actor_loss(to_double(old_nets.actor.params), false);
+    const std::vector<double> ga = finite_difference(
+        [&](const std::vector<double>& p) { return actor_loss(p, true); },
+        to_double(old_nets.actor.params));
     expect_gradient_near(last_gradient(learner, i, NetRole::actor), ga, "actor");
     expect_first_adam_step(to_double(old_nets.actor.params), ga, new_nets.actor.params,
                            static_cast<double>(c.lr_actor), "actor params");
@@ -339,6 +355,49 @@ TEST_P(Matd3ReferenceUpdate, WithAnActorStepMatchesForEveryBlockSize) {
   }
 }
 
+// The actors' smoothness term, on blocks of 4, 4, 2 and of 3, 3, 3, 1 rows and one block: the
+// perturbation of a sample does not depend on the block it falls in.
+class SmoothnessReferenceUpdate : public ::testing::TestWithParam<testing::Mode> {};
+
+TEST_P(SmoothnessReferenceUpdate, MatchesForEveryBlockSize) {
+  for (int block : {4, 3, 10}) {
+    MaddpgConfig c = tiny_config(GetParam().first, GetParam().second);
+    c.policy_delay = 1;
+    c.block_size = block;
+    c.smoothness_weight = 0.5F;
+    c.smoothness_std = 0.3F;
+    SCOPED_TRACE("block " + std::to_string(block));
+    expect_first_update_matches_reference(c);
+  }
+}
+
+TEST(SmoothnessNoise, IsKeyedBySampleAgentAndUpdateWithTheConfiguredStd) {
+  MaddpgConfig c = tiny_config(Algo::maddpg, PolicyKnowledge::known);
+  c.obs_dim = 4096;
+  c.smoothness_std = 0.25F;
+  std::vector<float> a(4096), b(4096);
+  smoothness_noise(c, 7, 1, 3, a);
+  smoothness_noise(c, 7, 1, 3, b);
+  EXPECT_EQ(a, b);
+  double sum = 0.0, sq = 0.0;
+  for (float v : a) {
+    sum += static_cast<double>(v);
+    sq += static_cast<double>(v) * static_cast<double>(v);
+  }
+  EXPECT_NEAR(sum / 4096, 0.0, 0.02);
+  EXPECT_NEAR(std::sqrt(sq / 4096), 0.25, 0.02);
+  for (const auto& [update, agent, row] : {std::array<int, 3>{8, 1, 3}, {7, 2, 3}, {7, 1, 4}}) {
+    smoothness_noise(c, update, agent, row, b);
+    EXPECT_NE(a, b) << update << " " << agent << " " << row;
+    // No overlap with the next (update, agent) pair's counters: the last entries differ too.
+    EXPECT_NE(a.back(), b.back());
+  }
+  std::vector<float> short_span(10);
+  EXPECT_THROW(smoothness_noise(c, 0, 0, 0, short_span), std::invalid_argument);
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, SmoothnessReferenceUpdate, testing::all_modes(),
+                         testing::mode_name);
 INSTANTIATE_TEST_SUITE_P(Modes, ReferenceUpdate, testing::all_modes(), testing::mode_name);
 INSTANTIATE_TEST_SUITE_P(Modes, Matd3ReferenceUpdate, testing::matd3_modes(), testing::mode_name);
 

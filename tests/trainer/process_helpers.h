@@ -132,7 +132,8 @@ inline std::vector<std::string> with_every_deploy_effect(std::vector<std::string
 inline std::vector<std::string> with_recipe_options(std::vector<std::string> args) {
   // Episodes of 7 steps, so n-step returns stop at episode ends many times.
   for (const char* a : {"--algo", "matd3", "--n-step", "3", "--noise-scale-min", "0",
-                        "--noise-scale-max", "2", "--horizon", "7"}) {
+                        "--noise-scale-max", "2", "--horizon", "7", "--smoothness-weight",
+                        "0.5"}) {
     args.emplace_back(a);
   }
   return args;

@@ -142,6 +142,12 @@ BlockScratch make_block_scratch(const MaddpgConfig& config, const CriticLayout& 
   s.actor = nn::make_workspace<float>(actor, rows, true, isa);
   s.critic_of_actor = nn::make_workspace<float>(critic, rows, true, isa);
   s.target_actor = nn::make_workspace<float>(actor, rows, false, isa);
+  if (config.smoothness_weight > 0.0F) {
+    s.smooth_actor = nn::make_workspace<float>(actor, rows, true, isa);
+    s.smooth_obs = nn::Matrix<float>::Zero(rows, config.obs_dim);
+    s.smooth_diff = nn::Matrix<float>::Zero(rows, config.act_dim);
+    s.smooth_grad.assign(static_cast<std::size_t>(param_count(actor)), 0.0F);
+  }
   if (config.policy_knowledge == PolicyKnowledge::inferred && config.num_agents > 1) {
     s.approx = nn::make_workspace<float>(approx, rows, true, isa);
     s.target_approx = nn::make_workspace<float>(approx, rows, false, isa);

@@ -33,4 +33,28 @@ void target_smoothing_noise(const MaddpgConfig& config, std::int64_t update_coun
   }
 }
 
+
+
+void smoothness_noise(const MaddpgConfig& config, std::int64_t update_count, int agent,
+                      std::int64_t row, std::span<float> noise) {
+  const int od = config.obs_dim;
+  if (static_cast<std::int64_t>(noise.size()) < od) {
+    throw std::invalid_argument("smoothness_noise: " + std::to_string(noise.size()) +
+                                " values for obs_dim " + std::to_string(od));
+  }
+  // obs_dim <= 4096 (validate): its pairs use at most 2048 of the 4096 counters per (update,
+  // agent).
+  rng::Lane lane(config.seed, rng::Stream::smoothness, static_cast<std::uint32_t>(row),
+                 static_cast<std::uint64_t>(update_count * config.num_agents + agent) << 12U);
+  for (int c = 0; c < od; c += 2) {
+    const std::uint32_t wa = lane.next_word();
+    const std::uint32_t wb = lane.next_word();
+    const std::array<float, 2> z = rng::normal_pair(wa, wb);
+    for (int e = 0; e < 2 && c + e < od; ++e) {
+      noise[static_cast<std::size_t>(c + e)] =
+          config.smoothness_std * z[static_cast<std::size_t>(e)];
+    }
+  }
+}
+
 }  // namespace formation::maddpg

@@ -233,6 +233,7 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
   // maddpg and ddpg, whose bits this leaves as they were.
   const bool twin = config.algo == Algo::matd3;
   const bool smoothing = twin && config.target_noise_std > 0.0F;
+  const bool smoothness = config.smoothness_weight > 0.0F;
   const bool actor_step = steps_actors(config, learner.update_count);
   const float critic_tau = actor_step ? config.tau : 0.0F;
   const auto step_critics = [&](int i) {
@@ -443,9 +444,30 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
       w.distance[static_cast<std::size_t>(b)] = distance;
     }
     nn::output_grad_rows(s.actor, 0, n) = scale * action_grad;
-    nn::mlp_backward<float>(
-        actor.shape, actor.params.data(), x, s.actor, 0, n,
-        w.actor_grad.data() + b * static_cast<std::int64_t>(actor.params.size()));
+    float* block_grad = w.actor_grad.data() + b * static_cast<std::int64_t>(actor.params.size());
+    if (smoothness) {
+      // The smoothness term on the actions a = scale * mu: d/dmu(o) of
+      // weight/batch * ||a(o) - a(o + eps)||^2 is +g, d/dmu(o + eps) is -g, with
+      // g = 2 weight scale^2 / batch * (mu(o) - mu(o + eps)).
+      std::array<float, 4096> noise{};
+      for (std::int64_t k = 0; k < n; ++k) {
+        smoothness_noise(config, learner.update_count, i, row + k,
+                         std::span<float>(noise.data(), static_cast<std::size_t>(od)));
+        for (int c = 0; c < od; ++c) s.smooth_obs(k, c) = x(k, c) + noise[static_cast<std::size_t>(c)];
+      }
+      const nn::ConstMatrixView<float> x_smooth = nn::const_rows(s.smooth_obs, 0, n);
+      nn::mlp_forward<float>(actor.shape, actor.params.data(), x_smooth, s.smooth_actor, 0);
+      const float g = 2.0F * config.smoothness_weight * scale * scale * inv_batch;
+      nn::rows(s.smooth_diff, 0, n) = g * (mu - nn::output_rows(s.smooth_actor, 0, n));
+      nn::output_grad_rows(s.actor, 0, n) += nn::rows(s.smooth_diff, 0, n);
+      nn::output_grad_rows(s.smooth_actor, 0, n) = -nn::rows(s.smooth_diff, 0, n);
+      nn::mlp_backward<float>(actor.shape, actor.params.data(), x_smooth, s.smooth_actor, 0, n,
+                              s.smooth_grad.data());
+    }
+    nn::mlp_backward<float>(actor.shape, actor.params.data(), x, s.actor, 0, n, block_grad);
+    if (smoothness) {
+      for (std::size_t p = 0; p < s.smooth_grad.size(); ++p) block_grad[p] += s.smooth_grad[p];
+    }
     if (!spread && finishes_network(n_agents + i)) {
       w.actor_step =
           reduce_and_step(learner.agents[si].actor, w.actor_grad.data(), nb,

@@ -90,6 +90,13 @@ struct BlockScratch {
   // backward).
   nn::MlpWorkspace<float> twin_target_critic;
   std::vector<float> target_value;  // block: the critic target y of each row
+
+  // smoothness_weight > 0: the actor on the perturbed observations (with backward), those
+  // observations, a(o) - a(o + eps) per row, and that pass's parameter gradient.
+  nn::MlpWorkspace<float> smooth_actor;
+  nn::Matrix<float> smooth_obs;   // block x obs_dim
+  nn::Matrix<float> smooth_diff;  // block x act_dim
+  std::vector<float> smooth_grad;
 };
 
 BlockScratch make_block_scratch(const MaddpgConfig& config, const CriticLayout& layout,

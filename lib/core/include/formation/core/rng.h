@@ -29,6 +29,7 @@ enum class Stream : std::uint32_t {
   actuation = 9,      // env: per-episode actuation scale and latency, index = formation
   target_smoothing = 10,  // matd3: target-policy smoothing noise, index = minibatch row
   exploration_scale = 11,  // per-formation factor of the exploration std, index = formation
+  smoothness = 12,    // the actors' smoothness term: perturbed observations, index = minibatch row
   test = 100,         // tests and benchmarks
 };
 

@@ -95,6 +95,14 @@ struct MaddpgConfig {
   // a Gaussian density at the bound: a policy at the bound then gets the bound as its mean
   // instead of a mean pulled inside by the clamped half of its noise.
   bool approx_censored = true;
+  // The actors' spatial smoothness term (CAPS, Mysore et al. 2021): the actor loss gets
+  // smoothness_weight * mean_k ||a(o_k) - a(o_k + eps_k)||^2, a = action_scale * mu_i, eps_k ~
+  // N(0, smoothness_std^2 I) per observation entry, differentiated through both actions. It is a
+  // penalty on the actor's local gain: a near-bang-bang actor overshoots its slot every step and
+  // circles it at a few centimetres, which the critic's estimate is too coarse to resolve and a
+  // robot's acceleration limits cannot follow. 0 = off (the update then has no extra pass).
+  float smoothness_weight = 0.0F;
+  float smoothness_std = 0.05F;
   int max_act_batch = 1024;  // most formations act() is called with (workspaces are sized once)
   std::uint64_t seed = 1;
 

@@ -88,6 +88,12 @@ void for_each_param(C& c, Visit&& visit) {
         c.target_noise_clip);
   visit(Int{"policy-delay", "matd3: updates per actor step and target Polyak", "", 1, 1000},
         c.policy_delay);
+  visit(S{"smoothness-weight",
+          "weight of the actors' smoothness term ||a(o) - a(o + eps)||^2 (0 = off)", "", 0, 1e4},
+        c.smoothness_weight);
+  visit(S{"smoothness-std", "std of the smoothness term's observation perturbation eps", "", 0,
+          1e3, open, closed},
+        c.smoothness_std);
   visit(schema::Flag{"approx-censored",
                      "inferred mode: actions clamped to the action box are censored samples"},
         c.approx_censored);

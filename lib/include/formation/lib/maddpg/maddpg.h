@@ -167,6 +167,12 @@ enum class NetRole : std::uint8_t { actor = 0, critic = 1, approx = 2, twin_crit
 std::span<const float> last_gradient(const MaddpgLearner& learner, int agent, NetRole role,
                                      int other = -1);
 
+// The smoothness term's perturbation eps of agent i's observation in minibatch row `row` of the
+// update with counter `update_count`, written to noise[0 .. obs_dim): smoothness_std * z, z ~
+// N(0, 1) per entry (counter-keyed, as target_smoothing_noise).
+void smoothness_noise(const MaddpgConfig& config, std::int64_t update_count, int agent,
+                      std::int64_t row, std::span<float> noise);
+
 // matd3's target-policy smoothing noise of agent j's next action a'_j in minibatch row `row` of
 // the update with counter `update_count`, written to noise[0 .. act_dim): clip(sigma z, -c, c)
 // with sigma = target_noise_std * action_scale, c = target_noise_clip * action_scale and z

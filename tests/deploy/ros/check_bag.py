@@ -21,40 +21,20 @@ Prints one line per check; exit code 1 on the first failed check.
 """
 import argparse
 import math
+import os
 import sys
 
 import rosbag
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "tools"))
+from deploy_bag import (DEFAULT_HAND_OFFSET, DEFAULT_OFFSETS, DEFAULT_REFERENCE,  # noqa: E402
+                        complete_pose_sets, desired_positions, hand_point, parse_offsets,
+                        parse_reference, poses, twists)
 
 
 def fail(message):
     print("FAIL: " + message)
     sys.exit(1)
-
-
-def twists(bag, robot=None):
-    """{robot: [(bag time s, msg)]} for every cmd_vel topic."""
-    out = {}
-    for topic, msg, t in bag.read_messages():
-        parts = topic.strip("/").split("/")
-        if len(parts) == 3 and parts[1:] == ["RosAria", "cmd_vel"] and parts[0].startswith("robot"):
-            k = int(parts[0][5:])
-            if robot is None or k == robot:
-                out.setdefault(k, []).append((t.to_sec(), msg))
-    return out
-
-
-def poses(bag):
-    """{robot: [(stamp s, bag time s, x, y, theta)]}."""
-    out = {}
-    for topic, msg, t in bag.read_messages():
-        parts = topic.strip("/").split("/")
-        if len(parts) == 3 and parts[1:] == ["RosAria", "pose"] and parts[0].startswith("robot"):
-            k = int(parts[0][5:])
-            q = msg.pose.pose.orientation
-            theta = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
-            out.setdefault(k, []).append((msg.header.stamp.to_sec(), t.to_sec(),
-                                          msg.pose.pose.position.x, msg.pose.pose.position.y, theta))
-    return out
 
 
 def check_commands(bag, a):
@@ -91,20 +71,13 @@ def check_commands(bag, a):
 
 
 def check_formation(bag, a):
-    offsets = [tuple(float(c) for c in f.split(",")) for f in a.offsets.split(";")]
-    rx, ry, rt = (float(c) for c in a.reference.split(","))
-    desired = [(rx + math.cos(rt) * fx - math.sin(rt) * fy, ry + math.sin(rt) * fx + math.cos(rt) * fy)
-               for fx, fy in offsets]
+    offsets = parse_offsets(a.offsets)
+    desired = desired_positions(offsets, parse_reference(a.reference))
     ps = poses(bag)
     n = len(offsets)
     if sorted(ps) != list(range(1, n + 1)):
         fail("poses of robots %s in the bag, expected 1..%d" % (sorted(ps), n))
-    # The fleet publishes every robot with the same stamp per cycle: join on the stamp.
-    by_stamp = {}
-    for k, seq in ps.items():
-        for stamp, _, x, y, th in seq:
-            by_stamp.setdefault(stamp, {})[k] = (x, y, th)
-    stamps = sorted(s for s, d in by_stamp.items() if len(d) == n)
+    stamps, by_stamp = complete_pose_sets(ps, n)
     if len(stamps) < 10:
         fail("only %d complete pose sets" % len(stamps))
     t0 = stamps[0]
@@ -115,8 +88,7 @@ def check_formation(bag, a):
         d = by_stamp[s]
         e = 0.0
         for i in range(n):
-            x, y, th = d[i + 1]
-            hx, hy = x + a.hand_offset * math.cos(th), y + a.hand_offset * math.sin(th)
+            hx, hy = hand_point(*d[i + 1], a.hand_offset)
             e += math.hypot(hx - desired[i][0], hy - desired[i][1])
         e /= n
         errors.append((s - t0, e))
@@ -223,9 +195,9 @@ def main():
     p.add_argument("--accel-max", type=float, default=1.0)
     p.add_argument("--alpha-max", type=float, default=2.0)
     p.add_argument("--period", type=float, default=0.1)
-    p.add_argument("--offsets", default="1.5,1.5;-1.5,1.5;1.5,-1.5;-1.5,-1.5")
-    p.add_argument("--hand-offset", type=float, default=0.6)
-    p.add_argument("--reference", default="0,0,0")
+    p.add_argument("--offsets", default=DEFAULT_OFFSETS)
+    p.add_argument("--hand-offset", type=float, default=DEFAULT_HAND_OFFSET)
+    p.add_argument("--reference", default=DEFAULT_REFERENCE)
     p.add_argument("--max-error", type=float, default=0.15)
     p.add_argument("--within", type=float, default=40.0)
     p.add_argument("--min-distance", type=float, default=0.4)

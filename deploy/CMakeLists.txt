@@ -2,10 +2,11 @@
 # fleet). Links formation::core and formation::envs_model only: no learner, TBB or OpenMP.
 #
 # Its implementation is C++20, but its public headers (robot_controller.h, safety_gate.h,
-# fleet_sim.h) are C++17-clean and its dependencies are PRIVATE, so the ROS node links it while
+# fleet_sim.h, formation_layout.h, formation_markers.h) are C++17-clean and its dependencies are PRIVATE, so the ROS node links it while
 # being compiled as C++17 (Debian's ROS message headers do not compile as C++20).
 add_library(formation_deploy STATIC src/safety_gate.cpp src/fleet_sim.cpp src/agent_model.cpp
-                                    src/robot_controller.cpp)
+                                    src/robot_controller.cpp src/formation_layout.cpp
+                                    src/formation_markers.cpp)
 add_library(formation::deploy ALIAS formation_deploy)
 set_target_properties(formation_deploy PROPERTIES EXPORT_NAME deploy POSITION_INDEPENDENT_CODE ON)
 formation_defaults(formation_deploy)
@@ -25,9 +26,17 @@ if(NOT ros_mode STREQUAL "OFF")
   find_package(PkgConfig)
   if(PkgConfig_FOUND)
     pkg_check_modules(FORMATION_ROS IMPORTED_TARGET roscpp std_msgs geometry_msgs nav_msgs)
+    # The rviz markers' node only (formation_viz): the deploy nodes do not need it.
+    pkg_check_modules(FORMATION_ROS_VIZ IMPORTED_TARGET visualization_msgs)
   endif()
   if(FORMATION_ROS_FOUND)
     set(FORMATION_DEPLOY_ROS TRUE)
+    if(NOT FORMATION_ROS_VIZ_FOUND AND ros_mode STREQUAL "ON")
+      message(FATAL_ERROR "FORMATION_BUILD_ROS_NODE=ON but visualization_msgs was not found by "
+                          "pkg-config (run tools/setup.sh)")
+    elseif(NOT FORMATION_ROS_VIZ_FOUND)
+      message(STATUS "formation: visualization_msgs not found, formation_viz is not built")
+    endif()
   elseif(ros_mode STREQUAL "ON")
     message(FATAL_ERROR "FORMATION_BUILD_ROS_NODE=ON but roscpp/std_msgs/geometry_msgs/nav_msgs "
                         "were not found by pkg-config (run tools/setup.sh)")
@@ -49,6 +58,14 @@ if(FORMATION_DEPLOY_ROS)
     target_link_libraries(${node} PRIVATE formation::deploy PkgConfig::FORMATION_ROS)
     set_target_properties(${node} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${FORMATION_ROS_PACKAGE_DIR})
   endforeach()
+  if(FORMATION_ROS_VIZ_FOUND)
+    add_executable(formation_viz_node ros/formation_viz_node.cpp)
+    formation_defaults(formation_viz_node CXX17)
+    target_link_libraries(formation_viz_node PRIVATE formation::deploy PkgConfig::FORMATION_ROS
+                                                     PkgConfig::FORMATION_ROS_VIZ)
+    set_target_properties(formation_viz_node PROPERTIES
+                          RUNTIME_OUTPUT_DIRECTORY ${FORMATION_ROS_PACKAGE_DIR})
+  endif()
   file(COPY launch DESTINATION ${FORMATION_ROS_PACKAGE_DIR})
 endif()
 

@@ -11,9 +11,9 @@ core=(g++ cmake make pkgconf ccache
       nlohmann-json3-dev libtomlplusplus-dev
       libgtest-dev libgmock-dev libbenchmark-dev
       python3-matplotlib python3-numpy)
-ros=(libroscpp-dev libstd-msgs-dev libgeometry-msgs-dev libnav-msgs-dev
+ros=(libroscpp-dev libstd-msgs-dev libgeometry-msgs-dev libnav-msgs-dev libvisualization-msgs-dev
      python3-rosmaster python3-roslaunch python3-rostopic python3-rosnode python3-rosbag rosout
-     python3-geometry-msgs python3-nav-msgs)
+     python3-geometry-msgs python3-nav-msgs python3-visualization-msgs)
 mpi=(openmpi-bin libopenmpi-dev)
 slurm=(slurm-wlm munge)  # the Slurm test of formation sweep (tools/slurm-sweep.sbatch)
 clang=(clang)  # the second compiler: tests/clang builds with it and compares the trained weights

@@ -26,6 +26,14 @@
        avoidance; the checkpoint still gives the formation's parameters) -->
   <arg name="controller" default="learned"/>
   <arg name="analytic_gain" default="2.0"/>
+  <!-- rviz:=true starts rviz with formation.rviz and the formation_viz node it shows (rviz is
+       not installed by tools/setup.sh: apt-get install rviz); viz:=true starts formation_viz
+       alone (visualization_msgs/MarkerArray on /formation/markers, e.g. for a remote rviz).
+       viz_frame is the markers' frame and rviz's fixed frame. -->
+  <arg name="rviz" default="false"/>
+  <arg name="viz" default="$(arg rviz)"/>
+  <arg name="viz_frame" default="world"/>
+  <arg name="trail_length" default="300"/>
 
   <group ns="robot1">
     <node pkg="formation_deploy" type="deploy_node" name="deploy" output="$(arg output)" required="true">
@@ -79,4 +87,12 @@
       <rosparam param="odom_origin" subst_value="true">$(arg origin4)</rosparam>
     </node>
   </group>
+
+  <node if="$(arg viz)" pkg="formation_deploy" type="formation_viz_node" name="formation_viz" output="$(arg output)">
+    <param name="checkpoint" value="$(arg checkpoint)"/>
+    <param name="frame_id" value="$(arg viz_frame)"/>
+    <param name="trail_length" value="$(arg trail_length)"/>
+    <rosparam param="odom_origins" subst_value="true">[$(arg origin1), $(arg origin2), $(arg origin3), $(arg origin4)]</rosparam>
+  </node>
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(dirname)/formation.rviz -f $(arg viz_frame)"/>
 </launch>

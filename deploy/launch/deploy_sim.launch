@@ -23,6 +23,11 @@
   <arg name="output" default="log"/>
   <arg name="controller" default="learned"/>
   <arg name="analytic_gain" default="2.0"/>
+  <!-- rviz:=true: rviz and formation_viz; viz:=true: formation_viz alone (deploy_robots.launch) -->
+  <arg name="rviz" default="false"/>
+  <arg name="viz" default="$(arg rviz)"/>
+  <arg name="viz_frame" default="world"/>
+  <arg name="trail_length" default="300"/>
 
   <node pkg="formation_deploy" type="p3dx_fleet_node" name="p3dx_fleet" output="$(arg output)" required="true">
     <rosparam param="initial_poses" subst_value="true">$(arg initial_poses)</rosparam>
@@ -43,5 +48,9 @@
     <arg name="output" value="$(arg output)"/>
     <arg name="controller" value="$(arg controller)"/>
     <arg name="analytic_gain" value="$(arg analytic_gain)"/>
+    <arg name="rviz" value="$(arg rviz)"/>
+    <arg name="viz" value="$(arg viz)"/>
+    <arg name="viz_frame" value="$(arg viz_frame)"/>
+    <arg name="trail_length" value="$(arg trail_length)"/>
   </include>
 </launch>

@@ -25,6 +25,8 @@
 #include <vector>
 
 #include "formation/deploy/robot_controller.h"
+#include "formation_state.h"
+#include "odometry_pose.h"
 #include "ros_params.h"
 
 namespace {
@@ -33,12 +35,6 @@ volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
 namespace fd = formation::deploy;
-
-constexpr double kStateLayoutVersion = 1.0;
-
-double yaw_of(const geometry_msgs::Quaternion& q) {
-  return std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z));
-}
 
 struct NodeConfig {
   fd::ControllerOptions controller;
@@ -180,7 +176,6 @@ int main(int argc, char** argv) {
   // arrived (the watchdog measures from it), not the next tick; one mutex guards the controller.
   std::mutex mutex;
   const fd::Pose2D origin = config.odom_origin;
-  const double c0 = std::cos(origin.theta), s0 = std::sin(origin.theta);
   ros::Subscriber pose_sub = nh.subscribe<nav_msgs::Odometry>(
       "RosAria/pose", 1,
       [&](const nav_msgs::Odometry::ConstPtr& msg) {
@@ -192,12 +187,7 @@ int main(int argc, char** argv) {
                              msg->header.frame_id.c_str(), config.odom_frame.c_str());
           return;
         }
-        const double x = msg->pose.pose.position.x, y = msg->pose.pose.position.y;
-        const double yaw = yaw_of(msg->pose.pose.orientation);
-        fd::Pose2D world{origin.x + c0 * x - s0 * y, origin.y + s0 * x + c0 * y,
-                         std::remainder(origin.theta + yaw, 2.0 * M_PI)};
-        if (!std::isfinite(yaw)) world.theta = yaw;  // keep the NaN: the gate must see it
-        controller->on_own_pose(now, world);
+        controller->on_own_pose(now, fd::odometry::world_pose(*msg, origin));
       },
       ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay());
 
@@ -211,7 +201,7 @@ int main(int argc, char** argv) {
           const double now = ros::WallTime::now().toSec();
           std::lock_guard<std::mutex> lock(mutex);
           const std::vector<double>& d = msg->data;
-          if (d.size() != 8 || d[0] != kStateLayoutVersion || d[1] != j + 1) {
+          if (!fd::state_message::is_from(d, j)) {
             ROS_ERROR_THROTTLE(2.0,
                                "deploy_node: malformed state from robot %d (%zu values); ignored",
                                j + 1, d.size());
@@ -223,7 +213,7 @@ int main(int argc, char** argv) {
   }
 
   std_msgs::Float64MultiArray state_msg;
-  state_msg.data.assign(8, 0.0);
+  state_msg.data.assign(fd::state_message::kSize, 0.0);
   ros::AsyncSpinner spinner(1);
   spinner.start();
   ros::WallRate rate(config.rate_hz);
@@ -237,7 +227,7 @@ int main(int argc, char** argv) {
       if (controller->has_own_pose()) {
         const fd::Pose2D p = controller->own_pose();
         const fd::ReferenceEstimate s = controller->estimate();
-        state_msg.data = {kStateLayoutVersion,
+        state_msg.data = {fd::state_message::kLayoutVersion,
                           static_cast<double>(self + 1),
                           p.x,
                           p.y,

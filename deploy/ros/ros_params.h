@@ -161,6 +161,30 @@ inline std::vector<double> get_double_list(const ros::NodeHandle& nh, const std:
   return out;
 }
 
+// A list of numbers given flat, [1, 2, 3, 4, 5, 6], or as a list of lists, [[1, 2, 3], [4, 5, 6]]
+// (how a launch file joins per-robot arguments such as "[0.0, 0.0, 0.0]"), flattened in order.
+inline std::vector<double> get_flattened_double_list(const ros::NodeHandle& nh,
+                                                     const std::string& key, bool& present) {
+  std::vector<double> out;
+  XmlRpc::XmlRpcValue v = get_list(nh, key, present, "numbers or lists of numbers");
+  if (!present) return out;
+  for (int k = 0; k < v.size(); ++k) {
+    const std::string item = key + "[" + std::to_string(k) + "]";
+    std::vector<XmlRpc::XmlRpcValue> values;
+    if (v[k].getType() == XmlRpc::XmlRpcValue::TypeArray) {
+      for (int m = 0; m < v[k].size(); ++m) values.push_back(v[k][m]);
+    } else {
+      values.push_back(v[k]);
+    }
+    for (XmlRpc::XmlRpcValue& value : values) {
+      const double x = to_double(value, item);
+      if (!std::isfinite(x)) throw std::invalid_argument("parameter ~" + item + " is not finite");
+      out.push_back(x);
+    }
+  }
+  return out;
+}
+
 inline std::vector<int> get_int_list(const ros::NodeHandle& nh, const std::string& key,
                                      bool& present) {
   std::vector<int> out;

@@ -13,6 +13,8 @@ formation_test(deploy_test_closed_loop SOURCES test_closed_loop.cpp LIBS formati
                LABELS deploy)
 target_compile_definitions(deploy_test_closed_loop PRIVATE
   FORMATION_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../data")
+formation_test(deploy_test_formation_markers SOURCES test_formation_markers.cpp
+               LIBS formation::deploy formation::envs_model formation::core LABELS deploy)
 formation_test(deploy_test_export_params SOURCES test_export_params.cpp
                LIBS formation::deploy formation::envs_model formation::core LABELS deploy)
 
@@ -25,14 +27,22 @@ if(FORMATION_DEPLOY_ROS)
   set(ros_env "DEPLOY_PKG_DIR=${FORMATION_ROS_PACKAGE_DIR}"
               "WRITE_TEST_ACTOR=$<TARGET_FILE:deploy_write_test_actor>"
               "CHECK_BAG=${CMAKE_CURRENT_SOURCE_DIR}/ros/check_bag.py"
+              "PLOT_ROSBAG=${PROJECT_SOURCE_DIR}/tools/plot_rosbag.py"
               "TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/../data"
               "LAUNCH_DIR=${PROJECT_SOURCE_DIR}/deploy/launch")
-  foreach(test bad_config watchdog end_to_end)
+  set(ros_tests bad_config watchdog end_to_end)
+  if(TARGET formation_viz_node)
+    list(APPEND ros_tests viz)
+  endif()
+  foreach(test ${ros_tests})
     add_test(NAME deploy_ros_${test} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/ros/test_ros_${test}.sh)
     set_tests_properties(deploy_ros_${test} PROPERTIES LABELS "deploy;ros" TIMEOUT 150
                          ENVIRONMENT "${ros_env}")
   endforeach()
   set_tests_properties(deploy_ros_end_to_end deploy_ros_watchdog PROPERTIES LABELS "deploy;ros;slow")
+  if(TARGET formation_viz_node)
+    set_tests_properties(deploy_ros_viz PROPERTIES LABELS "deploy;ros;slow")
+  endif()
   # Five episodes of about 30 s each (restart, 25 s recording, checks).
   set_tests_properties(deploy_ros_end_to_end PROPERTIES TIMEOUT 420)
 endif()

@@ -90,3 +90,13 @@ ros_cleanup() {
 }
 
 fail() { echo "FAIL: $*" >&2; exit 1; }
+
+# expect_error NAME "message" ARGS...: the node $node exits with code 2 and prints the message.
+expect_error() {
+  local name=$1 message=$2; shift 2
+  local rc=0
+  timeout -k 5 40 "$node" __ns:=robot1 __name:="node_$name" "$@" > "$WORK/$name.log" 2>&1 || rc=$?
+  [ "$rc" = 2 ] || fail "$name: exit code $rc, expected 2 ($(tail -n 3 "$WORK/$name.log"))"
+  grep -qF -- "$message" "$WORK/$name.log" || fail "$name: no '$message' in: $(cat "$WORK/$name.log")"
+  echo "ok: $name: $(grep -F -- "$message" "$WORK/$name.log" | grep 'error:' | head -n 1)"
+}

@@ -10,16 +10,6 @@ ros_start_master 30
 "$WRITE_TEST_ACTOR" "$WORK/four.bin" 4 1
 node="$DEPLOY_PKG_DIR/deploy_node"
 
-# expect_error NAME "message" ARGS...: the node exits with code 2 and prints the message.
-expect_error() {
-  local name=$1 message=$2; shift 2
-  local rc=0
-  timeout -k 5 40 "$node" __ns:=robot1 __name:="deploy_$name" "$@" > "$WORK/$name.log" 2>&1 || rc=$?
-  [ "$rc" = 2 ] || fail "$name: exit code $rc, expected 2 ($(tail -n 3 "$WORK/$name.log"))"
-  grep -qF -- "$message" "$WORK/$name.log" || fail "$name: no '$message' in: $(cat "$WORK/$name.log")"
-  echo "ok: $name: $(grep -F -- "$message" "$WORK/$name.log" | grep 'error:' | head -n 1)"
-}
-
 expect_error robot_count "trained for 3 robots, but this fleet has 4" \
   _checkpoint:="$WORK/three.bin" _robot:=1 _robots:=4
 expect_error robot_index "robot 5 (1-based) is outside the valid range 1..4" \

@@ -83,17 +83,19 @@ def read_trajectories(path, controller, episode):
     return steps
 
 
-def plot_trajectories(path, out_dir, controller, episode):
-    robots = read_trajectories(path, controller, episode)
-    if not robots:
-        print(f"plot_run.py: {path}: no rows for controller '{controller}' episode {episode}",
-              file=sys.stderr)
-        return 1
-    label = controller or "all"
-    os.makedirs(out_dir, exist_ok=True)
+def finite_difference_velocities(rows):
+    """(t, vx, vy) of the axle centre between consecutive rows."""
+    t = [r["t"] for r in rows[1:]]
+    dts = [rows[k]["t"] - rows[k - 1]["t"] for k in range(1, len(rows))]
+    vx = [(rows[k]["x"] - rows[k - 1]["x"]) / dts[k - 1] for k in range(1, len(rows))]
+    vy = [(rows[k]["y"] - rows[k - 1]["y"]) / dts[k - 1] for k in range(1, len(rows))]
+    return t, vx, vy
 
-    # Fig. 7: paths of the hand points (the controlled points) with heading arrows, start and
-    # desired positions; the thin line is the axle centre.
+
+def draw_paths(robots, out_path, caption):
+    """Fig. 7: paths of the hand points (the controlled points) with heading arrows, start and
+    desired positions; the thin line is the axle centre. `robots`: {index: rows with t, x, y,
+    theta, hand_x, hand_y, desired_x, desired_y}."""
     fig, ax = plt.subplots(figsize=(6.5, 6.5))
     for i, rows in sorted(robots.items()):
         c = COLORS[i % len(COLORS)]
@@ -111,35 +113,37 @@ def plot_trajectories(path, out_dir, controller, episode):
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(f"Hand-point paths ({label}, episode {episode}); o start, x slot")
+    ax.set_title(f"Hand-point paths ({caption}); o start, x slot")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
-    fig.savefig(os.path.join(out_dir, "trajectories.png"), dpi=120)
+    fig.savefig(out_path, dpi=120)
     plt.close(fig)
 
-    # Figs. 4-6: x and y velocities of the axle centres over time (finite differences).
+
+def draw_velocities(series, out_path, caption):
+    """Figs. 4-6: x and y velocities of the axle centres over time. `series`: {index: (t, vx,
+    vy)}."""
     fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    for i, rows in sorted(robots.items()):
+    for i, (t, vx, vy) in sorted(series.items()):
         c = COLORS[i % len(COLORS)]
-        t = [r["t"] for r in rows[1:]]
-        dts = [rows[k]["t"] - rows[k - 1]["t"] for k in range(1, len(rows))]
-        vx = [(rows[k]["x"] - rows[k - 1]["x"]) / dts[k - 1] for k in range(1, len(rows))]
-        vy = [(rows[k]["y"] - rows[k - 1]["y"]) / dts[k - 1] for k in range(1, len(rows))]
         axes[0].plot(t, vx, color=c, label=f"robot {i + 1}")
         axes[1].plot(t, vy, color=c)
     axes[0].set_ylabel("x velocity [m/s]")
     axes[1].set_ylabel("y velocity [m/s]")
     axes[1].set_xlabel("time [s]")
-    axes[0].set_title(f"Velocities ({label}, episode {episode}; cf. paper Figs. 4-6)")
+    axes[0].set_title(f"Velocities ({caption}; cf. paper Figs. 4-6)")
     axes[0].legend(loc="upper right", fontsize=8)
     for ax in axes:
         ax.grid(True, alpha=0.3)
     fig.tight_layout()
-    fig.savefig(os.path.join(out_dir, "velocities.png"), dpi=120)
+    fig.savefig(out_path, dpi=120)
     plt.close(fig)
 
-    # Formation error over time: per robot and the team mean.
+
+def draw_formation_error(robots, out_path, caption):
+    """Formation error over time: per robot and the team mean. `robots`: {index: rows with t and
+    error}, the same times for every robot."""
     fig, ax = plt.subplots(figsize=(7, 4))
     steps = None
     for i, rows in sorted(robots.items()):
@@ -154,12 +158,31 @@ def plot_trajectories(path, out_dir, controller, episode):
     ax.set_yscale("log")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("formation error [m]")
-    ax.set_title(f"Formation error ({label}, episode {episode})")
+    ax.set_title(f"Formation error ({caption})")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    fig.savefig(os.path.join(out_dir, "formation_error.png"), dpi=120)
+    fig.savefig(out_path, dpi=120)
     plt.close(fig)
+
+
+def draw_trajectory_figures(robots, velocity_series, out_dir, caption):
+    """DIR/trajectories.png, DIR/velocities.png, DIR/formation_error.png."""
+    os.makedirs(out_dir, exist_ok=True)
+    draw_paths(robots, os.path.join(out_dir, "trajectories.png"), caption)
+    draw_velocities(velocity_series, os.path.join(out_dir, "velocities.png"), caption)
+    draw_formation_error(robots, os.path.join(out_dir, "formation_error.png"), caption)
+
+
+def plot_trajectories(path, out_dir, controller, episode):
+    robots = read_trajectories(path, controller, episode)
+    if not robots:
+        print(f"plot_run.py: {path}: no rows for controller '{controller}' episode {episode}",
+              file=sys.stderr)
+        return 1
+    caption = f"{controller or 'all'}, episode {episode}"
+    velocities = {i: finite_difference_velocities(rows) for i, rows in robots.items()}
+    draw_trajectory_figures(robots, velocities, out_dir, caption)
     return 0
 
 

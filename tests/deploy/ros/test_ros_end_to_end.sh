@@ -7,7 +7,8 @@
 # pose and command is recorded per episode and checked afterwards: mean formation error <= the
 # bar within 20 s of the first pose and at the end (the mean over the last 5 s), no two axle
 # centres closer than 0.4 m, every command within the gate's limits. Every episode runs; the
-# test fails if any of them fails, after a summary line per start.
+# test fails if any of them fails, after a summary line per start. The first start's bag is also
+# drawn by tools/plot_rosbag.py (the paper's figures): three PNGs, each showing the 4 robots.
 source "$(dirname "$0")/ros_test_lib.sh"
 ros_env_setup
 trap ros_cleanup EXIT
@@ -64,10 +65,23 @@ for seed in $SEEDS; do
   summary+=("start $seed: $verdict: $line")
 done
 
+# figures SEED: plot_rosbag.py draws start SEED's bag; every robot is drawn in each PNG.
+figures() {
+  local out=$WORK/figures$1
+  /usr/bin/python3 "$PLOT_ROSBAG" "$WORK/start$1.bag" --out "$out" \
+    --offsets "1.5,1.5;-1.5,1.5;1.5,-1.5;-1.5,-1.5" --hand-offset 0.6 --reference 0,0,0 || return 1
+  /usr/bin/python3 "$(dirname "$CHECK_BAG")/check_figures.py" \
+    "$out"/trajectories.png "$out"/velocities.png "$out"/formation_error.png
+}
+read -r first _ <<< "$SEEDS"
+echo "---- figures of start $first"
+figures "$first" && figures_ok=1 || figures_ok=0
+
 echo "---- summary (bar $MAX_ERROR m, final = mean error over the last 5 s of ${DURATION} s)"
 printf '%s\n' "${summary[@]}"
 printf '%s\n' "${summary[@]}" | awk '/final/ { for (i = 1; i <= NF; ++i) if ($i == "final") {
   e = $(i + 1); s += e; n += 1; if (e > w) w = e } }
   END { if (n) printf "final error over %d starts: mean %.3f m, worst %.3f m\n", n, s / n, w }'
 [ ${#failed[@]} = 0 ] || fail "starts ${failed[*]} failed"
+[ "$figures_ok" = 1 ] || fail "the figures of start $first failed"
 echo PASS

@@ -7,8 +7,9 @@
 // Per robot (formation_markers.h): body, heading and hand point from its odometry, its slot and
 // its estimate of the formation centre from its broadcast, a fading trail of its hand point.
 // Everything is in one frame (~frame_id): the odometry is moved there by ~odom_origins, as each
-// deploy node moves its own by its odom_origin. A robot's markers stop when its topic goes quiet
-// for ~timeout s (their lifetime then lets rviz drop them).
+// deploy node moves its own by its odom_origin. A robot's body, heading and hand (slot and
+// estimate) stop when its odometry (broadcast) is older than ~timeout s; their lifetime then lets
+// rviz drop them. Its trail stays.
 #include <nav_msgs/Odometry.h>
 #include <ros/ros.h>
 #include <std_msgs/Float64MultiArray.h>

@@ -13,7 +13,8 @@ core=(g++ cmake make pkgconf ccache
       python3-matplotlib python3-numpy)
 ros=(libroscpp-dev libstd-msgs-dev libgeometry-msgs-dev libnav-msgs-dev
      python3-rosmaster python3-roslaunch python3-rostopic python3-rosnode python3-rosbag rosout
-     python3-geometry-msgs python3-nav-msgs)
+     python3-geometry-msgs python3-nav-msgs
+     python3-rospy python3-std-msgs)  # rospy: the hostile-traffic test's fuzzing publisher
 mpi=(openmpi-bin libopenmpi-dev)
 slurm=(slurm-wlm munge)  # the Slurm test of formation sweep (tools/slurm-sweep.sbatch)
 clang=(clang)  # the second compiler: tests/clang builds with it and compares the trained weights

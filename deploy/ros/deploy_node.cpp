@@ -9,8 +9,10 @@
 //   [0] layout version (1)  [1] robot (1-based)  [2..4] x, y, θ of the robot in the world frame
 //   [5..7] the robot's consensus estimate of the reference: x_c, y_c, θ_c
 //
-// Zero Twist until the first valid pose, on stale odometry or peer data, on any non-finite value,
-// and on SIGINT/SIGTERM (a zero is published before ros::shutdown()).
+// Every message is checked before it reaches the controller (message_checks.h); a refused one
+// makes the next command zero. Zero Twist also until the first valid pose, on stale odometry or
+// peer data, on any non-finite value, and on SIGINT/SIGTERM (a zero is published before
+// ros::shutdown()).
 #include <geometry_msgs/Twist.h>
 #include <nav_msgs/Odometry.h>
 #include <ros/ros.h>
@@ -18,12 +20,14 @@
 
 #include <cmath>
 #include <csignal>
+#include <cstdint>
 #include <cstdio>
 #include <mutex>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "formation/deploy/message_checks.h"
 #include "formation/deploy/robot_controller.h"
 #include "ros_params.h"
 
@@ -34,16 +38,10 @@ void on_signal(int) { g_stop = 1; }
 
 namespace fd = formation::deploy;
 
-constexpr double kStateLayoutVersion = 1.0;
-
-double yaw_of(const geometry_msgs::Quaternion& q) {
-  return std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z));
-}
-
 struct NodeConfig {
   fd::ControllerOptions controller;
-  double rate_hz = 0.0;    // 0: 1 / model Δt
-  std::string odom_frame;  // empty: accept any frame_id
+  double rate_hz = 0.0;        // 0: 1 / model Δt
+  fd::MessageLimits messages;  // odom_frame (empty: any frame_id), stamp and position bounds
   std::string peer_prefix = "/robot";
   fd::Pose2D odom_origin;  // pose of the robot's odometry frame in the shared world frame
   bool rate_given = false;
@@ -75,7 +73,11 @@ NodeConfig read_config(const ros::NodeHandle& pnh) {
   c.rate_given = pnh.hasParam("rate");
   // RosAria's watchdog stops the robot after 0.6 s without cmd_vel: at least 2 Hz.
   c.rate_hz = rp::get_double(pnh, "rate", 0.0, 2.0, 100.0);
-  c.odom_frame = rp::get_string(pnh, "odom_frame", "");
+  c.messages.odom_frame = rp::get_string(pnh, "odom_frame", "");
+  c.messages.stamp_tolerance_s =
+      rp::get_double(pnh, "stamp_tolerance", c.messages.stamp_tolerance_s, 0.0, 10.0);
+  c.messages.max_stamp_age_s = g.pose_timeout_s;
+  c.messages.max_position = rp::get_double(pnh, "max_position", c.messages.max_position, 1.0, 1e6);
   const std::string mode = rp::get_string(pnh, "controller", "learned");
   if (mode == "analytic") {
     c.controller.proportional_gain = rp::get_double(pnh, "analytic_gain", 2.0, 0.01, 20.0);
@@ -154,13 +156,15 @@ int main(int argc, char** argv) {
       "deploy_node %s: checkpoint=%s robot=%d of %d neighbours=[%s] (graph default [%s]) "
       "rate=%.3f Hz v_max=%.3f m/s omega_max=%.3f rad/s accel_max=%.3f m/s^2 "
       "alpha_max=%.3f rad/s^2 pose_timeout=%.3f s peer_timeout=%.3f s odom_frame='%s' "
+      "stamp_tolerance=%.3f s max_position=%.1f m "
       "odom_origin=(%.3f, %.3f, %.3f) peer_prefix=%s obs_dim=%d model dt=%.3f d=%.3f "
       "model v_max=%.3f omega_max=%.3f trained by '%s' with deploy effects: %s controller=%s",
       ros::this_node::getName().c_str(), config.controller.checkpoint.c_str(), self + 1,
       info.robots, join(info.neighbours, 1).c_str(), join(info.default_neighbours, 1).c_str(),
       config.rate_hz, info.gate.v_max, info.gate.omega_max, info.gate.accel_max,
       info.gate.alpha_max, info.gate.pose_timeout_s, config.controller.peer_timeout_s,
-      config.odom_frame.c_str(), config.odom_origin.x, config.odom_origin.y,
+      config.messages.odom_frame.c_str(), config.messages.stamp_tolerance_s,
+      config.messages.max_position, config.odom_origin.x, config.odom_origin.y,
       config.odom_origin.theta, config.peer_prefix.c_str(), info.observation_dim, info.model_dt,
       info.hand_offset, info.model_v_max, info.model_omega_max, info.build_fingerprint.c_str(),
       info.trained_effects.c_str(),
@@ -181,22 +185,42 @@ int main(int argc, char** argv) {
   std::mutex mutex;
   const fd::Pose2D origin = config.odom_origin;
   const double c0 = std::cos(origin.theta), s0 = std::sin(origin.theta);
+  fd::StampHistory stamps;
+  unsigned long long refused_odometry = 0, refused_states = 0;
   ros::Subscriber pose_sub = nh.subscribe<nav_msgs::Odometry>(
       "RosAria/pose", 1,
       [&](const nav_msgs::Odometry::ConstPtr& msg) {
         const double now = ros::WallTime::now().toSec();
+        const ros::Time clock = ros::Time::now();
+        const geometry_msgs::Point& position = msg->pose.pose.position;
+        const geometry_msgs::Quaternion& q = msg->pose.pose.orientation;
+        const fd::OdometryFields fields{msg->header.frame_id,
+                                        static_cast<std::int64_t>(msg->header.stamp.toNSec()),
+                                        position.x,
+                                        position.y,
+                                        position.z,
+                                        q.x,
+                                        q.y,
+                                        q.z,
+                                        q.w};
         std::lock_guard<std::mutex> lock(mutex);
-        if (!config.odom_frame.empty() && msg->header.frame_id != config.odom_frame) {
+        const fd::MessageFault fault = fd::check_odometry(
+            fields, static_cast<std::int64_t>(clock.toNSec()), config.messages, stamps);
+        if (fault != fd::MessageFault::none) {
+          ++refused_odometry;
           ROS_ERROR_THROTTLE(2.0,
-                             "deploy_node: odometry frame '%s' is not ~odom_frame '%s'; ignored",
-                             msg->header.frame_id.c_str(), config.odom_frame.c_str());
+                             "deploy_node robot%d: odometry refused: %s (frame '%s', stamp %.3f s, "
+                             "clock %.3f s); zero until valid odometry (%llu refused so far)",
+                             self + 1, fd::to_string(fault), msg->header.frame_id.c_str(),
+                             msg->header.stamp.toSec(), clock.toSec(), refused_odometry);
+          controller->on_rejected_pose();
           return;
         }
-        const double x = msg->pose.pose.position.x, y = msg->pose.pose.position.y;
-        const double yaw = yaw_of(msg->pose.pose.orientation);
-        fd::Pose2D world{origin.x + c0 * x - s0 * y, origin.y + s0 * x + c0 * y,
-                         std::remainder(origin.theta + yaw, 2.0 * M_PI)};
-        if (!std::isfinite(yaw)) world.theta = yaw;  // keep the NaN: the gate must see it
+        const double x = position.x, y = position.y;
+        const double yaw = fd::yaw_of(fields);
+        // Finite: check_odometry refused non-finite and non-unit orientations.
+        const fd::Pose2D world{origin.x + c0 * x - s0 * y, origin.y + s0 * x + c0 * y,
+                               std::remainder(origin.theta + yaw, 2.0 * M_PI)};
         controller->on_own_pose(now, world);
       },
       ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay());
@@ -211,19 +235,25 @@ int main(int argc, char** argv) {
           const double now = ros::WallTime::now().toSec();
           std::lock_guard<std::mutex> lock(mutex);
           const std::vector<double>& d = msg->data;
-          if (d.size() != 8 || d[0] != kStateLayoutVersion || d[1] != j + 1) {
+          fd::PeerState peer;
+          const fd::MessageFault fault =
+              fd::decode_formation_state(d.data(), d.size(), j, config.messages, peer);
+          if (fault != fd::MessageFault::none) {
+            ++refused_states;
             ROS_ERROR_THROTTLE(2.0,
-                               "deploy_node: malformed state from robot %d (%zu values); ignored",
-                               j + 1, d.size());
+                               "deploy_node robot%d: formation/state of robot %d refused: %s (%zu "
+                               "values); zero until its next valid one (%llu refused so far)",
+                               self + 1, j + 1, fd::to_string(fault), d.size(), refused_states);
+            controller->on_rejected_peer(j);
             return;
           }
-          controller->on_peer(now, j, {d[2], d[3], d[4]}, {d[5], d[6], d[7]});
+          controller->on_peer(now, j, peer.pose, peer.estimate);
         },
         ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay()));
   }
 
   std_msgs::Float64MultiArray state_msg;
-  state_msg.data.assign(8, 0.0);
+  state_msg.data.assign(fd::kFormationStateSize, 0.0);
   ros::AsyncSpinner spinner(1);
   spinner.start();
   ros::WallRate rate(config.rate_hz);
@@ -235,16 +265,9 @@ int main(int argc, char** argv) {
       std::lock_guard<std::mutex> lock(mutex);
       r = controller->tick(ros::WallTime::now().toSec());
       if (controller->has_own_pose()) {
-        const fd::Pose2D p = controller->own_pose();
-        const fd::ReferenceEstimate s = controller->estimate();
-        state_msg.data = {kStateLayoutVersion,
-                          static_cast<double>(self + 1),
-                          p.x,
-                          p.y,
-                          p.theta,
-                          s.x,
-                          s.y,
-                          s.theta};
+        const auto encoded =
+            fd::encode_formation_state(self, controller->own_pose(), controller->estimate());
+        state_msg.data.assign(encoded.begin(), encoded.end());
         broadcast = true;
       }
     }

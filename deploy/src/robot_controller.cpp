@@ -247,6 +247,16 @@ bool RobotController::on_peer(double now_s, int peer, const Pose2D& pose,
   return true;
 }
 
+void RobotController::on_rejected_pose() { impl_->gate.note_rejected_pose(); }
+
+bool RobotController::on_rejected_peer(int peer) {
+  Impl& m = *impl_;
+  if (peer < 0 || peer >= m.model.num_robots || peer == m.self) return false;
+  m.peer_bad[static_cast<std::size_t>(peer)] = 1;
+  m.gate.note_rejected_input();
+  return true;
+}
+
 TickResult RobotController::tick(double now_s) {
   Impl& m = *impl_;
   TickResult r;

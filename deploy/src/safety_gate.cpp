@@ -46,6 +46,8 @@ const char* to_string(GateState state) {
       return "neighbour data missing or stale";
     case GateState::stopped:
       return "stopped";
+    case GateState::rejected_input:
+      return "refused input";
   }
   return "unknown";
 }
@@ -54,15 +56,21 @@ SafetyGate::SafetyGate(const GateLimits& limits) : limits_(limits) { validate(li
 
 void SafetyGate::note_pose(double now_s, bool finite) {
   if (!std::isfinite(now_s)) return;
-  pose_fault_ = !finite;
+  pose_fault_ = finite ? GateState::running : GateState::non_finite_input;
   if (finite) {
     have_pose_ = true;
     last_pose_s_ = now_s;
   }
 }
 
+void SafetyGate::note_rejected_pose() {
+  pose_fault_ = GateState::rejected_input;
+  pending_fault_ = GateState::rejected_input;
+}
+
 bool SafetyGate::pose_fresh(double now_s) const {
-  return have_pose_ && !pose_fault_ && now_s - last_pose_s_ <= limits_.pose_timeout_s;
+  return have_pose_ && pose_fault_ == GateState::running &&
+         now_s - last_pose_s_ <= limits_.pose_timeout_s;
 }
 
 GateOutput SafetyGate::emit_zero(GateState state) {
@@ -86,11 +94,11 @@ GateOutput SafetyGate::filter(double now_s, double v_request, double omega_reque
     have_output_ = true;
     last_output_s_ = now_s;
   }
-  const bool pending = non_finite_pending_;
-  non_finite_pending_ = false;
-  if (!std::isfinite(now_s) || pending || pose_fault_) {
-    return emit_zero(GateState::non_finite_input);
-  }
+  const GateState pending = pending_fault_;
+  pending_fault_ = GateState::running;
+  if (!std::isfinite(now_s)) return emit_zero(GateState::non_finite_input);
+  if (pending != GateState::running) return emit_zero(pending);
+  if (pose_fault_ != GateState::running) return emit_zero(pose_fault_);
   if (!have_pose_) return emit_zero(GateState::no_pose_yet);
   if (now_s - last_pose_s_ > limits_.pose_timeout_s) return emit_zero(GateState::stale_pose);
   if (!others_ok) return emit_zero(GateState::inputs_stale);

@@ -4,6 +4,8 @@ formation_test(deploy_test_safety_gate SOURCES test_safety_gate.cpp LIBS formati
                LABELS deploy)
 formation_test(deploy_test_fleet_sim SOURCES test_fleet_sim.cpp LIBS formation::deploy
                LABELS deploy)
+formation_test(deploy_test_message_checks SOURCES test_message_checks.cpp LIBS formation::deploy
+               LABELS deploy)
 formation_test(deploy_test_robot_controller SOURCES test_robot_controller.cpp
                LIBS formation::deploy formation::envs_model formation::core formation_test_support
                LABELS deploy)
@@ -27,12 +29,13 @@ if(FORMATION_DEPLOY_ROS)
               "CHECK_BAG=${CMAKE_CURRENT_SOURCE_DIR}/ros/check_bag.py"
               "TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/../data"
               "LAUNCH_DIR=${PROJECT_SOURCE_DIR}/deploy/launch")
-  foreach(test bad_config watchdog end_to_end)
+  foreach(test bad_config watchdog end_to_end hostile)
     add_test(NAME deploy_ros_${test} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/ros/test_ros_${test}.sh)
     set_tests_properties(deploy_ros_${test} PROPERTIES LABELS "deploy;ros" TIMEOUT 150
                          ENVIRONMENT "${ros_env}")
   endforeach()
-  set_tests_properties(deploy_ros_end_to_end deploy_ros_watchdog PROPERTIES LABELS "deploy;ros;slow")
+  set_tests_properties(deploy_ros_end_to_end deploy_ros_watchdog deploy_ros_hostile
+                       PROPERTIES LABELS "deploy;ros;slow")
   # Five episodes of about 30 s each (restart, 25 s recording, checks).
   set_tests_properties(deploy_ros_end_to_end PROPERTIES TIMEOUT 420)
 endif()

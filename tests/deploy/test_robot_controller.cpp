@@ -333,6 +333,55 @@ TEST_F(ControllerTest, ZeroOnNonFiniteInputs) {
   }
 }
 
+// The node refuses a bad message (message_checks.h) and tells the controller: the next tick is zero
+// even if good data arrives before it; then the robot runs again once the source is valid.
+TEST_F(ControllerTest, ZeroAfterARejectedMessageThenRunsOnValidData) {
+  fd::RobotController c(options());
+  for (int k = 0; k < 10; ++k) {
+    feed_all(c, 0.1 * k);
+    ASSERT_EQ(c.tick(0.1 * k).state, fd::GateState::running);
+  }
+  // A refused odometry message, then a valid one before the tick.
+  c.on_rejected_pose();
+  feed_all(c, 1.0);
+  fd::TickResult r = c.tick(1.0);
+  EXPECT_EQ(r.state, fd::GateState::rejected_input);
+  EXPECT_EQ(r.v, 0.0);
+  EXPECT_EQ(r.omega, 0.0);
+  feed_all(c, 1.1);
+  EXPECT_EQ(c.tick(1.1).state, fd::GateState::running);
+  // A refused odometry message and no valid one since: zero until there is.
+  c.on_rejected_pose();
+  c.on_peer(1.2, 1, {2.0, 2.0, 1.0}, {0.1, 0.2, 0.0});
+  c.on_peer(1.2, 2, {2.0, -2.0, -1.0}, {0.0, -0.1, 0.1});
+  c.on_peer(1.2, 3, {-2.0, -2.0, 2.0}, {-0.2, 0.0, -0.1});
+  c.tick(1.2);
+  r = c.tick(1.25);
+  EXPECT_EQ(r.state, fd::GateState::rejected_input);
+  EXPECT_EQ(r.v, 0.0);
+  feed_all(c, 1.3);
+  EXPECT_EQ(c.tick(1.3).state, fd::GateState::running);
+  // A refused message on robot 3's topic: zero now, and until robot 3 is heard from again.
+  EXPECT_TRUE(c.on_rejected_peer(2));
+  c.on_own_pose(1.4, {-2.0, 1.0, 0.3});
+  c.on_peer(1.4, 1, {2.0, 2.0, 1.0}, {0.1, 0.2, 0.0});
+  c.on_peer(1.4, 3, {-2.0, -2.0, 2.0}, {-0.2, 0.0, -0.1});
+  r = c.tick(1.4);
+  EXPECT_EQ(r.state, fd::GateState::rejected_input);
+  EXPECT_EQ(r.v, 0.0);
+  r = c.tick(1.45);
+  EXPECT_EQ(r.state, fd::GateState::inputs_stale);
+  EXPECT_EQ(r.v, 0.0);
+  feed_all(c, 1.5);
+  EXPECT_EQ(c.tick(1.5).state, fd::GateState::running);
+  // Messages "from" itself or an unknown robot change nothing.
+  EXPECT_FALSE(c.on_rejected_peer(0));
+  EXPECT_FALSE(c.on_rejected_peer(4));
+  EXPECT_FALSE(c.on_rejected_peer(-1));
+  feed_all(c, 1.6);
+  EXPECT_EQ(c.tick(1.6).state, fd::GateState::running);
+}
+
 TEST_F(ControllerTest, IgnoresMessagesFromItselfOrUnknownRobots) {
   fd::RobotController c(options(1));
   EXPECT_FALSE(c.on_peer(0.0, 1, {0, 0, 0}, {0, 0, 0}));

@@ -173,6 +173,55 @@ TEST(SafetyGate, ZeroOnOtherNonFiniteInputForOneTick) {
   EXPECT_EQ(gate.filter(t, 0.3, 0.3).state, fd::GateState::running);
 }
 
+// A refused pose message zeroes the next output even when a valid pose arrives before it: the
+// node's promise is that the first command computed after a bad message is zero.
+TEST(SafetyGate, ARejectedPoseZeroesTheNextOutputEvenAfterAValidPose) {
+  fd::SafetyGate gate(limits());
+  double t = 0.0;
+  settle(gate, t, 0.3, 0.3);
+  gate.note_rejected_pose();
+  gate.note_pose(t, true);
+  fd::GateOutput out = gate.filter(t, 0.3, 0.3);
+  EXPECT_EQ(out.state, fd::GateState::rejected_input);
+  EXPECT_EQ(out.v, 0.0);
+  EXPECT_EQ(out.omega, 0.0);
+  t += 0.1;
+  gate.note_pose(t, true);
+  EXPECT_EQ(gate.filter(t, 0.3, 0.3).state, fd::GateState::running);
+}
+
+TEST(SafetyGate, ARejectedPoseHoldsZeroUntilTheNextValidPose) {
+  fd::SafetyGate gate(limits());
+  double t = 0.0;
+  settle(gate, t, 0.3, 0.3);
+  gate.note_rejected_pose();
+  EXPECT_EQ(gate.filter(t, 0.3, 0.3).state, fd::GateState::rejected_input);
+  EXPECT_FALSE(gate.pose_fresh(t));
+  t += 0.1;
+  fd::GateOutput out = gate.filter(t, 0.3, 0.3);  // no valid pose since: still zero
+  EXPECT_EQ(out.state, fd::GateState::rejected_input);
+  EXPECT_EQ(out.v, 0.0);
+  t += 0.1;
+  gate.note_pose(t, true);
+  EXPECT_TRUE(gate.pose_fresh(t));
+  out = gate.filter(t, 0.3, 0.3);
+  EXPECT_EQ(out.state, fd::GateState::running);
+  EXPECT_NEAR(out.v, 0.1, 1e-12);  // ramping up from the zero
+}
+
+TEST(SafetyGate, ARejectedInputZeroesOneOutput) {
+  fd::SafetyGate gate(limits());
+  double t = 0.0;
+  settle(gate, t, 0.3, 0.3);
+  gate.note_pose(t, true);
+  gate.note_rejected_input();
+  EXPECT_EQ(gate.filter(t, 0.3, 0.3).state, fd::GateState::rejected_input);
+  t += 0.1;
+  gate.note_pose(t, true);
+  EXPECT_EQ(gate.filter(t, 0.3, 0.3).state, fd::GateState::running);
+  EXPECT_STREQ(fd::to_string(fd::GateState::rejected_input), "refused input");
+}
+
 TEST(SafetyGate, ZeroWhenNeighboursAreStale) {
   fd::SafetyGate gate(limits());
   double t = 0.0;

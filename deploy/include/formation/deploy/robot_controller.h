@@ -97,6 +97,12 @@ class RobotController {
   // Robot `peer`'s broadcast: its pose and its reference estimate. A message from this robot
   // itself or an index out of range is ignored (returns false); a non-finite one forces zero.
   bool on_peer(double now_s, int peer, const Pose2D& pose, const ReferenceEstimate& estimate);
+  // The caller refused a message (message_checks.h): the next tick is zero whatever arrives
+  // before it. A refused own pose also holds zero until the next valid pose, a refused message on
+  // robot `peer`'s topic until that peer's next valid one. on_rejected_peer ignores this robot
+  // itself or an index out of range (returns false).
+  void on_rejected_pose();
+  bool on_rejected_peer(int peer);
 
   // One control step: observation, actor, conversion, gate; then the consensus update of this
   // robot's estimate when its neighbours' estimates are fresh. Allocation-free.

@@ -33,6 +33,7 @@ enum class GateState : std::uint8_t {
   non_finite_output = 4,  // the requested (v, ω) was NaN/inf
   inputs_stale = 5,       // the caller reports other inputs missing or stale (neighbours)
   stopped = 6,            // the caller asked for a stop (shutdown)
+  rejected_input = 7,     // the caller refused a message (wrong frame, stamp, layout, range)
 };
 
 const char* to_string(GateState state);
@@ -51,9 +52,14 @@ class SafetyGate {
   // A pose arrived at `now_s`; `finite` says whether all of its fields were finite. A non-finite
   // pose is not a valid pose: it forces zero until the next finite one.
   void note_pose(double now_s, bool finite);
+  // A pose message was refused by the caller's checks: zero on the next call to filter(), even if
+  // a valid pose arrives first, and until the next valid pose.
+  void note_rejected_pose();
   // Any other input was non-finite (a neighbour's message, the estimate): zero on the next call
   // to filter(), then normal operation resumes if the cause is gone.
-  void note_non_finite_input() { non_finite_pending_ = true; }
+  void note_non_finite_input() { pending_fault_ = GateState::non_finite_input; }
+  // Another message was refused by the caller's checks: zero on the next call to filter().
+  void note_rejected_input() { pending_fault_ = GateState::rejected_input; }
 
   // The command to send at `now_s` for the request (v, ω). `others_ok` is false when the caller's
   // other inputs (neighbours) are stale. Zero on every fault; otherwise clamped to the speed
@@ -71,9 +77,11 @@ class SafetyGate {
 
   GateLimits limits_;
   bool have_pose_ = false;
-  bool pose_fault_ = false;  // the last pose received was non-finite
+  // Why the last pose received was not valid (non-finite or refused); running: it was valid.
+  GateState pose_fault_ = GateState::running;
   double last_pose_s_ = 0.0;
-  bool non_finite_pending_ = false;
+  // A fault that zeroes the next output whatever arrives before it; running: none.
+  GateState pending_fault_ = GateState::running;
   bool have_output_ = false;
   double last_output_s_ = 0.0;
   double last_v_ = 0.0;

@@ -38,4 +38,6 @@ if(FORMATION_DEPLOY_ROS)
                        PROPERTIES LABELS "deploy;ros;slow")
   # Five episodes of about 30 s each (restart, 25 s recording, checks).
   set_tests_properties(deploy_ros_end_to_end PROPERTIES TIMEOUT 420)
+  # About 60 s: 45 s of hostile phases, a node killed and restarted, checks.
+  set_tests_properties(deploy_ros_hostile PROPERTIES TIMEOUT 240)
 endif()

@@ -26,7 +26,7 @@
 
 #include "formation/deploy/formation_layout.h"
 #include "formation/deploy/formation_markers.h"
-#include "formation_state.h"
+#include "formation/deploy/message_checks.h"
 #include "odometry_pose.h"
 #include "ros_params.h"
 
@@ -208,13 +208,16 @@ int main(int argc, char** argv) {
     subs.push_back(nh.subscribe<std_msgs::Float64MultiArray>(
         ns + "formation/state", 1, [&, i, k](const std_msgs::Float64MultiArray::ConstPtr& msg) {
           const std::vector<double>& d = msg->data;
-          if (!fd::state_message::is_from(d, i)) {
-            ROS_ERROR_THROTTLE(2.0, "formation_viz: malformed state from robot %d; ignored", i + 1);
+          fd::PeerState state;
+          const fd::MessageFault fault =
+              fd::decode_formation_state(d.data(), d.size(), i, fd::MessageLimits{}, state);
+          if (fault != fd::MessageFault::none) {
+            ROS_ERROR_THROTTLE(2.0, "formation_viz: state from robot %d refused: %s; ignored",
+                               i + 1, fd::to_string(fault));
             return;
           }
-          if (!std::isfinite(d[5]) || !std::isfinite(d[6]) || !std::isfinite(d[7])) return;
           std::lock_guard<std::mutex> lock(mutex);
-          inbox[k].estimate = fd::ReferenceEstimate{d[5], d[6], d[7]};
+          inbox[k].estimate = state.estimate;
           inbox[k].estimate_time = ros::WallTime::now().toSec();
         }));
   }

@@ -4,6 +4,8 @@ formation_test(deploy_test_safety_gate SOURCES test_safety_gate.cpp LIBS formati
                LABELS deploy)
 formation_test(deploy_test_fleet_sim SOURCES test_fleet_sim.cpp LIBS formation::deploy
                LABELS deploy)
+formation_test(deploy_test_message_checks SOURCES test_message_checks.cpp LIBS formation::deploy
+               LABELS deploy)
 formation_test(deploy_test_robot_controller SOURCES test_robot_controller.cpp
                LIBS formation::deploy formation::envs_model formation::core formation_test_support
                LABELS deploy)
@@ -30,7 +32,7 @@ if(FORMATION_DEPLOY_ROS)
               "PLOT_ROSBAG=${PROJECT_SOURCE_DIR}/tools/plot_rosbag.py"
               "TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/../data"
               "LAUNCH_DIR=${PROJECT_SOURCE_DIR}/deploy/launch")
-  set(ros_tests bad_config watchdog end_to_end)
+  set(ros_tests bad_config watchdog end_to_end hostile)
   if(TARGET formation_viz_node)
     list(APPEND ros_tests viz)
   endif()
@@ -39,10 +41,13 @@ if(FORMATION_DEPLOY_ROS)
     set_tests_properties(deploy_ros_${test} PROPERTIES LABELS "deploy;ros" TIMEOUT 150
                          ENVIRONMENT "${ros_env}")
   endforeach()
-  set_tests_properties(deploy_ros_end_to_end deploy_ros_watchdog PROPERTIES LABELS "deploy;ros;slow")
+  set_tests_properties(deploy_ros_end_to_end deploy_ros_watchdog deploy_ros_hostile
+                       PROPERTIES LABELS "deploy;ros;slow")
   if(TARGET formation_viz_node)
     set_tests_properties(deploy_ros_viz PROPERTIES LABELS "deploy;ros;slow")
   endif()
   # Five episodes of about 30 s each (restart, 25 s recording, checks).
   set_tests_properties(deploy_ros_end_to_end PROPERTIES TIMEOUT 420)
+  # About 60 s: 45 s of hostile phases, a node killed and restarted, checks.
+  set_tests_properties(deploy_ros_hostile PROPERTIES TIMEOUT 240)
 endif()

@@ -67,6 +67,19 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Linux" AND FORMATION_HAVE_GLIBC
                "FORMATION_BIN=$<TARGET_FILE:formation>"
                "FORMATION_IO_FAULT_SHIM=$<TARGET_FILE:trainer_io_fault_shim>")
   add_dependencies(trainer_test_io_faults formation trainer_io_fault_shim)
+  # SIGKILL at 20 moments drawn from a printed seed: a train run (the shim stops it inside a
+  # checkpoint's, actor.bin's or metrics.jsonl's write for 9 of them) and a sweep under mpirun.
+  formation_test(trainer_test_sigkill SOURCES test_sigkill.cpp LIBS formation::trainer
+                 LABELS trainer TIMEOUT 600)
+  set_property(TEST trainer_test_sigkill APPEND PROPERTY ENVIRONMENT
+               "FORMATION_BIN=$<TARGET_FILE:formation>"
+               "FORMATION_IO_FAULT_SHIM=$<TARGET_FILE:trainer_io_fault_shim>")
+  add_dependencies(trainer_test_sigkill formation trainer_io_fault_shim)
+  if(FORMATION_WITH_MPI)
+    set_property(TEST trainer_test_sigkill APPEND PROPERTY LABELS mpi)
+    set_property(TEST trainer_test_sigkill APPEND PROPERTY ENVIRONMENT
+                 "FORMATION_MPIEXEC=${MPIEXEC_EXECUTABLE}")
+  endif()
 else()
-  message(STATUS "trainer_test_io_faults: not built (needs Linux + glibc, no sanitizer)")
+  message(STATUS "trainer_test_io_faults, trainer_test_sigkill: not built (need Linux + glibc, no sanitizer)")
 endif()

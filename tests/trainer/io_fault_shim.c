@@ -1,11 +1,16 @@
 // An LD_PRELOAD shim for tests/trainer/test_io_faults.cpp: makes write, fsync or rename fail on
 // the files whose path contains a substring, as a full disk (ENOSPC) or a failing one (EIO)
-// would. Controlled by environment variables, read once when the library loads:
+// would. For tests/trainer/test_sigkill.cpp it stops the process instead (SIGSTOP) inside the
+// call, so that the test's SIGKILL lands exactly there. Controlled by environment variables,
+// read once when the library loads:
 //
 //   FORMATION_FAULT_PATH_SUBSTR  only paths containing this; unset or empty: the shim is inert
 //   FORMATION_FAULT_OP           write | fsync | rename
 //   FORMATION_FAULT_ERRNO        ENOSPC | EIO
 //   FORMATION_FAULT_AFTER        matching calls that succeed before the faults start (default 0)
+//   FORMATION_FAULT_ACTION       fail (default): every later matching call fails with the errno;
+//                                stop: the first faulted call stops the process, a write after
+//                                writing half its bytes, fsync and rename before they run
 //
 // write and fsync match on descriptors opened (open, openat, creat) with a matching path;
 // rename matches when either path matches. Only calls through the dynamic symbol table are seen:
@@ -14,6 +19,7 @@
 #include <dlfcn.h>
 #include <errno.h>
 #include <fcntl.h>
+#include <signal.h>
 #include <stdarg.h>
 #include <stdatomic.h>
 #include <stdbool.h>
@@ -32,6 +38,7 @@ static const char* g_substr = NULL;
 static enum fault_op g_op = op_none;
 static int g_errno = EIO;
 static long g_after = 0;
+static bool g_stop = false;
 static atomic_long g_matching_calls;
 static atomic_bool g_tracked[kMaxTrackedFd];
 
@@ -40,6 +47,7 @@ __attribute__((constructor)) static void read_settings(void) {
   const char* op = getenv("FORMATION_FAULT_OP");
   const char* err = getenv("FORMATION_FAULT_ERRNO");
   const char* after = getenv("FORMATION_FAULT_AFTER");
+  const char* action = getenv("FORMATION_FAULT_ACTION");
   if (substr == NULL || substr[0] == '\0' || op == NULL) return;
   // A copy: the program may change its environment later.
   g_substr = strdup(substr);
@@ -48,7 +56,11 @@ __attribute__((constructor)) static void read_settings(void) {
   if (strcmp(op, "rename") == 0) g_op = op_rename;
   if (err != NULL && strcmp(err, "ENOSPC") == 0) g_errno = ENOSPC;
   if (after != NULL) g_after = strtol(after, NULL, 10);
+  if (action != NULL && strcmp(action, "stop") == 0) g_stop = true;
   if (g_op == op_none) fprintf(stderr, "io_fault_shim: unknown FORMATION_FAULT_OP '%s'\n", op);
+  if (action != NULL && !g_stop && strcmp(action, "fail") != 0) {
+    fprintf(stderr, "io_fault_shim: unknown FORMATION_FAULT_ACTION '%s'\n", action);
+  }
 }
 
 static bool path_matches(const char* path) {
@@ -63,12 +75,23 @@ static bool fd_matches(int fd) {
   return fd >= 0 && fd < kMaxTrackedFd && atomic_load(&g_tracked[fd]);
 }
 
-// A matching call of the faulted op: true (and errno set) once the first `after` have passed.
+// A matching call of the faulted op, once the first `after` have passed.
+static bool faulted(enum fault_op op, bool matches) {
+  return op == g_op && matches && atomic_fetch_add(&g_matching_calls, 1) >= g_after;
+}
+
+// True (and errno set) when the call must fail.
 static bool inject(enum fault_op op, bool matches) {
-  if (op != g_op || !matches) return false;
-  if (atomic_fetch_add(&g_matching_calls, 1) < g_after) return false;
+  if (g_stop || !faulted(op, matches)) return false;
   errno = g_errno;
   return true;
+}
+
+// True for the one call the process stops in (SIGSTOP stops every thread; a SIGCONT would let
+// the call go on).
+static bool stop_here(enum fault_op op, bool matches) {
+  static atomic_bool stopped;
+  return g_stop && faulted(op, matches) && !atomic_exchange(&stopped, true);
 }
 
 static void* next(const char* name) { return dlsym(RTLD_NEXT, name); }
@@ -142,6 +165,15 @@ ssize_t write(int fd, const void* buf, size_t n) {
   static ssize_t (*real)(int, const void*, size_t) = NULL;
   if (real == NULL) real = (ssize_t(*)(int, const void*, size_t))next("write");
   if (inject(op_write, fd_matches(fd))) return -1;
+  if (stop_here(op_write, fd_matches(fd))) {
+    // Half the bytes reach the file first: a torn write, as a kill between two pages leaves.
+    if (n >= 2) {
+      const ssize_t written = real(fd, buf, n / 2);
+      raise(SIGSTOP);
+      return written;
+    }
+    raise(SIGSTOP);
+  }
   return real(fd, buf, n);
 }
 
@@ -149,12 +181,15 @@ int fsync(int fd) {
   static int (*real)(int) = NULL;
   if (real == NULL) real = (int (*)(int))next("fsync");
   if (inject(op_fsync, fd_matches(fd))) return -1;
+  if (stop_here(op_fsync, fd_matches(fd))) raise(SIGSTOP);
   return real(fd);
 }
 
 int rename(const char* from, const char* to) {
   static int (*real)(const char*, const char*) = NULL;
   if (real == NULL) real = (int (*)(const char*, const char*))next("rename");
-  if (inject(op_rename, path_matches(from) || path_matches(to))) return -1;
+  const bool matches = path_matches(from) || path_matches(to);
+  if (inject(op_rename, matches)) return -1;
+  if (stop_here(op_rename, matches)) raise(SIGSTOP);
   return real(from, to);
 }

@@ -6,6 +6,8 @@
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
+#include <map>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -48,6 +50,31 @@ inline std::vector<pid_t> child_processes(pid_t parent, std::size_t count) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   return {};
+}
+
+// The value of `name` in the environment process `pid` was started with; empty when it has none
+// (yet: a child just forked by mpirun has not exec'd formation).
+inline std::string environment_of(pid_t pid, const std::string& name) {
+  std::istringstream env(read_text("/proc/" + std::to_string(pid) + "/environ"));
+  for (std::string entry; std::getline(env, entry, '\0');) {
+    if (entry.rfind(name + "=", 0) == 0) return entry.substr(name.size() + 1);
+  }
+  return {};
+}
+
+// The `count` ranks mpirun `launcher` started, by rank (its children are not in rank order);
+// waits up to ~10 s for each to have its OMPI_COMM_WORLD_RANK. Fewer when they do not.
+inline std::map<int, pid_t> ranks_of(pid_t launcher, std::size_t count) {
+  std::map<int, pid_t> ranks;
+  for (int attempt = 0; attempt < 2000 && ranks.size() < count; ++attempt) {
+    ranks.clear();
+    for (pid_t child : child_processes(launcher, count)) {
+      const std::string rank = environment_of(child, "OMPI_COMM_WORLD_RANK");
+      if (!rank.empty()) ranks[std::stoi(rank)] = child;
+    }
+    if (ranks.size() < count) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return ranks;
 }
 
 // mpirun's arguments for `ranks` processes of formation with these arguments.

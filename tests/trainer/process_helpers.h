@@ -7,9 +7,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -104,6 +106,18 @@ inline fs::path fresh_dir(const std::string& name) {
   fs::remove_all(p);
   fs::create_directories(p.parent_path());
   return p;
+}
+
+// The seed of a test's SIGKILL moments: random on purpose (any moment must be safe), printed so
+// that FORMATION_KILL_SEED=<seed> replays a failure.
+inline std::uint64_t kill_moments_seed() {
+  const char* fixed_seed = std::getenv("FORMATION_KILL_SEED");
+  const std::uint64_t seed =
+      fixed_seed != nullptr ? std::stoull(fixed_seed) : std::random_device{}();
+  std::printf("SIGKILL moments from FORMATION_KILL_SEED=%llu\n",
+              static_cast<unsigned long long>(seed));
+  std::fflush(stdout);
+  return seed;
 }
 
 inline std::string sha(const fs::path& p) { return sha256_file_hex(p); }

@@ -10,9 +10,9 @@
 #include <string>
 #include <vector>
 
-#include "formation/core/atomic_file.h"
 #include "formation/trainer/run_dir.h"
 #include "process_helpers.h"
+#include "run_checks.h"
 #include "sweep_helpers.h"
 
 namespace formation::trainer::testing {
@@ -44,18 +44,6 @@ ExtraEnv shim_env(const Fault& f) {
           {"FORMATION_FAULT_OP", f.op},
           {"FORMATION_FAULT_ERRNO", f.err},
           {"FORMATION_FAULT_AFTER", std::to_string(f.after)}};
-}
-
-std::vector<std::string> leftover_temporaries(const fs::path& dir) {
-  std::vector<std::string> found;
-  std::error_code ec;
-  for (fs::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
-    const std::string name = it->path().filename().string();
-    if (is_leftover_temporary(name) || name.find(".tmp-") != std::string::npos) {
-      found.push_back(it->path().string());
-    }
-  }
-  return found;
 }
 
 void expect_failed_on(const RunResult& r, const Fault& f) {

@@ -8,32 +8,18 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
-#include <random>
 #include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include "formation/core/atomic_file.h"
 #include "formation/core/rng.h"
 #include "formation/trainer/run_dir.h"
 #include "process_helpers.h"
+#include "run_checks.h"
 
 namespace formation::trainer::testing {
 namespace {
-
-// metrics.jsonl without the wall-clock field, which is the only one allowed to differ.
-std::string metrics_without_speed(const fs::path& p) {
-  std::string text = read_text(p);
-  std::string out;
-  std::stringstream lines(text);
-  std::string line;
-  while (std::getline(lines, line)) {
-    const auto at = line.find(",\"steps_per_second\":");
-    out += (at == std::string::npos ? line : line.substr(0, at)) + "\n";
-  }
-  return out;
-}
 
 // Runs `args` to the end; the wall time in ms (at least 20).
 std::int64_t timed_run_ms(const std::vector<std::string>& args) {
@@ -42,17 +28,6 @@ std::int64_t timed_run_ms(const std::vector<std::string>& args) {
   return std::max<std::int64_t>(20, std::chrono::duration_cast<std::chrono::milliseconds>(
                                         std::chrono::steady_clock::now() - started)
                                         .count());
-}
-
-// Random kill moments on purpose (any moment must be safe); the seed is printed so that a
-// failure can be replayed with FORMATION_KILL_SEED.
-std::uint64_t kill_moments_seed() {
-  const char* fixed_seed = std::getenv("FORMATION_KILL_SEED");
-  const std::uint64_t seed =
-      fixed_seed != nullptr ? std::stoull(fixed_seed) : std::random_device{}();
-  std::printf("SIGKILL moments from FORMATION_KILL_SEED=%llu\n",
-              static_cast<unsigned long long>(seed));
-  return seed;
 }
 
 TEST(TrainerResume, StopAndResumeEqualsUninterrupted) {
@@ -167,44 +142,6 @@ TEST(TrainerResume, SigkillAtRandomMomentsThenResumeEqualsUninterrupted) {
   EXPECT_EQ(count_lines(read_text(killed / "metrics.jsonl")), iterations / 5);
   EXPECT_EQ(metrics_without_speed(full / "metrics.jsonl"),
             metrics_without_speed(killed / "metrics.jsonl"));
-}
-
-// The names in dir, sorted.
-std::vector<std::string> names_in(const fs::path& dir) {
-  std::vector<std::string> out;
-  for (const auto& e : fs::directory_iterator(dir)) out.push_back(e.path().filename().string());
-  std::sort(out.begin(), out.end());
-  return out;
-}
-
-// The leftover temporaries of a run directory and its checkpoints/, as "dir/name".
-std::vector<std::string> leftovers_of(const fs::path& run) {
-  std::vector<std::string> out;
-  for (const fs::path& dir : {run, run / "checkpoints"}) {
-    if (!fs::is_directory(dir)) continue;
-    for (const std::string& name : names_in(dir)) {
-      if (is_leftover_temporary(name)) out.push_back(dir.filename().string() + "/" + name);
-    }
-  }
-  return out;
-}
-
-// True when the run directory holds its four entries and checkpoints/ nothing but checkpoints:
-// no temporary of any name.
-::testing::AssertionResult holds_only_run_files(const fs::path& run) {
-  const std::vector<std::string> expected = {"actor.bin", "checkpoints", "config.toml",
-                                             "metrics.jsonl"};
-  const std::vector<std::string> names = names_in(run);
-  std::string listing;
-  for (const std::string& n : names) listing += " " + n;
-  if (names != expected) return ::testing::AssertionFailure() << run << " holds" << listing;
-  const std::vector<std::string> in_checkpoints = names_in(run / "checkpoints");
-  if (in_checkpoints.size() != list_checkpoints(RunPaths{run}).size()) {
-    std::string all;
-    for (const std::string& n : in_checkpoints) all += " " + n;
-    return ::testing::AssertionFailure() << run << "/checkpoints holds" << all;
-  }
-  return ::testing::AssertionSuccess();
 }
 
 std::vector<std::string> with_value(std::vector<std::string> args, const std::string& flag,

@@ -15,6 +15,7 @@
 
 #include "formation/trainer/run_dir.h"
 #include "mpi_helpers.h"
+#include "run_checks.h"
 
 namespace formation::trainer::testing {
 namespace {
@@ -45,46 +46,6 @@ int count_lines_starting_with(const std::string& text, const std::string& prefix
   int n = 0;
   for (std::string line; std::getline(in, line);) n += line.rfind(prefix, 0) == 0 ? 1 : 0;
   return n;
-}
-
-// The value of `name` in the environment process `pid` was started with; empty when it has none
-// (yet: a child just forked by mpirun has not exec'd formation).
-std::string environment_of(pid_t pid, const std::string& name) {
-  std::istringstream env(read_text("/proc/" + std::to_string(pid) + "/environ"));
-  for (std::string entry; std::getline(env, entry, '\0');) {
-    if (entry.rfind(name + "=", 0) == 0) return entry.substr(name.size() + 1);
-  }
-  return {};
-}
-
-// The `count` ranks mpirun `launcher` started, by rank (its children are not in rank order);
-// waits up to ~10 s for each to have its OMPI_COMM_WORLD_RANK. Fewer when they do not.
-std::map<int, pid_t> ranks_of(pid_t launcher, std::size_t count) {
-  std::map<int, pid_t> ranks;
-  for (int attempt = 0; attempt < 2000 && ranks.size() < count; ++attempt) {
-    ranks.clear();
-    for (pid_t child : child_processes(launcher, count)) {
-      const std::string rank = environment_of(child, "OMPI_COMM_WORLD_RANK");
-      if (!rank.empty()) ranks[std::stoi(rank)] = child;
-    }
-    if (ranks.size() < count) std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  return ranks;
-}
-
-// The processes, other than this test, whose command line names `run` (a rank left behind).
-std::vector<pid_t> processes_naming(const fs::path& run) {
-  std::vector<pid_t> pids;
-  for (const auto& entry : fs::directory_iterator("/proc")) {
-    const std::string name = entry.path().filename().string();
-    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
-    const pid_t pid = std::stoi(name);
-    if (pid == ::getpid()) continue;
-    std::string cmdline = read_text(entry.path() / "cmdline");
-    std::replace(cmdline.begin(), cmdline.end(), '\0', ' ');
-    if (cmdline.find(run.string()) != std::string::npos) pids.push_back(pid);
-  }
-  return pids;
 }
 
 TEST(TrainMpi, TwoAndThreeRanksWriteTheRunOfOneProcess) {

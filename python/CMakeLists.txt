@@ -53,4 +53,21 @@ if(FORMATION_BUILD_TESTS)
                    ${CMAKE_CURRENT_SOURCE_DIR}/tests)
   set_tests_properties(python_env PROPERTIES LABELS python TIMEOUT 300
     ENVIRONMENT "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1;OMP_WAIT_POLICY=passive;FORMATION_BITS_HELPER=$<TARGET_FILE:formation_python_bits_helper>")
+  # Under AddressSanitizer (the asan preset) the module needs the sanitizer runtime loaded before
+  # the interpreter, which is built without it, and libstdc++ loaded with it, so that ASan finds
+  # the real __cxa_throw for the module's exceptions. The interpreter keeps its objects until it
+  # exits: leak reports would be the interpreter's, so they are off.
+  if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=[^ ]*address")
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so
+                    OUTPUT_VARIABLE asan_runtime OUTPUT_STRIP_TRAILING_WHITESPACE)
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libstdc++.so
+                    OUTPUT_VARIABLE cxx_runtime OUTPUT_STRIP_TRAILING_WHITESPACE)
+    if(IS_ABSOLUTE "${asan_runtime}" AND IS_ABSOLUTE "${cxx_runtime}")
+      set_property(TEST python_env APPEND PROPERTY ENVIRONMENT
+                   "LD_PRELOAD=${asan_runtime}:${cxx_runtime}" "ASAN_OPTIONS=detect_leaks=0")
+    else()
+      message(STATUS "python_env: ${CMAKE_CXX_COMPILER} names no libasan.so/libstdc++.so to "
+                     "preload; the test cannot import the sanitized module")
+    endif()
+  endif()
 endif()

@@ -11,3 +11,8 @@ foreach(src ${FORMATION_LEARNER_TEST_SOURCES})
     target_link_libraries(learner_${name} PRIVATE formation_test_support)
   endif()
 endforeach()
+# 1000 trainer-sized updates: 3 s of CPU in release, 85 s under ASan + UBSan, the asan run's long
+# pole and near its timeout on a loaded machine. The asan preset leaves it out (label
+# heavy_under_asan); its update path, the censored fit included, runs under ASan in
+# learner_test_maddpg_inferred and learner_test_maddpg_reference.
+set_property(TEST learner_test_maddpg_approx_fit APPEND PROPERTY LABELS heavy_under_asan)

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "../io/checkpoint_bytes.h"
+#include "formation/core/build_info.h"
 #include "formation/trainer/config.h"
 #include "formation/trainer/full_checkpoint.h"
 #include "formation/trainer/trainer_state.h"
@@ -70,24 +71,29 @@ TEST(CheckpointCompat, AnEarlierBuildsCheckpointResavesToTheSameBytes) {
       continue;
     }
     // Endianness flag (1), version (4), four counters (32), then the config's u64 length and
-    // text, then the fingerprint's length and text.
+    // text, then the fingerprint's length and text, last. The fingerprint names the build that
+    // wrote the file (compiler, flags, build type): a re-save by an asan or debug build records
+    // that build's.
     const std::vector<std::byte> old_section = test::section_bytes(old, i);
     constexpr std::size_t config_at = 1 + 4 + 32;
     const std::uint64_t old_length = test::get_u64(old_section, config_at);
+    const std::size_t fingerprint_at = config_at + 8 + old_length;
+    ASSERT_EQ(old_section.size(), fingerprint_at + 8 + old_meta.build_fingerprint.size());
     std::vector<std::byte> expected(old_section.begin(), old_section.begin() + config_at);
-    for (int k = 0; k < 8; ++k) {
-      expected.push_back(static_cast<std::byte>((new_meta.config_toml.size() >> (8 * k)) & 0xFF));
-    }
-    for (char c : new_meta.config_toml) expected.push_back(static_cast<std::byte>(c));
-    expected.insert(expected.end(),
-                    old_section.begin() + static_cast<std::ptrdiff_t>(config_at + 8 + old_length),
-                    old_section.end());
+    const auto append_text = [&](const std::string& text) {
+      for (int k = 0; k < 8; ++k) {
+        expected.push_back(static_cast<std::byte>((text.size() >> (8 * k)) & 0xFF));
+      }
+      for (char c : text) expected.push_back(static_cast<std::byte>(c));
+    };
+    append_text(new_meta.config_toml);
+    append_text(build_info::fingerprint);
     EXPECT_EQ(test::section_bytes(fresh, i), expected);
     EXPECT_EQ(value_texts(config_from_toml_text(new_meta.config_toml, new_path.string())),
               value_texts(config));
   }
   EXPECT_EQ(new_meta.counters.iteration, 12);
-  EXPECT_EQ(new_meta.build_fingerprint, old_meta.build_fingerprint);
+  EXPECT_EQ(new_meta.build_fingerprint, build_info::fingerprint);
 }
 
 }  // namespace

@@ -6,6 +6,8 @@ formation_test(trainer_test_schema_walk SOURCES test_schema_walk.cpp LIBS format
                LABELS trainer TIMEOUT 60)
 formation_test(trainer_test_seed_list SOURCES test_seed_list.cpp LIBS formation::trainer
                LABELS trainer TIMEOUT 60)
+formation_test(trainer_test_cli_parser SOURCES test_cli_parser.cpp LIBS formation::trainer
+               LABELS trainer TIMEOUT 60)
 # A checkpoint of an earlier build re-saves to the same bytes (tests/data/README.md).
 formation_test(trainer_test_checkpoint_compat SOURCES test_checkpoint_compat.cpp
                LIBS formation::trainer LABELS trainer TIMEOUT 60)

@@ -4,7 +4,7 @@
 
 #include <algorithm>
 #include <fstream>
-#include <sstream>
+#include <string>
 
 #include "formation/trainer/config.h"
 #include "formation/trainer/errors.h"
@@ -78,9 +78,18 @@ void apply_toml_file(TrainConfig& config, const std::filesystem::path& path) {
   if (!in || std::filesystem::is_directory(path, ec)) {
     throw UsageError(path.string() + ": cannot read the config file (valid: a readable TOML file)");
   }
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  apply_toml_text(config, buffer.str(), path.string());
+  // Read in bounded steps: a path such as /dev/zero must end in a message, not in all memory. A
+  // config of every key is a few KiB; the limit is the checkpoint's for its stored config.
+  constexpr std::size_t max_bytes = std::size_t{1} << 20;
+  std::string text(max_bytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  if (text.size() > max_bytes) {
+    throw UsageError(path.string() + ": the config file is larger than " +
+                     std::to_string(max_bytes) + " bytes (valid: a TOML file of at most " +
+                     std::to_string(max_bytes) + " bytes)");
+  }
+  apply_toml_text(config, text, path.string());
 }
 
 std::string to_toml(const TrainConfig& config) {

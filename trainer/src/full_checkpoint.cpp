@@ -65,14 +65,20 @@ void save_full_checkpoint(const std::filesystem::path& path, const TrainerState&
 }
 
 CheckpointMeta read_checkpoint_meta(const std::filesystem::path& path) {
-  const CheckpointReader reader(path, CheckpointKind::learner_state);
+  return read_checkpoint_meta(CheckpointReader(path, CheckpointKind::learner_state));
+}
+
+CheckpointMeta read_checkpoint_meta(const CheckpointReader& reader) {
   CheckpointMeta meta;
   reader.read_section("trainer.meta", [&](SectionReader& r) { meta = read_meta(r); });
   return meta;
 }
 
 void load_full_checkpoint(const std::filesystem::path& path, TrainerState& s) {
-  const CheckpointReader reader(path, CheckpointKind::learner_state);
+  load_full_checkpoint(CheckpointReader(path, CheckpointKind::learner_state), s);
+}
+
+void load_full_checkpoint(const CheckpointReader& reader, TrainerState& s) {
   TrainCounters counters;
   reader.read_section("trainer.meta", [&](SectionReader& r) {
     const CheckpointMeta meta = read_meta(r);
@@ -81,7 +87,7 @@ void load_full_checkpoint(const std::filesystem::path& path, TrainerState& s) {
     // Everything that shapes the trained bits must match; the resume-changeable keys may not.
     const TrainConfig stored = [&] {
       try {
-        return config_from_toml_text(config, path.string() + " (stored config)");
+        return config_from_toml_text(config, reader.name() + " (stored config)");
       } catch (const std::exception& e) {
         r.fail(std::string("stored config does not load: ") + e.what(), "a valid config");
       }

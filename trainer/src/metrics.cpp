@@ -27,18 +27,23 @@ std::string metrics_lines_through(const std::filesystem::path& path, std::int64_
   }
   std::stringstream buffer;
   buffer << in.rdbuf();
-  const std::string text = buffer.str();
+  return metrics_lines_through(buffer.str(), path.string(), last_iteration);
+}
+
+std::string metrics_lines_through(std::string_view text, const std::string& name,
+                                  std::int64_t last_iteration) {
   const std::string valid =
       " (valid: one JSON object per line with a non-negative integer \"iteration\", as "
       "formation train writes)";
   std::string kept;
   std::size_t pos = 0;
-  for (int number = 1;; ++number) {
+  for (std::int64_t number = 1;; ++number) {
     const std::size_t end = text.find('\n', pos);
-    if (end == std::string::npos) break;  // nothing left, or a torn last line (killed mid-write)
-    const std::string line = text.substr(pos, end - pos);
+    if (end == std::string_view::npos)
+      break;  // nothing left, or a torn last line (killed mid-write)
+    const std::string_view line = text.substr(pos, end - pos);
     pos = end + 1;
-    const std::string where = path.string() + ":" + std::to_string(number) + ": ";
+    const std::string where = name + ":" + std::to_string(number) + ": ";
     nlohmann::json object;
     try {
       object = nlohmann::json::parse(line);
@@ -57,7 +62,8 @@ std::string metrics_lines_through(const std::filesystem::path& path, std::int64_
       throw UsageError(where + "no non-negative integer \"iteration\"" + valid);
     }
     if (iteration->get<std::uint64_t>() <= static_cast<std::uint64_t>(last_iteration)) {
-      kept += line + "\n";
+      kept += line;
+      kept += '\n';
     }
   }
   return kept;

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <string>
 
+#include "formation/core/checkpoint_file.h"
 #include "formation/trainer/trainer_state.h"
 
 namespace formation::trainer {
@@ -27,9 +28,13 @@ struct CheckpointMeta {
 };
 // Reads only the meta section (after the file's full validation). Throws CheckpointError.
 CheckpointMeta read_checkpoint_meta(const std::filesystem::path& path);
+// The same from a file already opened and validated (CheckpointReader of kind learner_state).
+CheckpointMeta read_checkpoint_meta(const CheckpointReader& reader);
 
 // Restores `state` (built from the same config) from the file. Throws CheckpointError naming the
 // file for any problem, including a config that does not match.
 void load_full_checkpoint(const std::filesystem::path& path, TrainerState& state);
+// The same from a file already opened and validated (CheckpointReader of kind learner_state).
+void load_full_checkpoint(const CheckpointReader& reader, TrainerState& state);
 
 }  // namespace formation::trainer

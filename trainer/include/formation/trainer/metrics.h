@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <string>
+#include <string_view>
 
 namespace formation::trainer {
 
@@ -35,6 +36,9 @@ std::string to_json(const MetricsLine& line);  // one line, without the newline
 // that is not a JSON object with a non-negative integer "iteration" throws UsageError
 // "<path>:<line>: ...".
 std::string metrics_lines_through(const std::filesystem::path& path, std::int64_t last_iteration);
+// The same over the file's text; `name` stands for the path in messages.
+std::string metrics_lines_through(std::string_view text, const std::string& name,
+                                  std::int64_t last_iteration);
 
 // Appends lines, each written straight to the file (a kill loses at most a torn last line;
 // resume drops it). A failed write throws FileWriteError naming the file: a full disk stops the

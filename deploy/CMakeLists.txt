@@ -2,10 +2,10 @@
 # fleet). Links formation::core and formation::envs_model only: no learner, TBB or OpenMP.
 #
 # Its implementation is C++20, but its public headers (robot_controller.h, safety_gate.h,
-# fleet_sim.h) are C++17-clean and its dependencies are PRIVATE, so the ROS node links it while
-# being compiled as C++17 (Debian's ROS message headers do not compile as C++20).
+# fleet_sim.h, messages.h) are C++17-clean and its dependencies are PRIVATE, so the ROS node links
+# it while being compiled as C++17 (Debian's ROS message headers do not compile as C++20).
 add_library(formation_deploy STATIC src/safety_gate.cpp src/fleet_sim.cpp src/agent_model.cpp
-                                    src/robot_controller.cpp)
+                                    src/robot_controller.cpp src/messages.cpp)
 add_library(formation::deploy ALIAS formation_deploy)
 set_target_properties(formation_deploy PROPERTIES EXPORT_NAME deploy POSITION_INDEPENDENT_CODE ON)
 formation_defaults(formation_deploy)

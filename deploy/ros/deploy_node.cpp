@@ -5,9 +5,7 @@
 //   publishes   RosAria/cmd_vel            geometry_msgs/Twist at ~rate Hz
 //               formation/state            std_msgs/Float64MultiArray (layout below)
 //
-// formation/state layout (data, 8 doubles, layout.dim empty):
-//   [0] layout version (1)  [1] robot (1-based)  [2..4] x, y, θ of the robot in the world frame
-//   [5..7] the robot's consensus estimate of the reference: x_c, y_c, θ_c
+// formation/state layout: formation/deploy/messages.h (8 doubles: version, robot, pose, estimate).
 //
 // Zero Twist until the first valid pose, on stale odometry or peer data, on any non-finite value,
 // and on SIGINT/SIGTERM (a zero is published before ros::shutdown()).
@@ -20,10 +18,12 @@
 #include <csignal>
 #include <cstdio>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "formation/deploy/messages.h"
 #include "formation/deploy/robot_controller.h"
 #include "ros_params.h"
 
@@ -33,12 +33,6 @@ volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
 namespace fd = formation::deploy;
-
-constexpr double kStateLayoutVersion = 1.0;
-
-double yaw_of(const geometry_msgs::Quaternion& q) {
-  return std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z));
-}
 
 struct NodeConfig {
   fd::ControllerOptions controller;
@@ -179,25 +173,30 @@ int main(int argc, char** argv) {
   // Callbacks run on their own spinner thread so that a message's arrival time is the time it
   // arrived (the watchdog measures from it), not the next tick; one mutex guards the controller.
   std::mutex mutex;
-  const fd::Pose2D origin = config.odom_origin;
-  const double c0 = std::cos(origin.theta), s0 = std::sin(origin.theta);
+  const fd::OdometryFrame odometry_frame{config.odom_frame, config.odom_origin};
+  fd::OdometryMessage odometry;  // guarded by the mutex
   ros::Subscriber pose_sub = nh.subscribe<nav_msgs::Odometry>(
       "RosAria/pose", 1,
       [&](const nav_msgs::Odometry::ConstPtr& msg) {
         const double now = ros::WallTime::now().toSec();
         std::lock_guard<std::mutex> lock(mutex);
-        if (!config.odom_frame.empty() && msg->header.frame_id != config.odom_frame) {
+        const geometry_msgs::Pose& pose = msg->pose.pose;
+        odometry.x = pose.position.x;
+        odometry.y = pose.position.y;
+        odometry.qx = pose.orientation.x;
+        odometry.qy = pose.orientation.y;
+        odometry.qz = pose.orientation.z;
+        odometry.qw = pose.orientation.w;
+        odometry.stamp_s = msg->header.stamp.toSec();
+        odometry.frame_id = msg->header.frame_id;
+        const std::optional<fd::Pose2D> world = fd::odometry_pose(odometry, odometry_frame);
+        if (!world) {
           ROS_ERROR_THROTTLE(2.0,
                              "deploy_node: odometry frame '%s' is not ~odom_frame '%s'; ignored",
                              msg->header.frame_id.c_str(), config.odom_frame.c_str());
           return;
         }
-        const double x = msg->pose.pose.position.x, y = msg->pose.pose.position.y;
-        const double yaw = yaw_of(msg->pose.pose.orientation);
-        fd::Pose2D world{origin.x + c0 * x - s0 * y, origin.y + s0 * x + c0 * y,
-                         std::remainder(origin.theta + yaw, 2.0 * M_PI)};
-        if (!std::isfinite(yaw)) world.theta = yaw;  // keep the NaN: the gate must see it
-        controller->on_own_pose(now, world);
+        controller->on_own_pose(now, *world);
       },
       ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay());
 
@@ -210,20 +209,20 @@ int main(int argc, char** argv) {
         [&, j](const std_msgs::Float64MultiArray::ConstPtr& msg) {
           const double now = ros::WallTime::now().toSec();
           std::lock_guard<std::mutex> lock(mutex);
-          const std::vector<double>& d = msg->data;
-          if (d.size() != 8 || d[0] != kStateLayoutVersion || d[1] != j + 1) {
+          const std::optional<fd::PeerState> state = fd::read_state(msg->data, j);
+          if (!state) {
             ROS_ERROR_THROTTLE(2.0,
                                "deploy_node: malformed state from robot %d (%zu values); ignored",
-                               j + 1, d.size());
+                               j + 1, msg->data.size());
             return;
           }
-          controller->on_peer(now, j, {d[2], d[3], d[4]}, {d[5], d[6], d[7]});
+          controller->on_peer(now, j, state->pose, state->estimate);
         },
         ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay()));
   }
 
   std_msgs::Float64MultiArray state_msg;
-  state_msg.data.assign(8, 0.0);
+  state_msg.data.assign(fd::state_message_size, 0.0);
   ros::AsyncSpinner spinner(1);
   spinner.start();
   ros::WallRate rate(config.rate_hz);
@@ -235,16 +234,7 @@ int main(int argc, char** argv) {
       std::lock_guard<std::mutex> lock(mutex);
       r = controller->tick(ros::WallTime::now().toSec());
       if (controller->has_own_pose()) {
-        const fd::Pose2D p = controller->own_pose();
-        const fd::ReferenceEstimate s = controller->estimate();
-        state_msg.data = {kStateLayoutVersion,
-                          static_cast<double>(self + 1),
-                          p.x,
-                          p.y,
-                          p.theta,
-                          s.x,
-                          s.y,
-                          s.theta};
+        fd::write_state(state_msg.data, self, controller->own_pose(), controller->estimate());
         broadcast = true;
       }
     }

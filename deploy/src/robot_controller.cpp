@@ -204,6 +204,11 @@ struct RobotController::Impl {
 
 RobotController::RobotController(const ControllerOptions& options)
     : impl_(std::make_unique<Impl>(options, load_checked(options))) {}
+RobotController::RobotController(const ControllerOptions& options, std::vector<std::byte> actor_bin)
+    : impl_(std::make_unique<Impl>(
+          options, actor_export_from_bytes(std::move(actor_bin), options.checkpoint.empty()
+                                                                     ? std::string("actor.bin")
+                                                                     : options.checkpoint))) {}
 RobotController::~RobotController() = default;
 RobotController::RobotController(RobotController&&) noexcept = default;
 RobotController& RobotController::operator=(RobotController&&) noexcept = default;

@@ -4,6 +4,8 @@ formation_test(deploy_test_safety_gate SOURCES test_safety_gate.cpp LIBS formati
                LABELS deploy)
 formation_test(deploy_test_fleet_sim SOURCES test_fleet_sim.cpp LIBS formation::deploy
                LABELS deploy)
+formation_test(deploy_test_messages SOURCES test_messages.cpp LIBS formation::deploy
+               LABELS deploy)
 formation_test(deploy_test_robot_controller SOURCES test_robot_controller.cpp
                LIBS formation::deploy formation::envs_model formation::core formation_test_support
                LABELS deploy)

@@ -7,6 +7,7 @@
 // Debian's ROS message headers do not compile as C++20; everything behind this header is C++20.
 #pragma once
 
+#include <cstddef>
 #include <memory>
 #include <optional>
 #include <string>
@@ -84,6 +85,9 @@ class RobotController {
   // robot count, robot index, observation layout) or std::invalid_argument (options) with one
   // line naming the file or key, the bad value and the valid range.
   explicit RobotController(const ControllerOptions& options);
+  // The same from actor.bin's bytes already in memory (options.checkpoint names them in
+  // messages; it is not read).
+  RobotController(const ControllerOptions& options, std::vector<std::byte> actor_bin);
   ~RobotController();
   RobotController(RobotController&&) noexcept;
   RobotController& operator=(RobotController&&) noexcept;

@@ -5,6 +5,7 @@ project(formation VERSION 0.1.0 DESCRIPTION "Deterministic MADDPG formation cont
 # ---- options ---------------------------------------------------------------------------------
 option(FORMATION_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(FORMATION_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(FORMATION_BUILD_FUZZ "Build the libFuzzer targets (clang++: the fuzz preset)" OFF)
 option(FORMATION_WARNINGS_AS_ERRORS "Turn compiler warnings into errors (CI)" OFF)
 set(FORMATION_BUILD_ROS_NODE "AUTO" CACHE STRING "Build the ROS 1 deploy node: ON, OFF or AUTO")
 set(FORMATION_BUILD_MPI "AUTO" CACHE STRING "Spread formation sweep over MPI ranks: ON, OFF or AUTO")
@@ -48,7 +49,9 @@ formation_forbid_link(formation::deploy "the robots run no learner, TBB or OpenM
 if(FORMATION_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
-  add_subdirectory(tests)
+  add_subdirectory(tests)  # with tests/fuzz
+elseif(FORMATION_BUILD_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 # After enable_testing(): the module's pytest suite is a ctest test (label python).
 add_subdirectory(python)

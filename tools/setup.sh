@@ -16,7 +16,9 @@ ros=(libroscpp-dev libstd-msgs-dev libgeometry-msgs-dev libnav-msgs-dev
      python3-geometry-msgs python3-nav-msgs)
 mpi=(openmpi-bin libopenmpi-dev)
 slurm=(slurm-wlm munge)  # the Slurm test of formation sweep (tools/slurm-sweep.sbatch)
-clang=(clang)  # the second compiler: tests/clang builds with it and compares the trained weights
+# the second compiler: tests/clang builds with it and compares the trained weights; libFuzzer
+# and the sanitizer runtimes of the fuzz preset (tools/fuzz.sh)
+clang=(clang libclang-rt-14-dev)
 python=(pybind11-dev python3-pybind11 python3-pytest)  # the Python module (python/, docs/python.md)
 
 wanted=("${core[@]}")

@@ -39,10 +39,6 @@ void check(bool ok) {
 
 bool same(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
-bool finite(const Pose2D& p) {
-  return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.theta);
-}
-
 // What the harness knows independently of the controller: when the inputs were last good.
 struct Inputs {
   bool own_seen = false, own_bad = false;

@@ -44,7 +44,7 @@ TrainConfig resolve_train_config(const TrainFlags& flags, const CLI::App& train)
       throw UsageError(paths.config().string() +
                        ": missing or unreadable (--resume needs a run directory)");
     }
-    config.env.deploy = older_config_deploy_effects();
+    set_keys_older_configs_lack(config);
     apply_toml_file(config, paths.config());
     for (const auto& [key, option] : flags.options) {
       if (option->count() == 0) continue;

@@ -107,7 +107,7 @@ std::string to_toml(const TrainConfig& config) {
 
 TrainConfig config_from_toml_text(std::string_view text, const std::string& file_name) {
   TrainConfig config;
-  config.env.deploy = older_config_deploy_effects();
+  set_keys_older_configs_lack(config);
   apply_toml_text(config, text, file_name);
   validate(config);
   return config;

@@ -160,13 +160,16 @@ void validate(const TrainConfig& config);
 // The effective config as TOML, grouped by comments; loads back to the same config.
 std::string to_toml(const TrainConfig& config);
 // A config the trainer wrote (a checkpoint's, an actor export's): to_toml's text over the
-// defaults, except that a deploy-effect key it lacks reads as off (see below).
+// defaults, except for the keys of set_keys_older_configs_lack (below) it lacks.
 TrainConfig config_from_toml_text(std::string_view text, const std::string& file_name);
 
-// What a config the trainer wrote without the deploy-effect keys (before they existed) was
-// trained with: every effect off, whatever the trainer's defaults are now. The run's own
-// config.toml on --resume and the config stored in a checkpoint read their missing effect keys
-// as this, as actor.bin's env section does (envs::params_from_texts).
-inline envs::DeployEffects older_config_deploy_effects() { return {}; }
+// What a config the trainer wrote before a key existed was trained with, whatever the trainer's
+// defaults are now: every deploy effect off (as actor.bin's env section reads them,
+// envs::params_from_texts) and no smoothness term. The run's own config.toml on --resume and
+// the config stored in a checkpoint start from these before their text is applied.
+inline void set_keys_older_configs_lack(TrainConfig& config) {
+  config.env.deploy = envs::DeployEffects{};
+  config.learner.smoothness_weight = 0.0F;
+}
 
 }  // namespace formation::trainer

@@ -2,6 +2,9 @@
 // errors that name the key and the valid range.
 #include <gtest/gtest.h>
 
+#include <sstream>
+#include <string>
+
 #include "formation/trainer/config.h"
 #include "formation/trainer/errors.h"
 
@@ -22,6 +25,24 @@ TEST(TrainerConfig, DefaultsRoundTripThroughToml) {
   const std::string text = to_toml(defaults);
   const TrainConfig loaded = config_from_toml_text(text, "test.toml");
   EXPECT_EQ(to_toml(loaded), text);
+}
+
+// A config the trainer wrote before the smoothness keys existed was trained without the term:
+// read back (a checkpoint's, or config.toml on --resume) it keeps it off, whatever the default.
+TEST(TrainerConfig, AStoredConfigWithoutTheSmoothnessKeysReadsAsOff) {
+  const TrainConfig defaults;
+  ASSERT_GT(defaults.learner.smoothness_weight, 0.0F);
+  std::string text;
+  std::istringstream lines(to_toml(defaults));
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("smoothness-", 0) != 0) text += line + "\n";
+  }
+  ASSERT_NE(text, to_toml(defaults));
+  const TrainConfig loaded = config_from_toml_text(text, "old.toml");
+  EXPECT_EQ(loaded.learner.smoothness_weight, 0.0F);
+  EXPECT_EQ(loaded.learner.smoothness_std, defaults.learner.smoothness_std);
+  EXPECT_EQ(config_from_toml_text(to_toml(defaults), "new.toml").learner.smoothness_weight,
+            defaults.learner.smoothness_weight);
 }
 
 TEST(TrainerConfig, EveryKeyChangedRoundTrips) {

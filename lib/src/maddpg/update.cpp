@@ -453,7 +453,9 @@ UpdateMetrics update(MaddpgLearner& learner, const par::Executor& executor, cons
       for (std::int64_t k = 0; k < n; ++k) {
         smoothness_noise(config, learner.update_count, i, row + k,
                          std::span<float>(noise.data(), static_cast<std::size_t>(od)));
-        for (int c = 0; c < od; ++c) s.smooth_obs(k, c) = x(k, c) + noise[static_cast<std::size_t>(c)];
+        for (int c = 0; c < od; ++c) {
+          s.smooth_obs(k, c) = x(k, c) + noise[static_cast<std::size_t>(c)];
+        }
       }
       const nn::ConstMatrixView<float> x_smooth = nn::const_rows(s.smooth_obs, 0, n);
       nn::mlp_forward<float>(actor.shape, actor.params.data(), x_smooth, s.smooth_actor, 0);

@@ -7,12 +7,13 @@
 
 #include <cmath>
 
+#include "formation/deploy/message_checks.h"
 #include "formation/deploy/robot_controller.h"
 
 namespace formation::deploy::odometry {
 
 inline double yaw_of(const geometry_msgs::Quaternion& q) {
-  return std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z));
+  return formation::deploy::yaw_of(q.x, q.y, q.z, q.w);
 }
 
 inline Pose2D world_pose(const nav_msgs::Odometry& msg, const Pose2D& origin) {

@@ -84,9 +84,11 @@ MessageFault check_odometry(const OdometryFields& m, std::int64_t clock_ns,
   return MessageFault::none;
 }
 
-double yaw_of(const OdometryFields& m) {
-  return std::atan2(2.0 * (m.qw * m.qz + m.qx * m.qy), 1.0 - 2.0 * (m.qy * m.qy + m.qz * m.qz));
+double yaw_of(double qx, double qy, double qz, double qw) {
+  return std::atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz));
 }
+
+double yaw_of(const OdometryFields& m) { return yaw_of(m.qx, m.qy, m.qz, m.qw); }
 
 MessageFault decode_formation_state(const double* data, std::size_t size, int peer,
                                     const MessageLimits& limits, PeerState& out) {

@@ -67,6 +67,8 @@ struct StampHistory {
 MessageFault check_odometry(const OdometryFields& m, std::int64_t clock_ns,
                             const MessageLimits& limits, StampHistory& history);
 
+// Yaw (rad) of the unit quaternion (qx, qy, qz, qw); the deploy and viz nodes' one formula.
+double yaw_of(double qx, double qy, double qz, double qw);
 // Yaw (rad) of the orientation of odometry that passed check_odometry.
 double yaw_of(const OdometryFields& m);
 

@@ -55,7 +55,7 @@ void check_export_for_robot(const ActorExport& actors, const envs::FormationMode
                              " (1-based) is outside the valid range 1.." +
                              std::to_string(actors.num_robots));
   }
-  const int dim = envs::observation_dim(model.num_robots);
+  const int dim = envs::observation_dim(model.params);
   if (actors.observation_dim != dim) {
     throw std::runtime_error(where + ": observation_dim " + std::to_string(actors.observation_dim) +
                              " does not match this build's observation layout (" +
@@ -90,9 +90,10 @@ AgentModel::AgentModel(const ActorExport& actors, const envs::FormationModel& mo
   poses_.resize(static_cast<std::size_t>(n));
   positions_x_.assign(static_cast<std::size_t>(n), 0.0F);
   positions_y_.assign(static_cast<std::size_t>(n), 0.0F);
+  headings_.assign(static_cast<std::size_t>(n), 0.0F);
   estimates_.resize(static_cast<std::size_t>(n));
   neighbour_buffer_.resize(neighbours_.size());
-  observation_.assign(static_cast<std::size_t>(envs::observation_dim(n)), 0.0F);
+  observation_.assign(static_cast<std::size_t>(model_.observation_dim), 0.0F);
   raw_action_.assign(2, 0.0F);
 }
 
@@ -101,6 +102,7 @@ void AgentModel::set_pose(int j, const envs::Pose& pose) {
   poses_[k] = pose;
   positions_x_[k] = pose.x;
   positions_y_[k] = pose.y;
+  headings_[k] = pose.theta;
 }
 
 void AgentModel::set_estimate(int j, const envs::Estimate& estimate) {
@@ -127,8 +129,8 @@ AgentStep AgentModel::step(bool proportional, float gain) {
   const envs::Vec2 desired =
       envs::desired_position(estimate_, p.offsets[static_cast<std::size_t>(robot_)]);
   envs::write_observation(robot_, model_.num_robots, desired, hand, heading.cos, heading.sin,
-                          last_action_, positions_x_.data(), positions_y_.data(), 1,
-                          p.sensing_radius, observation_.data(), 1);
+                          last_action_, positions_x_.data(), positions_y_.data(), headings_.data(),
+                          1, envs::observation_options(p), observation_.data(), 1);
   if (proportional) {
     raw_action_[0] = gain * observation_[0];  // observation [0, 1] is p^d − h
     raw_action_[1] = gain * observation_[1];

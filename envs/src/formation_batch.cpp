@@ -285,7 +285,8 @@ void FormationBatch::write_observations_of(int k, float* obs, const float* last_
                          p.offsets[static_cast<std::size_t>(i)]);
     const Vec2 last_action =
         last_action_x == nullptr ? Vec2{0.0F, 0.0F} : Vec2{last_action_x[at], last_action_y[at]};
-    write_observation(i, n, desired, hand, sc.cos, sc.sin, last_action, xs, ys, 1, p.sensing_radius,
+    write_observation(i, n, desired, hand, sc.cos, sc.sin, last_action, xs, ys, thetas, 1,
+                      observation_options(p),
                       obs + static_cast<std::int64_t>(i) * model_.observation_dim * b + k, b);
   }
 }

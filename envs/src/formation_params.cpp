@@ -1,6 +1,7 @@
 #include "formation/envs/formation_params.h"
 
 #include "formation/envs/formation_params_schema.h"
+#include "formation/envs/robot_model.h"
 
 #include <algorithm>
 #include <cmath>
@@ -323,6 +324,7 @@ FormationParams params_from_texts(const std::map<std::string, std::string>& text
   std::vector<std::string_view> may_be_missing;
   for_each_deploy_effect_param(
       params.deploy, [&](const auto& spec, const auto&) { may_be_missing.push_back(spec.key); });
+  for (const std::string_view key : keys_added_after_first_exports) may_be_missing.push_back(key);
   for_each_param(params, [&](const auto& spec, auto& field) {
     const auto it = texts.find(std::string(spec.key));
     if (it == texts.end()) {
@@ -361,7 +363,7 @@ FormationModel make_model(const FormationParams& params) {
   m.params = params;
   m.num_robots = params.num_robots;
   const int n = params.num_robots;
-  m.observation_dim = 2 * n + 4;
+  m.observation_dim = observation_dim(params);
   m.edges = graph_edges(params);
   std::vector<std::vector<int>> adjacency(static_cast<std::size_t>(n));
   for (const Edge& e : m.edges) {

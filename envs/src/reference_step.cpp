@@ -89,11 +89,12 @@ std::vector<float> reference_observations(const FormationModel& model,
   // The observation is computed from the poses the robots observe (deploy effects: delayed,
   // noisy), the rest of the step from the true ones.
   std::vector<Pose> seen;
-  std::vector<float> xs, ys;
+  std::vector<float> xs, ys, thetas;
   for (int i = 0; i < n; ++i) {
     seen.push_back(reference_observed_pose(model, formation, i));
     xs.push_back(seen.back().x);
     ys.push_back(seen.back().y);
+    thetas.push_back(seen.back().theta);
   }
   std::vector<float> obs(static_cast<std::size_t>(n * model.observation_dim));
   for (int i = 0; i < n; ++i) {
@@ -102,8 +103,9 @@ std::vector<float> reference_observations(const FormationModel& model,
     const fastmath::SinCos sc = fastmath::sincos(own.theta);
     const Vec2 hand = hand_point(own.x, own.y, sc.cos, sc.sin, p.hand_offset);
     const Vec2 desired = desired_position(r.estimate, p.offsets[static_cast<std::size_t>(i)]);
-    write_observation(i, n, desired, hand, sc.cos, sc.sin, r.last_action, xs.data(), ys.data(), 1,
-                      p.sensing_radius, obs.data() + i * model.observation_dim, 1);
+    write_observation(i, n, desired, hand, sc.cos, sc.sin, r.last_action, xs.data(), ys.data(),
+                      thetas.data(), 1, observation_options(p),
+                      obs.data() + i * model.observation_dim, 1);
   }
   return obs;
 }

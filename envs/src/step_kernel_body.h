@@ -104,11 +104,69 @@ struct PoseRows {
   const float* theta;
 };
 
-// Writes the observation fields 0-3 and 6.. of formations [k0, k0 + len) from the poses `pose`
-// (the state's, or the measured ones) and the state's estimates, with the same robot_model.h
-// functions as FormationBatch::write_observations_of, in loops over formations (the heading's
-// sincos included, vectorized like step 1's). fresh_episode: fields 4 and 5 (the last applied
-// action) are zero; otherwise they are left as they are.
+// The near-error fields of one robot's observation rows `o` (field f of formation k at
+// o[f * b + k]) from its fields 0 and 1, when the gain is on.
+[[gnu::always_inline]] inline void write_near_error_rows(float* o, std::int64_t b, std::int64_t len,
+                                                         std::int64_t near_field, float near_gain) {
+  if (!(near_gain > 0.0F)) return;
+  const float* __restrict ex = o;
+  const float* __restrict ey = o + b;
+  float* __restrict nx = o + near_field * b;
+  float* __restrict ny = o + (near_field + 1) * b;
+#pragma GCC ivdep
+  for (std::int64_t k = 0; k < len; ++k) {
+    nx[k] = near_error_feature(ex[k], near_gain);
+    ny[k] = near_error_feature(ey[k], near_gain);
+  }
+}
+
+// The peer-heading fields of formations [k0, k0 + len) (when on) from the heading fields 2 and 3
+// of every robot's observation in `obs` and the poses `pose` the offsets were computed from: the
+// sensing decision from the same distance as the offsets' (write_observation's).
+[[gnu::always_inline]] inline void write_peer_heading_rows(const StepBlockData& io, std::int64_t k0,
+                                                           std::int64_t len, PoseRows pose,
+                                                           float* obs) {
+  const FormationParams& p = io.model->params;
+  if (!p.peer_headings) return;
+  const int n_robots = io.model->num_robots;
+  const std::int64_t b = io.num_formations;
+  const std::int64_t obs_dim = io.model->observation_dim;
+  const std::int64_t first = peer_heading_field(p);
+  const float sensing = p.sensing_radius;
+  for (int i = 0; i < n_robots; ++i) {
+    for (int j = i + 1; j < n_robots; ++j) {
+      const float* __restrict xi = pose.x + i * b + k0;
+      const float* __restrict yi = pose.y + i * b + k0;
+      const float* __restrict xj = pose.x + j * b + k0;
+      const float* __restrict yj = pose.y + j * b + k0;
+      const float* __restrict cos_i = obs + (i * obs_dim + 2) * b + k0;
+      const float* __restrict sin_i = obs + (i * obs_dim + 3) * b + k0;
+      const float* __restrict cos_j = obs + (j * obs_dim + 2) * b + k0;
+      const float* __restrict sin_j = obs + (j * obs_dim + 3) * b + k0;
+      // j's heading in i's observation and i's in j's (others in increasing index order).
+      float* __restrict hij = obs + (i * obs_dim + first + 2 * (j - 1)) * b + k0;
+      float* __restrict hji = obs + (j * obs_dim + first + 2 * i) * b + k0;
+#pragma GCC ivdep
+      for (std::int64_t k = 0; k < len; ++k) {
+        const float dx = xj[k] - xi[k];
+        const float dy = yj[k] - yi[k];
+        const bool seen = within_sensing(dx * dx + dy * dy, sensing);
+        const Vec2 heading_j = sensed({cos_j[k], sin_j[k]}, seen);
+        const Vec2 heading_i = sensed({cos_i[k], sin_i[k]}, seen);
+        hij[k] = heading_j.x;
+        hij[b + k] = heading_j.y;
+        hji[k] = heading_i.x;
+        hji[b + k] = heading_i.y;
+      }
+    }
+  }
+}
+
+// Writes the observation fields 0-3, 6.. and the near-error fields of formations [k0, k0 + len)
+// from the poses `pose` (the state's, or the measured ones) and the state's estimates, with the
+// same robot_model.h functions as FormationBatch::write_observations_of, in loops over
+// formations (the heading's sincos included, vectorized like step 1's). fresh_episode: fields 4
+// and 5 (the last applied action) are zero; otherwise they are left as they are.
 [[gnu::always_inline]] inline void observe_rows(const StepBlockData& io, std::int64_t k0,
                                                 std::int64_t len, PoseRows pose, float* obs,
                                                 bool fresh_episode) {
@@ -119,6 +177,8 @@ struct PoseRows {
   const std::int64_t obs_dim = model.observation_dim;
   const FormationState& s = *io.state;
   const float d = p.hand_offset;
+  const float near_gain = p.near_error_gain;
+  const std::int64_t near_field = near_error_field(n_robots);
   for (int i = 0; i < n_robots; ++i) {
     const std::int64_t at = i * b + k0;
     const float* __restrict x = pose.x + at;
@@ -144,6 +204,7 @@ struct PoseRows {
       o[0 * b + k] = desired.x - hand.x;
       o[1 * b + k] = desired.y - hand.y;
     }
+    write_near_error_rows(o, b, len, near_field, near_gain);
     if (fresh_episode) {
 #pragma GCC ivdep
       for (std::int64_t k = 0; k < len; ++k) {
@@ -172,6 +233,7 @@ struct PoseRows {
       }
     }
   }
+  write_peer_heading_rows(io, k0, len, pose, obs);
 }
 
 // Moves robot i's slots one step older over a chunk (slot q <- slot q - 1, q = slots-1 .. 1);
@@ -491,6 +553,13 @@ struct PoseRows {
     }
   }
 
+  // The peer headings from the new true poses (step 1 wrote the heading fields); measured
+  // observations write them in 4b.
+  if (!measured) {
+    write_peer_heading_rows(io, k0, len, {s.robot_x.data(), s.robot_y.data(), s.robot_theta.data()},
+                            next_obs);
+  }
+
   // 3. Consensus (Jacobi): every robot reads its neighbours' old estimates from the state; the
   // new ones go to scratch and replace the old in step 4 (after every robot has read them).
   const float kappa = p.consensus_gain;
@@ -568,6 +637,8 @@ struct PoseRows {
   // Locals, not p.*: a store through a float pointer may alias params, which would make GCC
   // reload every weight in every iteration.
   const RewardWeights weights = reward_weights(p);
+  const float near_gain = p.near_error_gain;
+  const std::int64_t near_field = near_error_field(n_robots);
   for (int i = 0; i < n_robots; ++i) {
     const std::int64_t at = i * b + k0;
     const float* __restrict x = s.robot_x.data() + at;
@@ -620,10 +691,12 @@ struct PoseRows {
       rew[k] = r;
       ret[k] += r;
     }
+    write_near_error_rows(o, b, len, near_field, near_gain);
   }
 
-  // 4b. Measured observations: fields 0-3 and 6.. again, from the poses the robots observe
-  // (the reward, the errors and the pairs above stay on the true state); fields 4 and 5 stay.
+  // 4b. Measured observations: fields 0-3, 6.. and the optional fields again, from the poses the
+  // robots observe (the reward, the errors and the pairs above stay on the true state); fields 4
+  // and 5 stay.
   if (measured) {
     observe_rows(io, k0, len, measured_rows(io, k0, len, 1), next_obs, false);
   }

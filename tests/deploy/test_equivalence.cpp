@@ -28,8 +28,11 @@ struct Fixture {
   fe::FormationParams params;
   formation::ActorExport actors;
   std::filesystem::path file;
-  Fixture(std::uint64_t seed, fe::GraphKind graph) {
+  Fixture(std::uint64_t seed, fe::GraphKind graph, float near_error_gain = 0.0F,
+          bool peer_headings = false) {
     params.graph = graph;
+    params.near_error_gain = near_error_gain;
+    params.peer_headings = peer_headings;
     actors = fd::testing::random_actor_export(params, seed);
     file = fd::testing::temp_path("equivalence_" + std::to_string(seed) + ".bin");
     formation::save_actor_export(file, actors);
@@ -38,10 +41,11 @@ struct Fixture {
 };
 
 // Runs `steps` steps of one formation of `batch_size` (formation `k` is compared).
-void run_equivalence(std::uint64_t seed, fe::GraphKind graph, int batch_size, int k, int steps) {
-  Fixture f(seed, graph);
+void run_equivalence(std::uint64_t seed, fe::GraphKind graph, int batch_size, int k, int steps,
+                     float near_error_gain = 0.0F, bool peer_headings = false) {
+  Fixture f(seed, graph, near_error_gain, peer_headings);
   const int n = f.params.num_robots;
-  const int dim = fe::observation_dim(n);
+  const int dim = fe::observation_dim(f.params);
   formation::par::Executor executor;
   fe::FormationBatch batch(f.params, batch_size, seed);
   batch.set_record_twist(true);  // (v, omega) are compared too
@@ -144,12 +148,21 @@ TEST(DeployEquivalence, MatchesFormationOfALargerBatchOnTheCompleteGraph) {
   run_equivalence(12, fe::GraphKind::complete, 37, 29, 90);
 }
 
+TEST(DeployEquivalence, MatchesFormationWithTheNearErrorFields) {
+  run_equivalence(14, fe::GraphKind::ring, 21, 5, 90, 10.0F);
+}
+
+TEST(DeployEquivalence, MatchesFormationWithThePeerHeadings) {
+  run_equivalence(15, fe::GraphKind::ring, 21, 7, 90, 0.0F, true);
+}
+
 TEST(DeployEquivalence, AgentModelObservationIsTheBatchObservation) {
-  Fixture f(13, fe::GraphKind::line);
+  Fixture f(13, fe::GraphKind::line, 2.0F, true);  // with both optional field groups
   const fe::FormationModel model = fe::make_model(f.params);
   formation::par::Executor executor;
   fe::FormationBatch batch(f.params, 1, 13);
-  const int n = f.params.num_robots, dim = fe::observation_dim(n);
+  const int n = f.params.num_robots, dim = fe::observation_dim(f.params);
+  ASSERT_EQ(dim, 2 * n + 6 + 2 * (n - 1));
   const fe::FormationState& s = batch.state();
   for (int i = 0; i < n; ++i) {
     fd::AgentModel agent(f.actors, model, i, {});

@@ -123,3 +123,19 @@ TEST(ExportParams, DeployEffectKeysMayBeMissingAndReadAsOff) {
   EXPECT_EQ(old.deploy.observation_delay_steps, 0);
   EXPECT_EQ(old.deploy.actuation_scale_max, 1.0F);
 }
+
+// The optional observation fields came later too: an export without their keys has the
+// 12-field layout.
+TEST(ExportParams, OptionalObservationKeysMayBeMissingAndReadAsOff) {
+  fe::FormationParams near;
+  near.near_error_gain = 10.0F;
+  formation::ActorExport a = fd::testing::random_actor_export(near, 2);
+  EXPECT_EQ(a.env_params.at("near-error-gain"), "10.0");
+  EXPECT_EQ(fd::formation_params_from_export(a).near_error_gain, 10.0F);
+  ASSERT_EQ(a.env_params.erase("near-error-gain"), 1U);
+  EXPECT_EQ(fd::formation_params_from_export(a).near_error_gain, 0.0F);
+  a.env_params["peer-headings"] = "true";
+  EXPECT_TRUE(fd::formation_params_from_export(a).peer_headings);
+  ASSERT_EQ(a.env_params.erase("peer-headings"), 1U);
+  EXPECT_FALSE(fd::formation_params_from_export(a).peer_headings);
+}

@@ -117,7 +117,22 @@ struct FormationBatchTraits {
         "4 robots, B = 16, formation threshold 2 m", 16, 5, 100, FormationParams{}, 8, true, 0};
     reached.params.formation_threshold = 2.0F;
     reached.params.horizon = 40;
-    return {four, many, reached};
+    // The near-error fields: a gain at which the random walks' errors give saturated and
+    // unsaturated values; 5 robots, so the fields follow the peers' at 2N + 4 = 14.
+    Case near{"5 robots, B = 9 in blocks of 4, near-error fields, peer headings, sensing",
+              9,
+              4,
+              120,
+              FormationParams{},
+              17,
+              true,
+              1};
+    near.params.num_robots = 5;
+    near.params.offsets = circle_offsets(5, 2.0F);
+    near.params.near_error_gain = 1.5F;
+    near.params.peer_headings = true;
+    near.params.sensing_radius = 3.0F;  // some peers unsensed: their heading fields read (0, 0)
+    return {four, many, reached, near};
   }
   static Case determinism_case() {  // crosses the reset at T = 100
     return {"4 robots, B = 300 in blocks of 64", 300, 64, 130, FormationParams{}, 2024, false, 0};
@@ -178,6 +193,57 @@ struct FormationBatchTraits {
       for (float t : b.state().episode_time_to_formation) reached += t >= 0.0F ? 1 : 0;
       EXPECT_GT(reached, 0) << "no formation came within the threshold";
       EXPECT_LT(reached, b.num_formations()) << "every formation came within the threshold";
+    }
+    if (near_error_on(c.params)) {  // the fields are the clamped, magnified fields 0 and 1
+      const int B = b.num_formations();
+      const int dim = b.observation_dim();
+      const int near = near_error_field(b.num_robots());
+      ASSERT_EQ(peer_heading_field(c.params), near + 2);
+      int saturated = 0;
+      int inside = 0;
+      for (int i = 0; i < b.num_robots(); ++i) {
+        for (int k = 0; k < B; ++k) {
+          for (int c0 = 0; c0 < 2; ++c0) {
+            const auto at = [&](int f) {
+              return b.observations()[static_cast<std::size_t>((i * dim + f) * B + k)];
+            };
+            const float field = at(near + c0);
+            EXPECT_EQ(field, near_error_feature(at(c0), c.params.near_error_gain));
+            (std::fabs(field) == 1.0F ? saturated : inside) += 1;
+          }
+        }
+      }
+      EXPECT_GT(saturated, 0) << "no near-error field saturated";
+      EXPECT_GT(inside, 0) << "every near-error field saturated";
+    }
+    if (c.params.peer_headings) {  // each field is the peer's heading fields, or (0, 0) unsensed
+      const int B = b.num_formations();
+      const int n = b.num_robots();
+      const int dim = b.observation_dim();
+      const int first = peer_heading_field(c.params);
+      ASSERT_EQ(dim, first + 2 * (n - 1));
+      int sensed = 0;
+      int unsensed = 0;
+      for (int i = 0; i < n; ++i) {
+        for (int k = 0; k < B; ++k) {
+          const auto at = [&](int robot, int f) {
+            return b.observations()[static_cast<std::size_t>((robot * dim + f) * B + k)];
+          };
+          int m = 0;
+          for (int j = 0; j < n; ++j) {
+            if (j == i) continue;
+            const bool seen = at(i, 6 + 2 * m) != 0.0F || at(i, 7 + 2 * m) != 0.0F;
+            EXPECT_EQ(at(i, first + 2 * m), seen ? at(j, 2) : 0.0F) << i << " " << j << " " << k;
+            EXPECT_EQ(at(i, first + 2 * m + 1), seen ? at(j, 3) : 0.0F) << i << " " << j;
+            (seen ? sensed : unsensed) += 1;
+            ++m;
+          }
+        }
+      }
+      EXPECT_GT(sensed, 0) << "no peer sensed";
+      if (c.params.sensing_radius > 0.0F) {
+        EXPECT_GT(unsensed, 0) << "every peer sensed";
+      }
     }
   }
 
@@ -445,6 +511,8 @@ struct DeployEffectsTraits : FormationBatchTraits {
     complete.params.consensus_gain = 1.0F;
     complete.params.reference.kind = ReferenceKind::circle;
     complete.params.sensing_radius = 2.5F;
+    complete.params.near_error_gain = 1.0F;
+    complete.params.peer_headings = true;
     complete.params = with_every_deploy_effect(complete.params, 1);
     cases.push_back(complete);
     return cases;

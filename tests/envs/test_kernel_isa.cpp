@@ -115,6 +115,8 @@ FormationParams varied_params() {
   p.consensus_gain = 1.0F;
   p.reference.kind = ReferenceKind::circle;
   p.sensing_radius = 2.5F;  // some relative positions read as (0, 0)
+  p.near_error_gain = 2.0F;  // the near-error fields, saturated and not
+  p.peer_headings = true;
   p.horizon = 60;
   return p;
 }
@@ -156,14 +158,16 @@ void expect_isa_matches_baseline(KernelIsa isa) {
                  << to_string(best_kernel_isa()) << ")";
   }
   // Sizes not a multiple of any vector width, blocks with a remainder, B = 1.
-  const Case cases[] = {{"defaults B=300 block=64", FormationParams{}, 300, 64},
-                        {"complete/circle/sensing B=37 block=37", varied_params(), 37, 37},
-                        {"defaults B=1", FormationParams{}, 1, 256},
-                        {"every deploy effect, delay 2, B=300 block=64",
-                         with_every_deploy_effect(FormationParams{}, 2), 300, 64},
-                        {"complete/circle/sensing, every deploy effect, delay 1, B=37 block=37",
-                         with_every_deploy_effect(varied_params(), 1), 37, 37},
-                        {"pose noise alone B=45 block=16", noise_alone(), 45, 16}};
+  const Case cases[] = {
+      {"defaults B=300 block=64", FormationParams{}, 300, 64},
+      {"complete/circle/sensing/near-error/peer-headings B=37 block=37", varied_params(), 37, 37},
+      {"defaults B=1", FormationParams{}, 1, 256},
+      {"every deploy effect, delay 2, B=300 block=64",
+       with_every_deploy_effect(FormationParams{}, 2), 300, 64},
+      {"complete/circle/sensing/near-error/peer-headings, every deploy effect, delay 1, B=37 "
+       "block=37",
+       with_every_deploy_effect(varied_params(), 1), 37, 37},
+      {"pose noise alone B=45 block=16", noise_alone(), 45, 16}};
   const par::Executor executor({2, par::Backend::tbb});
   for (const Case& c : cases) {
     SCOPED_TRACE(c.name);

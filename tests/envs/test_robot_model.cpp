@@ -288,5 +288,70 @@ TEST(ObservationLayout, TextIsPinned) {
             "envs.v1 N=7 O=18: p_d-h(2) cos,sin(2) last_action(2) p_j-p_i for j!=i (2 each)");
 }
 
+TEST(ObservationLayout, NearErrorFieldsAppendTwoClampedMagnifiedErrors) {
+  FormationParams p;
+  p.near_error_gain = 10.0F;
+  EXPECT_EQ(observation_dim(p), 14);
+  EXPECT_EQ(observation_layout(p),
+            "envs.v1 N=4 O=14: p_d-h(2) cos,sin(2) last_action(2) p_j-p_i "
+            "for j!=i (2 each) clamp(k(p_d-h),-1,1)(2)");
+  EXPECT_EQ(near_error_feature(0.05F, 10.0F), 10.0F * 0.05F);
+  EXPECT_EQ(near_error_feature(-0.02F, 10.0F), 10.0F * -0.02F);
+  EXPECT_EQ(near_error_feature(0.1F, 10.0F), 1.0F);
+  EXPECT_EQ(near_error_feature(-3.0F, 10.0F), -1.0F);
+  EXPECT_EQ(near_error_feature(0.0F, 10.0F), 0.0F);
+
+  const float xs[] = {0.0F, 3.0F, 0.0F, 3.0F};
+  const float ys[] = {0.0F, 0.0F, 3.0F, 3.0F};
+  std::vector<float> with(14, -7.0F);
+  std::vector<float> without(12, -7.0F);
+  const Vec2 desired{0.63F, -0.004F};
+  const Vec2 hand{0.6F, 0.0F};
+  const float thetas[] = {0.0F, 0.5F, -2.0F, 3.0F};
+  write_observation(0, 4, desired, hand, 1.0F, 0.0F, {0.1F, 0.2F}, xs, ys, thetas, 1,
+                    {0.0F, 10.0F, false}, with.data(), 1);
+  write_observation(0, 4, desired, hand, 1.0F, 0.0F, {0.1F, 0.2F}, xs, ys, thetas, 1, {},
+                    without.data(), 1);
+  for (int f = 0; f < 12; ++f) EXPECT_EQ(with[f], without[f]) << "field " << f;
+  EXPECT_EQ(with[12], near_error_feature(desired.x - hand.x, 10.0F));
+  EXPECT_EQ(with[13], near_error_feature(desired.y - hand.y, 10.0F));
+  EXPECT_NEAR(with[12], 0.3F, 1e-5F);
+  EXPECT_NEAR(with[13], -0.04F, 1e-6F);
+}
+
+TEST(ObservationLayout, PeerHeadingsFollowTheNearErrorFieldsAndRespectTheSensingRadius) {
+  FormationParams p;
+  p.peer_headings = true;
+  EXPECT_EQ(observation_dim(p), 18);
+  EXPECT_EQ(peer_heading_field(p), 12);
+  EXPECT_EQ(observation_layout(p),
+            "envs.v1 N=4 O=18: p_d-h(2) cos,sin(2) last_action(2) p_j-p_i "
+            "for j!=i (2 each) cos,sin theta_j for j!=i (2 each)");
+  p.near_error_gain = 5.0F;
+  EXPECT_EQ(observation_dim(p), 20);
+  EXPECT_EQ(peer_heading_field(p), 14);
+  EXPECT_EQ(observation_layout(p),
+            "envs.v1 N=4 O=20: p_d-h(2) cos,sin(2) last_action(2) p_j-p_i "
+            "for j!=i (2 each) clamp(k(p_d-h),-1,1)(2) cos,sin theta_j for "
+            "j!=i (2 each)");
+
+  // Robot 2 is 3 m from robot 1, robot 3 and 4 farther (3 m, 4.24 m) from robot 2's view.
+  const float xs[] = {0.0F, 3.0F, 0.0F, 3.0F};
+  const float ys[] = {0.0F, 0.0F, 3.0F, 3.0F};
+  const float thetas[] = {0.0F, 0.5F, -2.0F, 3.0F};
+  std::vector<float> obs(20, -7.0F);
+  write_observation(1, 4, {0.0F, 0.0F}, {0.0F, 0.0F}, 1.0F, 0.0F, {}, xs, ys, thetas, 1,
+                    {3.5F, 5.0F, true}, obs.data(), 1);
+  const fastmath::SinCos h0 = fastmath::sincos(thetas[0]);
+  const fastmath::SinCos h3 = fastmath::sincos(thetas[3]);
+  EXPECT_EQ(obs[14], h0.cos);  // robot 1 (index 0), 3 m away: sensed
+  EXPECT_EQ(obs[15], h0.sin);
+  EXPECT_EQ(obs[16], 0.0F);  // robot 3 (index 2), 4.24 m away: beyond 3.5 m
+  EXPECT_EQ(obs[17], 0.0F);
+  EXPECT_EQ(obs[18], h3.cos);  // robot 4 (index 3), 3 m away
+  EXPECT_EQ(obs[19], h3.sin);
+  EXPECT_EQ(obs[8], 0.0F);  // the same robot's offset is unsensed too
+}
+
 }  // namespace
 }  // namespace formation::envs

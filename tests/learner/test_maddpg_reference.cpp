@@ -396,6 +396,29 @@ TEST(SmoothnessNoise, IsKeyedBySampleAgentAndUpdateWithTheConfiguredStd) {
   EXPECT_THROW(smoothness_noise(c, 0, 0, 0, short_span), std::invalid_argument);
 }
 
+// Per-entry scales multiply that entry's draw and change no other.
+TEST(SmoothnessNoise, InputScalesMultiplyTheirEntriesOnly) {
+  MaddpgConfig c = tiny_config(Algo::maddpg, PolicyKnowledge::known);
+  c.smoothness_std = 0.25F;
+  const auto od = static_cast<std::size_t>(c.obs_dim);
+  std::vector<float> plain(od), scaled(od);
+  smoothness_noise(c, 3, 0, 5, plain);
+  c.smoothness_input_scale.assign(od, 1.0F);
+  c.smoothness_input_scale[1] = 10.0F;
+  c.smoothness_input_scale[od - 1] = 0.0F;
+  c.validate();
+  smoothness_noise(c, 3, 0, 5, scaled);
+  for (std::size_t f = 0; f < od; ++f) {
+    const float want = f == 1        ? (c.smoothness_std * 10.0F) * (plain[f] / c.smoothness_std)
+                       : f == od - 1 ? 0.0F
+                                     : plain[f];
+    EXPECT_FLOAT_EQ(scaled[f], want) << f;
+  }
+  EXPECT_NE(scaled[1], plain[1]);
+  c.smoothness_input_scale.pop_back();
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+}
+
 INSTANTIATE_TEST_SUITE_P(Modes, SmoothnessReferenceUpdate, testing::all_modes(),
                          testing::mode_name);
 INSTANTIATE_TEST_SUITE_P(Modes, ReferenceUpdate, testing::all_modes(), testing::mode_name);

@@ -45,6 +45,20 @@ TEST(TrainerConfig, AStoredConfigWithoutTheSmoothnessKeysReadsAsOff) {
             defaults.learner.smoothness_weight);
 }
 
+// The near-error fields' smoothness noise is the error's times the gain (learner_config).
+TEST(TrainerConfig, NearErrorFieldsScaleTheSmoothnessNoise) {
+  TrainConfig config;
+  EXPECT_TRUE(learner_config(config).smoothness_input_scale.empty());
+  config.env.near_error_gain = 10.0F;
+  const maddpg::MaddpgConfig l = learner_config(config);
+  ASSERT_EQ(l.obs_dim, 14);
+  ASSERT_EQ(l.smoothness_input_scale.size(), 14U);
+  for (int f = 0; f < 14; ++f) {
+    EXPECT_EQ(l.smoothness_input_scale[static_cast<std::size_t>(f)], f >= 12 ? 10.0F : 1.0F) << f;
+  }
+  l.validate();
+}
+
 TEST(TrainerConfig, EveryKeyChangedRoundTrips) {
   TrainConfig c;
   apply_value(c, "seed", "987654321987", "t");

@@ -70,6 +70,14 @@ maddpg::MaddpgConfig learner_config(const TrainConfig& config) {
   maddpg::MaddpgConfig l = config.learner;
   l.num_agents = config.env.num_robots;
   l.obs_dim = envs::observation_dim(config.env);
+  if (envs::near_error_on(config.env)) {
+    // The near-error fields are the error times k: the smoothness noise on them is k times the
+    // noise on the error's own fields.
+    l.smoothness_input_scale.assign(static_cast<std::size_t>(l.obs_dim), 1.0F);
+    const auto near = static_cast<std::size_t>(envs::near_error_field(config.env.num_robots));
+    l.smoothness_input_scale[near] = config.env.near_error_gain;
+    l.smoothness_input_scale[near + 1] = config.env.near_error_gain;
+  }
   l.act_dim = 2;
   l.action_scale = config.env.v_max;
   l.max_act_batch = config.run.formations;

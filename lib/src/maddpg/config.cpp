@@ -37,6 +37,16 @@ void MaddpgConfig::validate() const {
   check_range("act_dim", act_dim, 1, 64, "[1, 64]");
   check_range("action_scale", action_scale, 1e-6F, 1e6F, "[1e-06, 1e+06]");
   check_range("max_act_batch", max_act_batch, 1, 1 << 24, "[1, 16777216]");
+  if (!smoothness_input_scale.empty()) {
+    if (static_cast<int>(smoothness_input_scale.size()) != obs_dim) {
+      throw std::invalid_argument(
+          "smoothness_input_scale: " + std::to_string(smoothness_input_scale.size()) +
+          " entries; valid: none or obs_dim = " + std::to_string(obs_dim));
+    }
+    for (const float scale : smoothness_input_scale) {
+      check_range("smoothness_input_scale", scale, 0.0F, 1e6F, "[0, 1e+06]");
+    }
+  }
   if (!(approx_std_max > approx_std_min * 1.001F)) {
     throw std::invalid_argument("approx-std-max: " + std::to_string(approx_std_max) +
                                 " is outside the valid range (approx-std-min, 1e+03]");

@@ -51,8 +51,10 @@ void smoothness_noise(const MaddpgConfig& config, std::int64_t update_count, int
     const std::uint32_t wb = lane.next_word();
     const std::array<float, 2> z = rng::normal_pair(wa, wb);
     for (int e = 0; e < 2 && c + e < od; ++e) {
-      noise[static_cast<std::size_t>(c + e)] =
-          config.smoothness_std * z[static_cast<std::size_t>(e)];
+      const auto f = static_cast<std::size_t>(c + e);
+      const float scale =
+          config.smoothness_input_scale.empty() ? 1.0F : config.smoothness_input_scale[f];
+      noise[f] = (config.smoothness_std * scale) * z[static_cast<std::size_t>(e)];
     }
   }
 }

@@ -77,7 +77,7 @@ class AgentModel {
   int robot_;
   std::vector<int> neighbours_;
   std::vector<envs::Pose> poses_;
-  std::vector<float> positions_x_, positions_y_;
+  std::vector<float> positions_x_, positions_y_, headings_;
   std::vector<envs::Estimate> estimates_;  // by robot index; only neighbours' are used
   std::vector<envs::Estimate> neighbour_buffer_;
   envs::Estimate estimate_;

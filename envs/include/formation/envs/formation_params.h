@@ -160,6 +160,12 @@ struct FormationParams {
   float initial_min_distance = 0.6F;
   int max_initial_attempts = 1000;   // rejection rounds for a start with all pairs >= that
   float sensing_radius = 0.0F;       // m: 0 = unlimited; robots farther away read as (0, 0)
+  // Observation: k > 0 adds clamp(k (p^d - h), -1, 1) as two more fields (robot_model.h), the
+  // error at a scale that resolves the last centimetres before the slot. 0: off (12 fields).
+  float near_error_gain = 0.0F;  // 1/m
+  // Observation: adds each other robot's (cos, sin) of its heading, where it drives
+  // (robot_model.h).
+  bool peer_headings = false;
   float formation_threshold = 0.1F;  // m: "in formation" when the mean error drops below this
 
   DeployEffects deploy;  // all off by default

@@ -9,6 +9,7 @@
 
 #include <map>
 #include <string>
+#include <string_view>
 
 #include "formation/core/param_schema.h"
 #include "formation/envs/formation_params.h"
@@ -20,9 +21,14 @@ inline constexpr int max_robots = 64;
 // estimates and commands per robot. One second at the default dt, more than ROS adds.
 inline constexpr int max_effect_steps = 10;
 
-// The keys of the deploy effects (DeployEffects). They came after actor exports had been written:
-// an export without them was trained with every effect off, so params_from_texts reads a missing
-// one as its default (off). Every other key must be present.
+// Keys that came after actor exports had been written: an export without one was trained with
+// it off, so params_from_texts reads a missing one as its default (off). They are the deploy
+// effects' (DeployEffects, below), near-error-gain and peer-headings. Every other key must be
+// present.
+inline constexpr std::string_view keys_added_after_first_exports[] = {"near-error-gain",
+                                                                      "peer-headings"};
+
+// The keys of the deploy effects (DeployEffects).
 template <class D, class Visit>  // D: DeployEffects or const DeployEffects
 void for_each_deploy_effect_param(D& d, Visit&& visit) {
   using schema::closed;
@@ -125,6 +131,10 @@ void for_each_param(P& p, Visit&& visit) {
         p.max_initial_attempts);
   visit(S{"sensing-radius", "robots farther away read as (0, 0); 0 = all", "m", 0, 1e6},
         p.sensing_radius);
+  visit(S{"near-error-gain", "observation: adds clamp(k (p_d - h), -1, 1); 0 = off", "1/m", 0, 1e4},
+        p.near_error_gain);
+  visit(schema::Flag{"peer-headings", "observation: adds each other robot's cos, sin of heading"},
+        p.peer_headings);
   visit(S{"formation-threshold", "'in formation' below this error", "m", 0, 100, open, closed},
         p.formation_threshold);
   for_each_deploy_effect_param(p.deploy, visit);

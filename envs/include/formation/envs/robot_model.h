@@ -180,19 +180,60 @@ inline Vec2 desired_position(Estimate e, Vec2 offset) {
 //   [4, 5]   last applied action a_i (after the non-finite and norm limits; (0, 0) at reset)
 //   [6 + 2m, 7 + 2m]  p_j - p_i for the m-th other robot j in increasing index order (j != i),
 //                     axle centres; (0, 0) when sensing_radius > 0 and ||p_j - p_i|| > it.
-// 2 N + 4 floats: 12 for N = 4.
+// Then the optional fields, in this order:
+//   near-error (near_error_gain k > 0), 2 fields: clamp(k (p_i^d - h_i), -1, 1) per component,
+//                     the error magnified inside 1/k of the slot. Fields 0 and 1 at the scale of
+//                     the formation (metres) leave the last centimetres to a few thousandths of
+//                     the inputs' range; this copy spans them.
+//   peer headings (peer_headings), 2 per other robot j in increasing index order: cos theta_j,
+//                     sin theta_j, (0, 0) when j is not sensed. Where a peer drives (a unicycle
+//                     moves along its heading): the offsets alone do not tell an approaching
+//                     robot from a receding one.
+// 2 N + 4 floats without them (12 for N = 4), + 2 with the near-error fields, + 2 (N - 1) with
+// the peer headings.
 inline int observation_dim(int num_robots) { return 2 * num_robots + 4; }
+inline bool near_error_on(const FormationParams& params) { return params.near_error_gain > 0.0F; }
+// The index of the first near-error field.
+inline int near_error_field(int num_robots) { return observation_dim(num_robots); }
+// The index of the first peer-heading field.
+inline int peer_heading_field(const FormationParams& params) {
+  return observation_dim(params.num_robots) + (near_error_on(params) ? 2 : 0);
+}
 inline int observation_dim(const FormationParams& params) {
-  return observation_dim(params.num_robots);
+  return peer_heading_field(params) + (params.peer_headings ? 2 * (params.num_robots - 1) : 0);
+}
+
+// What write_observation needs of FormationParams beyond the poses.
+struct ObservationOptions {
+  float sensing_radius = 0.0F;
+  float near_error_gain = 0.0F;  // 0: no near-error fields
+  bool peer_headings = false;
+};
+inline ObservationOptions observation_options(const FormationParams& p) {
+  return {p.sensing_radius, p.near_error_gain, p.peer_headings};
+}
+
+// clamp(gain * error, -1, 1) as selects (branch-free, vectorizes; gain * error is finite for a
+// finite error and a validated gain).
+inline float near_error_feature(float error, float gain) {
+  const float scaled = gain * error;
+  const float upper = scaled < -1.0F ? -1.0F : scaled;
+  return 1.0F < upper ? 1.0F : upper;
 }
 
 // The layout above as the string an actor export records (ActorExport::observation_layout).
 // Deploy runs an actor only when its string equals the one its own model gives for the actor's
 // parameters, so change the version ("envs.v1") whenever a feature's meaning or order changes.
 inline std::string observation_layout(const FormationParams& params) {
-  return "envs.v1 N=" + std::to_string(params.num_robots) +
-         " O=" + std::to_string(observation_dim(params)) +
-         ": p_d-h(2) cos,sin(2) last_action(2) p_j-p_i for j!=i (2 each)";
+  std::string layout = "envs.v1 N=" + std::to_string(params.num_robots) +
+                       " O=" + std::to_string(observation_dim(params)) +
+                       ": p_d-h(2) cos,sin(2) last_action(2) p_j-p_i for j!=i (2 each)";
+  if (near_error_on(params)) {
+    // The gain itself is in the export's env section; the layout names the feature's formula.
+    layout += " clamp(k(p_d-h),-1,1)(2)";
+  }
+  if (params.peer_headings) layout += " cos,sin theta_j for j!=i (2 each)";
+  return layout;
 }
 
 // Whether two robots whose axle centres are sqrt(distance2) apart sense each other (both ways:
@@ -213,11 +254,13 @@ inline Vec2 sensed_offset(float own_x, float own_y, float other_x, float other_y
 }
 
 // Writes agent `agent`'s observation: feature f goes to out[f * out_stride]. Robot j's axle
-// centre is (positions_x[j * positions_stride], positions_y[j * positions_stride]).
+// centre is (positions_x[j * positions_stride], positions_y[j * positions_stride]) and its heading
+// headings[j * positions_stride] (read only with peer headings on).
 inline void write_observation(int agent, int num_robots, Vec2 desired, Vec2 hand, float cos_theta,
                               float sin_theta, Vec2 last_action, const float* positions_x,
-                              const float* positions_y, std::ptrdiff_t positions_stride,
-                              float sensing_radius, float* out, std::ptrdiff_t out_stride) {
+                              const float* positions_y, const float* headings,
+                              std::ptrdiff_t positions_stride, const ObservationOptions& options,
+                              float* out, std::ptrdiff_t out_stride) {
   out[0 * out_stride] = desired.x - hand.x;
   out[1 * out_stride] = desired.y - hand.y;
   out[2 * out_stride] = cos_theta;
@@ -230,10 +273,28 @@ inline void write_observation(int agent, int num_robots, Vec2 desired, Vec2 hand
   for (int j = 0; j < num_robots; ++j) {
     if (j == agent) continue;
     const Vec2 r = sensed_offset(own_x, own_y, positions_x[j * positions_stride],
-                                 positions_y[j * positions_stride], sensing_radius);
+                                 positions_y[j * positions_stride], options.sensing_radius);
     out[f * out_stride] = r.x;
     out[(f + 1) * out_stride] = r.y;
     f += 2;
+  }
+  if (options.near_error_gain > 0.0F) {
+    out[f * out_stride] = near_error_feature(out[0 * out_stride], options.near_error_gain);
+    out[(f + 1) * out_stride] = near_error_feature(out[1 * out_stride], options.near_error_gain);
+    f += 2;
+  }
+  if (options.peer_headings) {
+    for (int j = 0; j < num_robots; ++j) {
+      if (j == agent) continue;
+      const float rx = positions_x[j * positions_stride] - own_x;
+      const float ry = positions_y[j * positions_stride] - own_y;
+      const fastmath::SinCos heading = fastmath::sincos(headings[j * positions_stride]);
+      const Vec2 h = sensed({heading.cos, heading.sin},
+                            within_sensing(rx * rx + ry * ry, options.sensing_radius));
+      out[f * out_stride] = h.x;
+      out[(f + 1) * out_stride] = h.y;
+      f += 2;
+    }
   }
 }
 

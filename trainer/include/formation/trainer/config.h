@@ -164,11 +164,13 @@ std::string to_toml(const TrainConfig& config);
 TrainConfig config_from_toml_text(std::string_view text, const std::string& file_name);
 
 // What a config the trainer wrote before a key existed was trained with, whatever the trainer's
-// defaults are now: every deploy effect off (as actor.bin's env section reads them,
-// envs::params_from_texts) and no smoothness term. The run's own config.toml on --resume and
-// the config stored in a checkpoint start from these before their text is applied.
+// defaults are now: every deploy effect and the optional observation fields off (as actor.bin's env
+// section reads them, envs::params_from_texts) and no smoothness term. The run's own config.toml on
+// --resume and the config stored in a checkpoint start from these before their text is applied.
 inline void set_keys_older_configs_lack(TrainConfig& config) {
   config.env.deploy = envs::DeployEffects{};
+  config.env.near_error_gain = 0.0F;
+  config.env.peer_headings = false;
   config.learner.smoothness_weight = 0.0F;
 }
 

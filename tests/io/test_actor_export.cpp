@@ -390,7 +390,7 @@ void expect_resaved_unchanged(const char* file, std::uint64_t seed, std::uint64_
 }
 
 TEST(ActorExportCompat, AnEarlierBuildsExportsResaveToTheSameBytes) {
-  expect_resaved_unchanged("actor.bin", 1, 24000);
+  expect_resaved_unchanged("actor.bin", 1, 40000);
   expect_resaved_unchanged("maddpg_actor.bin", 1, 3000);
 }
 

@@ -35,14 +35,15 @@ maddpg::MaddpgConfig TrainConfig::default_learner() {
   // one-step target leans on Q' near the slot, where the critic resolves the differences
   // between nearby actions least; n steps of real reward carry them.
   l.n_step = 5;
-  // The actors' smoothness term and a learning-rate decay over the second half of the 24000
-  // iterations' 47960 updates (docs/trainer.md, round 6): together, and only together, they
-  // cut the error of every seed. Without the term the actors circle their slots; the decay then
-  // lowers the noise of the Adam steps, which sets where a smooth actor stops.
+  // The actors' smoothness term and a learning-rate decay over the second half of the 40000
+  // iterations' 79960 updates (docs/trainer.md, rounds 6 and 7): together, and only together,
+  // they cut the error of every seed. Without the term the actors circle their slots; the decay
+  // then lowers the noise of the Adam steps, which sets where a smooth actor stops, and the
+  // longer run gives the decay's quiet steps more updates.
   l.smoothness_weight = 5.0F;
   l.smoothness_std = 0.02F;
-  l.lr_decay_start = 24000;
-  l.lr_decay_end = 47960;
+  l.lr_decay_start = 40000;
+  l.lr_decay_end = 79960;
   l.lr_final_fraction = 0.1F;
   return l;
 }

@@ -31,7 +31,7 @@ struct RunSettings {
   int threads = 2;
   par::Backend backend = par::Backend::openmp;
   KernelIsa kernel_isa = KernelIsa::automatic;
-  std::int64_t iterations = 24000;  // may grow on --resume
+  std::int64_t iterations = 40000;  // may grow on --resume
   int formations = 64;
   int updates_per_iteration = 2;
   std::int64_t warmup_iterations = 20;

@@ -144,10 +144,11 @@ inline std::vector<std::string> with_every_deploy_effect(std::vector<std::string
 // The learning-recipe options off by default: MATD3, n-step returns and per-formation noise
 // factors.
 inline std::vector<std::string> with_recipe_options(std::vector<std::string> args) {
-  // Episodes of 7 steps, so n-step returns stop at episode ends many times.
+  // Episodes of 7 steps, so n-step returns stop at episode ends many times; both optional
+  // observation field groups (the near-error fields' smoothness noise is scaled).
   for (const char* a : {"--algo", "matd3", "--n-step", "3", "--noise-scale-min", "0",
-                        "--noise-scale-max", "2", "--horizon", "7", "--smoothness-weight",
-                        "0.5"}) {
+                        "--noise-scale-max", "2", "--horizon", "7", "--smoothness-weight", "0.5",
+                        "--near-error-gain", "5", "--peer-headings", "true"}) {
     args.emplace_back(a);
   }
   return args;

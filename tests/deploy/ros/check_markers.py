@@ -99,7 +99,8 @@ def main():
             counts[m.ns] += 1
         for k in robots:
             body, hand = by_key.get(("body", k)), by_key.get(("hand", k))
-            if body is not None:
+            # As for the estimates below: nothing to compare with before the recorder's first pose.
+            if body is not None and pose_by_robot[k][0][0] <= t:
                 bx, by, byaw = body.pose.position.x, body.pose.position.y, yaw_of(body.pose.orientation)
                 # The latest pose formation_viz has: within a few pose cycles of the recorder's,
                 # and up to its timeout old once the robot's odometry stopped.
@@ -123,7 +124,10 @@ def main():
             elif k == a.dropped and last_pose is not None and t > last_pose + a.timeout + 0.3:
                 dropped_after += 1
             estimate = by_key.get(("estimate", k))
-            if estimate is not None:
+            # Before the recorder's first broadcast of robot k there is nothing to compare with:
+            # its subscription may connect after formation_viz's and miss the first messages.
+            recorded = bool(state_by_robot[k]) and state_by_robot[k][0][0] <= t
+            if estimate is not None and recorded:
                 ex, ey = estimate.pose.position.x, estimate.pose.position.y
                 eyaw = yaw_of(estimate.pose.orientation)
                 if not any(abs(ex - d[5]) <= 1e-9 and abs(ey - d[6]) <= 1e-9

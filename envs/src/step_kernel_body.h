@@ -162,7 +162,7 @@ struct PoseRows {
   }
 }
 
-// Writes the observation fields 0-3, 6.. and the near-error fields of formations [k0, k0 + len)
+// Writes the observation fields 0-3, 6.. and the optional fields of formations [k0, k0 + len)
 // from the poses `pose` (the state's, or the measured ones) and the state's estimates, with the
 // same robot_model.h functions as FormationBatch::write_observations_of, in loops over
 // formations (the heading's sincos included, vectorized like step 1's). fresh_episode: fields 4

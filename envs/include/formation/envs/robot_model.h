@@ -196,8 +196,11 @@ inline bool near_error_on(const FormationParams& params) { return params.near_er
 // The index of the first near-error field.
 inline int near_error_field(int num_robots) { return observation_dim(num_robots); }
 // The index of the first peer-heading field.
+inline int peer_heading_field(int num_robots, bool near_error) {
+  return observation_dim(num_robots) + (near_error ? 2 : 0);
+}
 inline int peer_heading_field(const FormationParams& params) {
-  return observation_dim(params.num_robots) + (near_error_on(params) ? 2 : 0);
+  return peer_heading_field(params.num_robots, near_error_on(params));
 }
 inline int observation_dim(const FormationParams& params) {
   return peer_heading_field(params) + (params.peer_headings ? 2 * (params.num_robots - 1) : 0);
@@ -269,31 +272,29 @@ inline void write_observation(int agent, int num_robots, Vec2 desired, Vec2 hand
   out[5 * out_stride] = last_action.y;
   const float own_x = positions_x[agent * positions_stride];
   const float own_y = positions_y[agent * positions_stride];
+  if (options.near_error_gain > 0.0F) {
+    const std::ptrdiff_t near = near_error_field(num_robots);
+    out[near * out_stride] = near_error_feature(out[0 * out_stride], options.near_error_gain);
+    out[(near + 1) * out_stride] = near_error_feature(out[1 * out_stride], options.near_error_gain);
+  }
+  // Peer j's offset at field f, its heading (when on) at field h: both sensed or neither.
   std::ptrdiff_t f = 6;
+  std::ptrdiff_t h = peer_heading_field(num_robots, options.near_error_gain > 0.0F);
   for (int j = 0; j < num_robots; ++j) {
     if (j == agent) continue;
-    const Vec2 r = sensed_offset(own_x, own_y, positions_x[j * positions_stride],
-                                 positions_y[j * positions_stride], options.sensing_radius);
+    const float rx = positions_x[j * positions_stride] - own_x;
+    const float ry = positions_y[j * positions_stride] - own_y;
+    const bool seen = within_sensing(rx * rx + ry * ry, options.sensing_radius);
+    const Vec2 r = sensed({rx, ry}, seen);
     out[f * out_stride] = r.x;
     out[(f + 1) * out_stride] = r.y;
     f += 2;
-  }
-  if (options.near_error_gain > 0.0F) {
-    out[f * out_stride] = near_error_feature(out[0 * out_stride], options.near_error_gain);
-    out[(f + 1) * out_stride] = near_error_feature(out[1 * out_stride], options.near_error_gain);
-    f += 2;
-  }
-  if (options.peer_headings) {
-    for (int j = 0; j < num_robots; ++j) {
-      if (j == agent) continue;
-      const float rx = positions_x[j * positions_stride] - own_x;
-      const float ry = positions_y[j * positions_stride] - own_y;
+    if (options.peer_headings) {
       const fastmath::SinCos heading = fastmath::sincos(headings[j * positions_stride]);
-      const Vec2 h = sensed({heading.cos, heading.sin},
-                            within_sensing(rx * rx + ry * ry, options.sensing_radius));
-      out[f * out_stride] = h.x;
-      out[(f + 1) * out_stride] = h.y;
-      f += 2;
+      const Vec2 seen_heading = sensed({heading.cos, heading.sin}, seen);
+      out[h * out_stride] = seen_heading.x;
+      out[(h + 1) * out_stride] = seen_heading.y;
+      h += 2;
     }
   }
 }

@@ -105,9 +105,9 @@ struct MaddpgConfig {
   float smoothness_std = 0.05F;
   // Derived by the caller from the environment, like obs_dim: entry f's noise has the std
   // smoothness_std * smoothness_input_scale[f] (empty: 1 for every entry). An observation field
-  // that magnifies another by k (the env's near-error fields) gets k, so that the noise stands
-  // for one physical perturbation in both; with 1 the actor could gain k times the slope through
-  // the magnified field at a k^2 times smaller penalty.
+  // that magnifies another by k (the env's near-error fields) gets k, so that its noise has the
+  // same size in the other's units; with 1 the actor could gain k times the slope through the
+  // magnified field at a k^2 times smaller penalty.
   std::vector<float> smoothness_input_scale;
   int max_act_batch = 1024;  // most formations act() is called with (workspaces are sized once)
   std::uint64_t seed = 1;

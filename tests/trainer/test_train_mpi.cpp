@@ -21,13 +21,13 @@ namespace formation::trainer::testing {
 namespace {
 
 // The tiny run with the minibatch of 64 rows in 4 blocks of 16, so that 3 ranks split it
-// unevenly (2 + 1 + 1).
+// unevenly (2 + 1 + 1), with every recipe option on (process_helpers.h).
 std::vector<std::string> four_block_run(const fs::path& out, int iterations) {
   std::vector<std::string> args = tiny_run(out, iterations);
   for (std::size_t i = 1; i + 1 < args.size(); i += 2) {
     if (args[i] == "--block-size") args[i + 1] = "16";
   }
-  return args;
+  return with_recipe_options(args);
 }
 
 // metrics.jsonl without the one wall-clock field.
